@@ -1,1 +1,36 @@
-//! placeholder
+//! Pure stereo matching for stereopilot: two rectified grey images in, a disparity map out.
+//!
+//! This crate does no I/O, spawns no threads and prints nothing; files, cameras and the
+//! command line live elsewhere. Its shape follows from running on a small robot:
+//!
+//! * **Validated once, run many times.** [`MatchParams`] holds every setting with a documented
+//!   default; its types cannot hold nonsense ([`Window`] is odd, [`DisparityRange`] is
+//!   non-empty). [`Matcher::new`] checks them against an image size and allocates all scratch
+//!   memory; [`Matcher::compute`] then checks only image sizes and allocates nothing, so a
+//!   frame loop has predictable latency.
+//! * **Borrowed, strided input.** [`ImageView`] reads camera buffers in place, padded rows and
+//!   all, and is validated when built.
+//! * **Both matchers of the original design.** [`Mode::Dense`] gives every pixel the
+//!   disparity of a window centred on it, with running sums so the window size does not
+//!   change the cost; [`Mode::Grid`] gives each window-sized block one disparity, the
+//!   original robot's speed trick.
+//! * **A reference for every kernel.** [`reference`] holds naive implementations that define
+//!   the results; property tests check the fast kernels against them bit for bit.
+//!
+//! Disparities are `f32` left-image disparities in pixels; [`INVALID`] marks pixels with none.
+#![deny(missing_docs)]
+
+mod cost;
+mod dense;
+mod disparity;
+mod grid;
+mod image;
+mod matcher;
+mod params;
+pub mod reference;
+pub mod synthetic;
+
+pub use disparity::{DisparityMap, INVALID, is_valid};
+pub use image::{GrayImage, ImageError, ImageView, luma601};
+pub use matcher::{MatchError, Matcher};
+pub use params::{ConfigError, Cost, DisparityRange, MatchParams, Mode, Window};
