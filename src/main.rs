@@ -1,1 +1,57 @@
-fn main() {}
+//! `stereopilot`: the command line. It parses arguments and wires the library crates
+//! together; algorithms live in `crates/`.
+//!
+//! Exit codes: 0 success, 2 bad input or usage (a one-line error), 1 internal error.
+
+mod cmd_demo;
+mod cmd_disparity;
+mod cmd_eval;
+mod method;
+mod output;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Stereo-vision obstacle avoidance for small, cheap robots.
+#[derive(Debug, Parser)]
+#[command(name = "stereopilot", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Match a rectified stereo pair and write its disparity map.
+    Disparity(cmd_disparity::Args),
+    /// Score a method on MiddEval3 scene folders against their ground truth.
+    Eval(cmd_eval::Args),
+    /// Run on the Tsukuba scene bundled in the binary and write pictures to demo-out/.
+    Demo(cmd_demo::Args),
+}
+
+/// An error that is stereopilot's fault, not the input's: exits with 1.
+#[derive(Debug, thiserror::Error)]
+#[error("internal error: {0}")]
+pub struct Internal(pub String);
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Disparity(a) => cmd_disparity::run(a),
+        Command::Eval(a) => cmd_eval::run(a),
+        Command::Demo(a) => cmd_demo::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.chain().any(|c| c.is::<Internal>()) {
+                ExitCode::from(1)
+            } else {
+                ExitCode::from(2)
+            }
+        }
+    }
+}

@@ -10,9 +10,13 @@
 //!   contiguously.
 //!
 //! Borders (documented behaviour, shared with the reference in [`crate::reference`]):
-//! pixels whose window leaves the left image are [`INVALID`]. Near the left edge the search
-//! range is clamped: pixel `x` searches only disparities `d <= x - radius`, so that the right
-//! window stays inside the right image; if not even `min` fits, the pixel is [`INVALID`].
+//!
+//! * Windows are clipped to the image: a pixel near the top, bottom or right edge is matched
+//!   over the part of its window inside the image. Every candidate disparity of a pixel is
+//!   compared over the same pixels, so the winner-take-all stays fair.
+//! * Near the left edge the search range is clamped: pixel `x` searches only disparities
+//!   `d <= x - radius`, so that the right window stays inside the right image. A pixel where
+//!   not even `min` fits (`x < min + radius`) is [`INVALID`]: the right camera never saw it.
 
 use crate::cost::PixelCost;
 use crate::disparity::INVALID;
@@ -37,8 +41,7 @@ impl DenseScratch {
     }
 }
 
-/// Moves the column sums down: adds the costs of row `add` and, if given, subtracts those of
-/// row `sub`.
+/// Moves the column sums down: adds the costs of row `add` and subtracts those of row `sub`.
 #[inline]
 fn slide_rows<C: PixelCost>(
     colsum: &mut [u32],
@@ -46,29 +49,33 @@ fn slide_rows<C: PixelCost>(
     dmin: usize,
     left: &ImageView,
     right: &ImageView,
-    add: usize,
+    add: Option<usize>,
     sub: Option<usize>,
 ) {
-    let (la, ra) = (left.row(add), right.row(add));
     for (k, cs) in colsum.chunks_exact_mut(width).enumerate() {
         let d = dmin + k;
         if d >= width {
             break;
         }
         let cs = &mut cs[d..];
-        let (la, ra) = (&la[d..], &ra[..width - d]);
-        match sub {
-            None => {
+        let row = |y: usize| (&left.row(y)[d..], &right.row(y)[..width - d]);
+        match (add.map(row), sub.map(row)) {
+            (Some((la, ra)), None) => {
                 for ((c, &l), &r) in cs.iter_mut().zip(la).zip(ra) {
                     *c += C::cost(l, r);
                 }
             }
-            Some(sub) => {
-                let (ls, rs) = (&left.row(sub)[d..], &right.row(sub)[..width - d]);
+            (None, Some((ls, rs))) => {
+                for ((c, &l), &r) in cs.iter_mut().zip(ls).zip(rs) {
+                    *c -= C::cost(l, r);
+                }
+            }
+            (Some((la, ra)), Some((ls, rs))) => {
                 for ((((c, &l), &r), &l0), &r0) in cs.iter_mut().zip(la).zip(ra).zip(ls).zip(rs) {
                     *c = *c + C::cost(l, r) - C::cost(l0, r0);
                 }
             }
+            (None, None) => {}
         }
     }
 }
@@ -82,40 +89,50 @@ pub(crate) fn compute<C: PixelCost>(
 ) {
     let (w, h) = (left.width(), left.height());
     let rad = params.window.radius();
-    let win = params.window.size();
     let dmin = params.range.min() as usize;
     out.fill(INVALID);
 
+    // colsum[k][x] covers rows y-rad..=y+rad clipped to the image; start with the rows above
+    // y = 0's lower half window.
     s.colsum.fill(0);
-    for y in 0..win {
-        slide_rows::<C>(&mut s.colsum, w, dmin, left, right, y, None);
+    for y in 0..rad.min(h) {
+        slide_rows::<C>(&mut s.colsum, w, dmin, left, right, Some(y), None);
     }
-    for y in rad..h - rad {
-        if y > rad {
-            slide_rows::<C>(&mut s.colsum, w, dmin, left, right, y + rad, Some(y - rad - 1));
-        }
+    for y in 0..h {
+        let add = (y + rad < h).then_some(y + rad);
+        let sub = y.checked_sub(rad + 1);
+        slide_rows::<C>(&mut s.colsum, w, dmin, left, right, add, sub);
         s.best_cost.fill(u32::MAX);
         for (k, cs) in s.colsum.chunks_exact(w).enumerate() {
             // First centre whose right window starts inside the image: x - rad - d >= 0.
             let x_lo = dmin + k + rad;
-            if x_lo + rad >= w {
+            if x_lo >= w {
                 break;
             }
-            let mut sum: u32 = cs[x_lo - rad..=x_lo + rad].iter().sum();
             let k = k as u32;
-            for x in x_lo..w - rad {
-                if x > x_lo {
-                    sum = sum + cs[x + rad] - cs[x - rad - 1];
-                }
+            let mut sum: u32 = cs[x_lo - rad..=(x_lo + rad).min(w - 1)].iter().sum();
+            let mut take = |x: usize, sum: u32| {
                 // Strict `<` with k ascending: ties go to the smallest disparity.
                 if sum < s.best_cost[x] {
                     s.best_cost[x] = sum;
                     s.best_k[x] = k;
                 }
+            };
+            take(x_lo, sum);
+            // Interior: the window gains column x + rad and loses x - rad - 1.
+            let x_mid = (x_lo + 1).max(w - rad);
+            for x in x_lo + 1..x_mid {
+                sum = sum + cs[x + rad] - cs[x - rad - 1];
+                take(x, sum);
+            }
+            // Right border: the clipped window only loses columns.
+            for x in x_mid..w {
+                sum -= cs[x - rad - 1];
+                take(x, sum);
             }
         }
         let row = &mut out[y * w..(y + 1) * w];
-        for x in (dmin + rad).min(w - rad)..w - rad {
+        for x in (dmin + rad).min(w)..w {
             row[x] = (dmin as u32 + s.best_k[x]) as f32;
         }
     }

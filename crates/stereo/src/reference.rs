@@ -21,14 +21,15 @@ pub fn dense(
     let r = params.window.radius();
     let (dmin, dmax) = (params.range.min() as usize, params.range.max() as usize);
     let mut out = DisparityMap::new(w, h);
-    for y in r..h.saturating_sub(r) {
-        for x in r..w.saturating_sub(r) {
+    for y in 0..h {
+        for x in r..w {
             let mut best: Option<(u32, usize)> = None;
             // Clamped search: the right window x-d-r.. must start inside the image.
             for d in (dmin..dmax).take_while(|&d| d + r <= x) {
                 let mut c = 0;
-                for yy in y - r..=y + r {
-                    for xx in x - r..=x + r {
+                // The window, clipped to the image.
+                for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+                    for xx in x - r..=(x + r).min(w - 1) {
                         c += pixel_cost(params.cost, left.get(xx, yy), right.get(xx - d, yy));
                     }
                 }

@@ -93,13 +93,15 @@ fn grid_recovers_exact_disparity_in_clean_blocks() {
 }
 
 #[test]
-fn borders_are_invalid_and_left_edge_is_clamped() {
+fn only_the_left_edge_is_invalid_and_its_search_is_clamped() {
     let p = scene();
     let (w, h) = (p.left.width(), p.left.height());
     let (out, _) = run(&p, params(Cost::Sad, Mode::Dense, 9));
     for y in 0..h {
         for x in 0..w {
-            let border = x < 4 || y < 4 || x >= w - 4 || y >= h - 4;
+            // Only the left edge, which the right camera cannot see, is invalid; other
+            // borders are matched with clipped windows.
+            let border = x < 4;
             assert_eq!(out.get(x, y).is_none(), border, "({x},{y})");
             if let Some(d) = out.get(x, y) {
                 assert!(d as usize <= x - 4, "clamped search at ({x},{y}) gave {d}");

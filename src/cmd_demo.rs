@@ -1,0 +1,62 @@
+//! `stereopilot demo`: the main job on data bundled in the binary, so it runs on a fresh
+//! clone with nothing else installed.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use stereo::{Cost, DisparityRange, MatchParams, Mode, Window};
+use stereopilot_io::{self as sio, Scene};
+
+use crate::cmd_eval::{score, table};
+use crate::method::describe;
+use crate::output::write_picture;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Folder for the pictures.
+    #[arg(long, default_value = "demo-out", value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// Tsukuba (Middlebury 2001), see data/tsukuba/SOURCE.txt for origin and citation.
+fn tsukuba() -> Result<Scene> {
+    let files: [&[u8]; 5] = [
+        include_bytes!("../data/tsukuba/im0.png"),
+        include_bytes!("../data/tsukuba/im1.png"),
+        include_bytes!("../data/tsukuba/disp0GT.pfm"),
+        include_bytes!("../data/tsukuba/mask0nocc.png"),
+        include_bytes!("../data/tsukuba/calib.txt"),
+    ];
+    Scene::from_bytes("Tsukuba", files, Path::new("data/tsukuba"))
+        .map_err(|e| crate::Internal(format!("bundled scene: {e}")).into())
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let scene = tsukuba()?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let range = DisparityRange::new(0, scene.calib.ndisp)?;
+    let methods = [
+        ("dense-sad9", Mode::Dense, 9),
+        ("grid-sad9", Mode::Grid, 9),
+    ];
+    let mut results = Vec::new();
+    for (stem, mode, win) in methods {
+        let params = MatchParams {
+            cost: Cost::Sad,
+            window: Window::new(win)?,
+            range,
+            mode,
+        };
+        let (result, map) = score(&scene, params)?;
+        let color = a.out.join(format!("tsukuba-{stem}.png"));
+        write_picture(&color, &map, &params, true)?;
+        write_picture(&a.out.join(format!("tsukuba-{stem}-grey.png")), &map, &params, false)?;
+        println!("{}: wrote {}", describe(&params), color.display());
+        results.push(result);
+    }
+    let truth = a.out.join("tsukuba-truth.png");
+    sio::write_png_rgb(&truth, &sio::colorize(&scene.truth, range.max() as f32))?;
+    println!("ground truth: wrote {}", truth.display());
+    print!("{}", table(&results));
+    Ok(())
+}

@@ -1,0 +1,67 @@
+//! `stereopilot disparity`: one pair in, a disparity map out.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use stereo::{DisparityMap, Matcher};
+use stereopilot_io as sio;
+
+use crate::method::{MethodArgs, describe};
+use crate::output::write_picture;
+
+#[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("outputs").required(true).multiple(true)))]
+pub struct Args {
+    /// Left image (PNG, PGM or PPM).
+    pub left: PathBuf,
+    /// Right image, the same size as the left.
+    pub right: PathBuf,
+    /// Write the disparity picture here (PNG; grey unless --color).
+    #[arg(short = 'o', long = "output", value_name = "OUT.png", group = "outputs")]
+    pub output: Option<PathBuf>,
+    /// Write the disparities here as PFM (MiddEval3 convention: inf = invalid).
+    #[arg(long, value_name = "OUT.pfm", group = "outputs")]
+    pub pfm: Option<PathBuf>,
+    /// Colour-map the picture (turbo; invalid black) instead of scaled grey.
+    #[arg(long)]
+    pub color: bool,
+    #[command(flatten)]
+    pub method: MethodArgs,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let params = a.method.params(64)?;
+    let left = sio::read_gray(&a.left)?;
+    let right = sio::read_gray(&a.right)?;
+    let (w, h) = (left.width(), left.height());
+    if (right.width(), right.height()) != (w, h) {
+        bail!(
+            "left and right images differ in size: {} is {w}x{h}, {} is {}x{}",
+            a.left.display(),
+            a.right.display(),
+            right.width(),
+            right.height()
+        );
+    }
+    let mut matcher = Matcher::new(params, w, h).with_context(|| format!("for {w}x{h} images"))?;
+    let mut map = DisparityMap::new(w, h);
+    let t = Instant::now();
+    matcher
+        .compute(&left.view(), &right.view(), &mut map)
+        .map_err(|e| crate::Internal(e.to_string()))?;
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    if let Some(p) = &a.output {
+        write_picture(p, &map, &params, a.color)?;
+    }
+    if let Some(p) = &a.pfm {
+        sio::write_pfm(p, &map)?;
+    }
+    println!(
+        "{w}x{h}, disparities {}..{}, {}: {ms:.2} ms matching",
+        params.range.min(),
+        params.range.max(),
+        describe(&params)
+    );
+    Ok(())
+}

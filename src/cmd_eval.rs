@@ -1,0 +1,143 @@
+//! `stereopilot eval`: a method scored on MiddEval3 scenes.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use stereo::{DisparityMap, MatchParams, Matcher};
+use stereopilot_io::{self as sio, Metrics, Scene};
+
+use crate::method::{MethodArgs, describe};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// MiddEval3 scene folders (im0.png, im1.png, disp0GT.pfm, mask0nocc.png, calib.txt).
+    #[arg(required = true, value_name = "SCENE_DIR")]
+    pub scenes: Vec<PathBuf>,
+    /// Also write the numbers as JSON here.
+    #[arg(long, value_name = "OUT.json")]
+    pub json: Option<PathBuf>,
+    #[command(flatten)]
+    pub method: MethodArgs,
+}
+
+/// One scene's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct SceneResult {
+    pub name: String,
+    pub width: usize,
+    pub height: usize,
+    pub min_disp: u32,
+    pub max_disp: u32,
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    /// Milliseconds spent matching (not loading).
+    pub ms: f64,
+}
+
+/// Matches one scene and scores it.
+pub fn score(scene: &Scene, params: MatchParams) -> Result<(SceneResult, DisparityMap)> {
+    let (w, h) = (scene.left.width(), scene.left.height());
+    let mut matcher =
+        Matcher::new(params, w, h).with_context(|| format!("scene {} ({w}x{h})", scene.name))?;
+    let mut map = DisparityMap::new(w, h);
+    let t = Instant::now();
+    matcher
+        .compute(&scene.left.view(), &scene.right.view(), &mut map)
+        .map_err(|e| crate::Internal(e.to_string()))?;
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let metrics = sio::evaluate(&map, &scene.truth, &scene.mask);
+    let result = SceneResult {
+        name: scene.name.clone(),
+        width: w,
+        height: h,
+        min_disp: params.range.min(),
+        max_disp: params.range.max(),
+        metrics,
+        ms,
+    };
+    Ok((result, map))
+}
+
+#[derive(Serialize)]
+struct Report<'a> {
+    method: String,
+    scenes: &'a [SceneResult],
+    mean: Metrics,
+    mean_ms: f64,
+}
+
+pub fn table(results: &[SceneResult]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<12} {:>9} {:>7} | nonocc bad%: {:>5} {:>5} {:>5} {:>5} | all bad%: {:>5} {:>5} {:>5} {:>5} | {:>6} {:>6} {:>8}",
+        "scene", "size", "disp", "0.5", "1", "2", "4", "0.5", "1", "2", "4", "avgerr", "dens%", "ms"
+    );
+    let row = |s: &mut String, name: &str, size: &str, disp: &str, m: &Metrics, ms: f64| {
+        let b = |v: &[f64; 4]| v.map(|x| format!("{x:5.1}")).join(" ");
+        let _ = writeln!(
+            s,
+            "{name:<12} {size:>9} {disp:>7} | {:>12} {} | {:>9} {} | {:>6.2} {:>6.1} {ms:>8.2}",
+            "",
+            b(&m.bad_nonocc),
+            "",
+            b(&m.bad_all),
+            m.avg_err,
+            m.density
+        );
+    };
+    for r in results {
+        let size = format!("{}x{}", r.width, r.height);
+        let disp = format!("{}..{}", r.min_disp, r.max_disp);
+        row(&mut s, &r.name, &size, &disp, &r.metrics, r.ms);
+    }
+    if results.len() > 1 {
+        let all: Vec<Metrics> = results.iter().map(|r| r.metrics).collect();
+        let mean = Metrics::mean(&all).expect("non-empty");
+        let ms = results.iter().map(|r| r.ms).sum::<f64>() / results.len() as f64;
+        row(&mut s, "mean", "", "", &mean, ms);
+    }
+    s
+}
+
+pub fn run(a: Args) -> Result<()> {
+    // Load and validate everything before the first match, so bad input fails fast.
+    let mut scenes = Vec::with_capacity(a.scenes.len());
+    for dir in &a.scenes {
+        let scene = Scene::load(dir)?;
+        let params = a.method.params(scene.calib.ndisp)?;
+        params
+            .validate_for(scene.left.width(), scene.left.height())
+            .with_context(|| format!("scene {}", dir.display()))?;
+        scenes.push((scene, params));
+    }
+    let bar = ProgressBar::new(scenes.len() as u64).with_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("valid template"),
+    );
+    let mut results = Vec::with_capacity(scenes.len());
+    for (scene, params) in &scenes {
+        bar.set_message(scene.name.clone());
+        results.push(score(scene, *params)?.0);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let method = describe(&scenes[0].1);
+    println!("{method}");
+    print!("{}", table(&results));
+    if let Some(path) = &a.json {
+        let all: Vec<Metrics> = results.iter().map(|r| r.metrics).collect();
+        let report = Report {
+            method,
+            scenes: &results,
+            mean: Metrics::mean(&all).expect("at least one scene"),
+            mean_ms: results.iter().map(|r| r.ms).sum::<f64>() / results.len() as f64,
+        };
+        let json = serde_json::to_vec_pretty(&report).map_err(|e| crate::Internal(e.to_string()))?;
+        sio::write_atomic(path, &json)?;
+    }
+    Ok(())
+}
