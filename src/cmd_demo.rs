@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use stereo::{Cost, DisparityRange, MatchParams, Mode, Window};
 use stereopilot_io::{self as sio, Scene};
 
-use crate::cmd_eval::{score, table};
+use crate::cmd_eval::{SceneResult, score, table};
 use crate::method::describe;
 use crate::output::write_picture;
 
@@ -35,10 +35,7 @@ pub fn run(a: Args) -> Result<()> {
     let scene = tsukuba()?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let range = DisparityRange::new(0, scene.calib.ndisp)?;
-    let methods = [
-        ("dense-sad9", Mode::Dense, 9),
-        ("grid-sad9", Mode::Grid, 9),
-    ];
+    let methods = [("dense-sad9", Mode::Dense, 9), ("grid-sad9", Mode::Grid, 9)];
     let mut results = Vec::new();
     for (stem, mode, win) in methods {
         let params = MatchParams {
@@ -50,13 +47,19 @@ pub fn run(a: Args) -> Result<()> {
         let (result, map) = score(&scene, params)?;
         let color = a.out.join(format!("tsukuba-{stem}.png"));
         write_picture(&color, &map, &params, true)?;
-        write_picture(&a.out.join(format!("tsukuba-{stem}-grey.png")), &map, &params, false)?;
+        write_picture(
+            &a.out.join(format!("tsukuba-{stem}-grey.png")),
+            &map,
+            &params,
+            false,
+        )?;
         println!("{}: wrote {}", describe(&params), color.display());
-        results.push(result);
+        results.push((describe(&params), result));
     }
     let truth = a.out.join("tsukuba-truth.png");
     sio::write_png_rgb(&truth, &sio::colorize(&scene.truth, range.max() as f32))?;
     println!("ground truth: wrote {}", truth.display());
-    print!("{}", table(&results));
+    let rows: Vec<(&str, &SceneResult)> = results.iter().map(|(m, r)| (m.as_str(), r)).collect();
+    print!("{}", table("Tsukuba", &rows, false));
     Ok(())
 }

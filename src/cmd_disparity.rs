@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use stereo::{DisparityMap, Matcher};
 use stereopilot_io as sio;
 
@@ -18,7 +18,12 @@ pub struct Args {
     /// Right image, the same size as the left.
     pub right: PathBuf,
     /// Write the disparity picture here (PNG; grey unless --color).
-    #[arg(short = 'o', long = "output", value_name = "OUT.png", group = "outputs")]
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "OUT.png",
+        group = "outputs"
+    )]
     pub output: Option<PathBuf>,
     /// Write the disparities here as PFM (MiddEval3 convention: inf = invalid).
     #[arg(long, value_name = "OUT.pfm", group = "outputs")]
@@ -44,7 +49,7 @@ pub fn run(a: Args) -> Result<()> {
             right.height()
         );
     }
-    let mut matcher = Matcher::new(params, w, h).with_context(|| format!("for {w}x{h} images"))?;
+    let mut matcher = Matcher::new(params, w, h)?;
     let mut map = DisparityMap::new(w, h);
     let t = Instant::now();
     matcher

@@ -70,18 +70,33 @@ struct Report<'a> {
     mean_ms: f64,
 }
 
-pub fn table(results: &[SceneResult]) -> String {
+/// Formats results as a text table, one row per `(label, result)` plus a mean row when
+/// `mean` is set; `first` names the label column.
+pub fn table(first: &str, rows: &[(&str, &SceneResult)], mean: bool) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<12} {:>9} {:>7} | nonocc bad%: {:>5} {:>5} {:>5} {:>5} | all bad%: {:>5} {:>5} {:>5} {:>5} | {:>6} {:>6} {:>8}",
-        "scene", "size", "disp", "0.5", "1", "2", "4", "0.5", "1", "2", "4", "avgerr", "dens%", "ms"
+        "{:<14} {:>9} {:>7} | nonocc bad%: {:>5} {:>5} {:>5} {:>5} | all bad%: {:>5} {:>5} {:>5} {:>5} | {:>6} {:>6} {:>8}",
+        first,
+        "size",
+        "disp",
+        "0.5",
+        "1",
+        "2",
+        "4",
+        "0.5",
+        "1",
+        "2",
+        "4",
+        "avgerr",
+        "dens%",
+        "ms"
     );
     let row = |s: &mut String, name: &str, size: &str, disp: &str, m: &Metrics, ms: f64| {
         let b = |v: &[f64; 4]| v.map(|x| format!("{x:5.1}")).join(" ");
         let _ = writeln!(
             s,
-            "{name:<12} {size:>9} {disp:>7} | {:>12} {} | {:>9} {} | {:>6.2} {:>6.1} {ms:>8.2}",
+            "{name:<14} {size:>9} {disp:>7} | {:>12} {} | {:>9} {} | {:>6.2} {:>6.1} {ms:>8.2}",
             "",
             b(&m.bad_nonocc),
             "",
@@ -90,16 +105,16 @@ pub fn table(results: &[SceneResult]) -> String {
             m.density
         );
     };
-    for r in results {
+    for (label, r) in rows {
         let size = format!("{}x{}", r.width, r.height);
         let disp = format!("{}..{}", r.min_disp, r.max_disp);
-        row(&mut s, &r.name, &size, &disp, &r.metrics, r.ms);
+        row(&mut s, label, &size, &disp, &r.metrics, r.ms);
     }
-    if results.len() > 1 {
-        let all: Vec<Metrics> = results.iter().map(|r| r.metrics).collect();
-        let mean = Metrics::mean(&all).expect("non-empty");
-        let ms = results.iter().map(|r| r.ms).sum::<f64>() / results.len() as f64;
-        row(&mut s, "mean", "", "", &mean, ms);
+    if mean && !rows.is_empty() {
+        let all: Vec<Metrics> = rows.iter().map(|(_, r)| r.metrics).collect();
+        let m = Metrics::mean(&all).expect("non-empty");
+        let ms = rows.iter().map(|(_, r)| r.ms).sum::<f64>() / rows.len() as f64;
+        row(&mut s, "mean", "", "", &m, ms);
     }
     s
 }
@@ -127,7 +142,8 @@ pub fn run(a: Args) -> Result<()> {
     bar.finish_and_clear();
     let method = describe(&scenes[0].1);
     println!("{method}");
-    print!("{}", table(&results));
+    let rows: Vec<(&str, &SceneResult)> = results.iter().map(|r| (r.name.as_str(), r)).collect();
+    print!("{}", table("scene", &rows, results.len() > 1));
     if let Some(path) = &a.json {
         let all: Vec<Metrics> = results.iter().map(|r| r.metrics).collect();
         let report = Report {
@@ -136,7 +152,8 @@ pub fn run(a: Args) -> Result<()> {
             mean: Metrics::mean(&all).expect("at least one scene"),
             mean_ms: results.iter().map(|r| r.ms).sum::<f64>() / results.len() as f64,
         };
-        let json = serde_json::to_vec_pretty(&report).map_err(|e| crate::Internal(e.to_string()))?;
+        let json =
+            serde_json::to_vec_pretty(&report).map_err(|e| crate::Internal(e.to_string()))?;
         sio::write_atomic(path, &json)?;
     }
     Ok(())

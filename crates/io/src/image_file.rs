@@ -54,14 +54,7 @@ fn encode_png(
     color: image::ExtendedColorType,
 ) -> Result<Vec<u8>, image::ImageError> {
     let mut out = Cursor::new(Vec::new());
-    image::write_buffer_with_format(
-        &mut out,
-        data,
-        w as u32,
-        h as u32,
-        color,
-        ImageFormat::Png,
-    )?;
+    image::write_buffer_with_format(&mut out, data, w as u32, h as u32, color, ImageFormat::Png)?;
     Ok(out.into_inner())
 }
 
@@ -113,7 +106,11 @@ mod tests {
 
     #[test]
     fn reads_p6_as_bt601_luma() {
-        let g = decode_gray(&pnm("P6\n2 1\n255\n", &[255, 0, 0, 0, 0, 255]), Path::new("c")).unwrap();
+        let g = decode_gray(
+            &pnm("P6\n2 1\n255\n", &[255, 0, 0, 0, 0, 255]),
+            Path::new("c"),
+        )
+        .unwrap();
         assert_eq!(g.as_bytes(), &[76, 29]);
         let g16 = decode_gray(
             &pnm("P6\n1 1\n65535\n", &[0, 0, 0xff, 0xff, 0, 0]),

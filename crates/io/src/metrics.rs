@@ -136,7 +136,10 @@ mod tests {
             density: 70.0,
         };
         let m = Metrics::mean(&[a, b]).unwrap();
-        assert_eq!((m.bad_nonocc[2], m.bad_all[0], m.avg_err, m.density), (20.0, 30.0, 2.0, 80.0));
+        assert_eq!(
+            (m.bad_nonocc[2], m.bad_all[0], m.avg_err, m.density),
+            (20.0, 30.0, 2.0, 80.0)
+        );
         assert!(Metrics::mean(&[]).is_none());
     }
 }

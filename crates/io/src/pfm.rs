@@ -162,11 +162,18 @@ mod tests {
 
     fn encode_raw(w: usize, h: usize, magic: &str, little: bool, top_down: &[f32]) -> Vec<u8> {
         let c = if magic == "PF" { 3 } else { 1 };
-        let mut out = format!("{magic}\n{w} {h}\n{}\n", if little { "-1.0" } else { "1.0" })
-            .into_bytes();
+        let mut out = format!(
+            "{magic}\n{w} {h}\n{}\n",
+            if little { "-1.0" } else { "1.0" }
+        )
+        .into_bytes();
         for y in (0..h).rev() {
             for v in &top_down[y * w * c..(y + 1) * w * c] {
-                out.extend_from_slice(&if little { v.to_le_bytes() } else { v.to_be_bytes() });
+                out.extend_from_slice(&if little {
+                    v.to_le_bytes()
+                } else {
+                    v.to_be_bytes()
+                });
             }
         }
         out

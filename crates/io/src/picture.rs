@@ -73,7 +73,8 @@ pub fn colorize(map: &DisparityMap, max_disp: f32) -> RgbImage {
 
 /// Places images left to right with `gap` black pixels between them, top-aligned.
 pub fn side_by_side(images: &[&RgbImage], gap: usize) -> RgbImage {
-    let width = images.iter().map(|i| i.width).sum::<usize>() + gap * images.len().saturating_sub(1);
+    let width =
+        images.iter().map(|i| i.width).sum::<usize>() + gap * images.len().saturating_sub(1);
     let height = images.iter().map(|i| i.height).max().unwrap_or(0);
     let mut out = RgbImage::new(width, height);
     let mut x0 = 0;
@@ -107,8 +108,16 @@ mod tests {
 
     #[test]
     fn side_by_side_places_images() {
-        let a = RgbImage { width: 1, height: 2, data: vec![1; 6] };
-        let b = RgbImage { width: 2, height: 1, data: vec![2; 6] };
+        let a = RgbImage {
+            width: 1,
+            height: 2,
+            data: vec![1; 6],
+        };
+        let b = RgbImage {
+            width: 2,
+            height: 1,
+            data: vec![2; 6],
+        };
         let s = side_by_side(&[&a, &b], 1);
         assert_eq!((s.width, s.height), (4, 2));
         assert_eq!(&s.data[0..12], &[1, 1, 1, 0, 0, 0, 2, 2, 2, 2, 2, 2]);

@@ -4,9 +4,9 @@ use std::path::{Path, PathBuf};
 
 use stereo::{DisparityMap, GrayImage};
 
+use crate::IoError;
 use crate::image_file::decode_gray;
 use crate::pfm::{decode_pfm, pfm_to_disparity};
-use crate::IoError;
 
 /// The parts of `calib.txt` that stereopilot uses; other keys (`cam0`, `doffs`, `baseline`,
 /// ...) are accepted and ignored.
@@ -92,7 +92,13 @@ pub struct Scene {
 }
 
 /// The files of a scene, in the order they are checked.
-pub const SCENE_FILES: [&str; 5] = ["im0.png", "im1.png", "disp0GT.pfm", "mask0nocc.png", "calib.txt"];
+pub const SCENE_FILES: [&str; 5] = [
+    "im0.png",
+    "im1.png",
+    "disp0GT.pfm",
+    "mask0nocc.png",
+    "calib.txt",
+];
 
 impl Scene {
     /// Loads a MiddEval3 scene folder; a missing or inconsistent file is an error naming it.
@@ -120,7 +126,10 @@ impl Scene {
             .as_deref()
             .unwrap_or(dir)
             .file_name()
-            .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+            .map_or_else(
+                || dir.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            );
         let files: [&[u8]; 5] = std::array::from_fn(|i| bytes[i].as_slice());
         Self::from_bytes(&name, files, dir)
     }
@@ -181,9 +190,16 @@ mod tests {
             "cam0=[1 0 2; 0 1 3; 0 0 1]\ndoffs=0\nbaseline=160\nwidth=10\nheight=5\nndisp=16\nisint=0\nvmin=1.5\n",
         )
         .unwrap();
-        assert_eq!((c.ndisp, c.width, c.height, c.vmin), (16, Some(10), Some(5), Some(1.5)));
+        assert_eq!(
+            (c.ndisp, c.width, c.height, c.vmin),
+            (16, Some(10), Some(5), Some(1.5))
+        );
         assert!(Calib::parse("width=3").unwrap_err().contains("ndisp"));
-        assert!(Calib::parse("ndisp=abc").unwrap_err().contains("not a whole number"));
+        assert!(
+            Calib::parse("ndisp=abc")
+                .unwrap_err()
+                .contains("not a whole number")
+        );
         assert!(Calib::parse("ndisp=0").is_err());
         assert!(Calib::parse("garbage").unwrap_err().contains("key=value"));
     }

@@ -131,9 +131,10 @@ pub(crate) fn compute<C: PixelCost>(
                 take(x, sum);
             }
         }
-        let row = &mut out[y * w..(y + 1) * w];
-        for x in (dmin + rad).min(w)..w {
-            row[x] = (dmin as u32 + s.best_k[x]) as f32;
+        let first = (dmin + rad).min(w);
+        let row = &mut out[y * w + first..(y + 1) * w];
+        for (d, &k) in row.iter_mut().zip(&s.best_k[first..]) {
+            *d = (dmin as u32 + k) as f32;
         }
     }
 }

@@ -139,7 +139,7 @@ impl GrayImage {
         if width == 0 || height == 0 {
             return Err(ImageError::Empty { width, height });
         }
-        let needed = width.checked_mul(height).unwrap_or(usize::MAX);
+        let needed = width.saturating_mul(height);
         if data.len() != needed {
             return Err(ImageError::BufferTooShort {
                 len: data.len(),
@@ -158,7 +158,7 @@ impl GrayImage {
 
     /// Converts packed RGB (3 bytes a pixel) to grey with [`luma601`].
     pub fn from_rgb(width: usize, height: usize, rgb: &[u8]) -> Result<Self, ImageError> {
-        let pixels = width.checked_mul(height).unwrap_or(usize::MAX);
+        let pixels = width.saturating_mul(height);
         if width == 0 || height == 0 {
             return Err(ImageError::Empty { width, height });
         }

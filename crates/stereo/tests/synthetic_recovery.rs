@@ -10,8 +10,20 @@ fn scene() -> Pair {
         height: 97,
         background: 3,
         layers: vec![
-            Layer { x0: 40, y0: 20, x1: 100, y1: 70, disparity: 11 },
-            Layer { x0: 110, y0: 10, x1: 150, y1: 90, disparity: 17 },
+            Layer {
+                x0: 40,
+                y0: 20,
+                x1: 100,
+                y1: 70,
+                disparity: 11,
+            },
+            Layer {
+                x0: 110,
+                y0: 10,
+                x1: 150,
+                y1: 90,
+                disparity: 17,
+            },
         ],
         seed: 7,
     }
@@ -22,7 +34,8 @@ fn run(p: &Pair, params: MatchParams) -> (DisparityMap, Option<DisparityMap>) {
     let (w, h) = (p.left.width(), p.left.height());
     let mut m = Matcher::new(params, w, h).unwrap();
     let mut out = DisparityMap::new(w, h);
-    m.compute(&p.left.view(), &p.right.view(), &mut out).unwrap();
+    m.compute(&p.left.view(), &p.right.view(), &mut out)
+        .unwrap();
     (out, m.block_map().cloned())
 }
 
@@ -55,7 +68,11 @@ fn dense_recovers_exact_disparity_in_clean_windows() {
                 // Far enough from the left edge that the whole range is searched.
                 for x in (r + 24)..w - r {
                     if clean(&p, x - r, y - r, x + r + 1, y + r + 1) {
-                        assert_eq!(out.get(x, y), p.truth.get(x, y), "{cost:?} {win} at ({x},{y})");
+                        assert_eq!(
+                            out.get(x, y),
+                            p.truth.get(x, y),
+                            "{cost:?} {win} at ({x},{y})"
+                        );
                         checked += 1;
                     }
                 }
@@ -73,7 +90,10 @@ fn grid_recovers_exact_disparity_in_clean_blocks() {
         for n in [5usize, 9] {
             let (full, blocks) = run(&p, params(cost, Mode::Grid, n as u32));
             let blocks = blocks.unwrap();
-            assert_eq!((blocks.width(), blocks.height()), (w.div_ceil(n), h.div_ceil(n)));
+            assert_eq!(
+                (blocks.width(), blocks.height()),
+                (w.div_ceil(n), h.div_ceil(n))
+            );
             let mut checked = 0;
             for by in 0..h / n {
                 for bx in 24usize.div_ceil(n)..w / n {
@@ -115,6 +135,8 @@ fn size_mismatch_is_an_error_not_a_panic() {
     let p = scene();
     let mut m = Matcher::new(params(Cost::Sad, Mode::Dense, 9), 160, 97).unwrap();
     let mut out = DisparityMap::new(160, 97);
-    let err = m.compute(&p.left.view(), &p.right.view(), &mut out).unwrap_err();
+    let err = m
+        .compute(&p.left.view(), &p.right.view(), &mut out)
+        .unwrap_err();
     assert!(err.to_string().contains("161x97"), "{err}");
 }
