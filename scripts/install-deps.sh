@@ -4,6 +4,14 @@
 set -euo pipefail
 packages=(
   socat
+  # firmware/: cross compiler, libc, simulator and the simavr test harness's libraries
+  gcc-avr
+  binutils-avr
+  avr-libc
+  simavr
+  libsimavr-dev
+  libelf-dev
+  pkg-config
 )
 missing=()
 for p in "${packages[@]}"; do

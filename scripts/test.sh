@@ -4,6 +4,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 cargo test --workspace
-if [ -f firmware/Makefile ]; then
-  make -C firmware test
-fi
+# The protocol must stay usable on a microcontroller: build it without std.
+cargo build -p motor --no-default-features
+make -C firmware test

@@ -7,6 +7,10 @@ use anyhow::{Context, Result};
 use stereo::{Cost, DisparityRange, MatchParams, Mode, Window};
 use stereopilot_io::{self as sio, Scene};
 
+use avoid::Policy;
+use motor::NibbleOrder;
+
+use crate::cmd_decide::{DecisionArgs, decide_map, report};
 use crate::cmd_eval::{SceneResult, score, table};
 use crate::method::describe;
 use crate::output::write_picture;
@@ -35,8 +39,14 @@ pub fn run(a: Args) -> Result<()> {
     let scene = tsukuba()?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let range = DisparityRange::new(0, scene.calib.ndisp)?;
+    let steer = DecisionArgs {
+        policy: Policy::Default,
+        close: 0.8,
+        order: NibbleOrder::LeftRight,
+    };
     let methods = [("dense-sad9", Mode::Dense, 9), ("grid-sad9", Mode::Grid, 9)];
     let mut results = Vec::new();
+    let mut decision = None;
     for (stem, mode, win) in methods {
         let params = MatchParams {
             cost: Cost::Sad,
@@ -45,6 +55,9 @@ pub fn run(a: Args) -> Result<()> {
             mode,
         };
         let (result, map) = score(&scene, params)?;
+        if decision.is_none() {
+            decision = Some(decide_map(&map, range.max() as f32, &steer)?);
+        }
         let color = a.out.join(format!("tsukuba-{stem}.png"));
         write_picture(&color, &map, &params, true)?;
         write_picture(
@@ -59,6 +72,13 @@ pub fn run(a: Args) -> Result<()> {
     let truth = a.out.join("tsukuba-truth.png");
     sio::write_png_rgb(&truth, &sio::colorize(&scene.truth, range.max() as f32))?;
     println!("ground truth: wrote {}", truth.display());
+    if let Some((outcome, byte)) = decision {
+        println!(
+            "\nsteering on the dense map (policy {}):",
+            steer.policy.as_str()
+        );
+        print!("{}", report(&outcome, byte));
+    }
     let rows: Vec<(&str, &SceneResult)> = results.iter().map(|(m, r)| (m.as_str(), r)).collect();
     print!("{}", table("Tsukuba", &rows, false));
     Ok(())

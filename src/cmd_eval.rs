@@ -77,20 +77,7 @@ pub fn table(first: &str, rows: &[(&str, &SceneResult)], mean: bool) -> String {
     let _ = writeln!(
         s,
         "{:<14} {:>9} {:>7} | nonocc bad%: {:>5} {:>5} {:>5} {:>5} | all bad%: {:>5} {:>5} {:>5} {:>5} | {:>6} {:>6} {:>8}",
-        first,
-        "size",
-        "disp",
-        "0.5",
-        "1",
-        "2",
-        "4",
-        "0.5",
-        "1",
-        "2",
-        "4",
-        "avgerr",
-        "dens%",
-        "ms"
+        first, "size", "disp", "0.5", "1", "2", "4", "0.5", "1", "2", "4", "avgerr", "dens%", "ms"
     );
     let row = |s: &mut String, name: &str, size: &str, disp: &str, m: &Metrics, ms: f64| {
         let b = |v: &[f64; 4]| v.map(|x| format!("{x:5.1}")).join(" ");

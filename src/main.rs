@@ -3,9 +3,11 @@
 //!
 //! Exit codes: 0 success, 2 bad input or usage (a one-line error), 1 internal error.
 
+mod cmd_decide;
 mod cmd_demo;
 mod cmd_disparity;
 mod cmd_eval;
+mod cmd_motor;
 mod method;
 mod output;
 
@@ -27,6 +29,10 @@ enum Command {
     Disparity(cmd_disparity::Args),
     /// Score a method on MiddEval3 scene folders against their ground truth.
     Eval(cmd_eval::Args),
+    /// Decide where to steer from a stereo pair or a disparity map.
+    Decide(cmd_decide::Args),
+    /// Send one motor command (for wiring checks); dry-run prints the byte.
+    Motor(cmd_motor::Args),
     /// Run on the Tsukuba scene bundled in the binary and write pictures to demo-out/.
     Demo(cmd_demo::Args),
 }
@@ -36,17 +42,36 @@ enum Command {
 #[error("internal error: {0}")]
 pub struct Internal(pub String);
 
+/// The error and its causes on one line, skipping causes whose text the line already holds
+/// (many errors print their source themselves).
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line.replace('\n', " ")
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Disparity(a) => cmd_disparity::run(a),
         Command::Eval(a) => cmd_eval::run(a),
+        Command::Decide(a) => cmd_decide::run(a),
+        Command::Motor(a) => cmd_motor::run(a),
         Command::Demo(a) => cmd_demo::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", one_line(&e));
             if e.chain().any(|c| c.is::<Internal>()) {
                 ExitCode::from(1)
             } else {

@@ -1,0 +1,359 @@
+//! The decider: region statistics in, a decision and two speeds out, with per-policy state.
+
+use core::fmt;
+
+use crate::map::{DisparityView, MapError, is_valid};
+use crate::params::{DecisionParams, Policy, Turn};
+use crate::regions::{RegionStats, measure};
+
+/// What the robot does next.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum Decision {
+    /// Both wheels forward.
+    Forward,
+    /// Rotate in place to the left (left wheel back, right wheel forward).
+    Left,
+    /// Rotate in place to the right (left wheel forward, right wheel back).
+    Right,
+    /// Both wheels stopped.
+    Stop,
+}
+
+impl Decision {
+    /// `"forward"`, `"left"`, `"right"` or `"stop"`.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Decision::Forward => "forward",
+            Decision::Left => "left",
+            Decision::Right => "right",
+            Decision::Stop => "stop",
+        }
+    }
+}
+
+impl fmt::Display for Decision {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl From<Turn> for Decision {
+    fn from(t: Turn) -> Self {
+        match t {
+            Turn::Left => Decision::Left,
+            Turn::Right => Decision::Right,
+        }
+    }
+}
+
+/// Signed wheel speeds in the motor protocol's range `-8..=7`; positive drives forward.
+///
+/// Every [`Outcome`] a [`Decider`] returns is within that range (the speed settings are
+/// validated to `1..=7`, and a turn uses `-v` and `+v`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Speeds {
+    /// Left wheel.
+    pub left: i8,
+    /// Right wheel.
+    pub right: i8,
+}
+
+impl Speeds {
+    /// Both wheels stopped.
+    pub const STOP: Speeds = Speeds { left: 0, right: 0 };
+}
+
+/// The result of one decision.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Outcome {
+    /// What to do.
+    pub decision: Decision,
+    /// The wheel speeds that do it.
+    pub speeds: Speeds,
+    /// Statistics of each region, left to right.
+    pub regions: Vec<RegionStats>,
+}
+
+/// One side of the robot's view, gathered from its regions.
+#[derive(Debug, Clone, Copy, Default)]
+struct Sector {
+    /// Any of its regions is close (including remembered nearness, for the default policy).
+    close: bool,
+    /// Largest robust nearness of its regions, as a fraction of the maximum disparity; 0 when
+    /// nothing is known.
+    nearness: f32,
+}
+
+/// What each policy remembers between frames.
+#[derive(Debug, Clone, Copy)]
+enum State {
+    Seed {
+        last: Turn,
+    },
+    Default {
+        last: Turn,
+        /// The turn in progress: kept until a frame has nothing close.
+        turning: Option<Turn>,
+    },
+}
+
+impl State {
+    fn fresh(params: &DecisionParams) -> Self {
+        match params.policy {
+            Policy::Seed => State::Seed {
+                last: params.first_turn,
+            },
+            Policy::Default => State::Default {
+                last: params.first_turn,
+                turning: None,
+            },
+        }
+    }
+}
+
+/// Turns disparity maps into decisions; built by [`DecisionParams::build`].
+#[derive(Debug, Clone)]
+pub struct Decider {
+    params: DecisionParams,
+    state: State,
+    scratch: Vec<f32>,
+}
+
+impl Decider {
+    pub(crate) fn new(params: DecisionParams) -> Self {
+        let state = State::fresh(&params);
+        Self {
+            params,
+            state,
+            scratch: Vec::new(),
+        }
+    }
+
+    /// The settings it was built with.
+    pub fn params(&self) -> &DecisionParams {
+        &self.params
+    }
+
+    /// Forgets the last turn (back to [`DecisionParams::first_turn`]) and any turn in
+    /// progress.
+    pub fn reset(&mut self) {
+        self.state = State::fresh(&self.params);
+    }
+
+    /// The direction of the most recent turn, or [`DecisionParams::first_turn`] before any.
+    pub fn last_turn(&self) -> Turn {
+        match self.state {
+            State::Seed { last } | State::Default { last, .. } => last,
+        }
+    }
+
+    /// Decides on one map.
+    ///
+    /// Fails only when the map has fewer columns than there are regions.
+    pub fn decide(&mut self, map: &DisparityView<'_>) -> Result<Outcome, MapError> {
+        self.decide_inner(map, None)
+    }
+
+    /// Decides on one map plus a remembered nearest disparity per region (left to right, in
+    /// the map's disparity units; a negative or non-finite value means nothing remembered).
+    ///
+    /// This is the hook for an obstacle memory: what the robot saw earlier and can no longer
+    /// see (a textureless wall up close, an obstacle that left the view while turning). The
+    /// default policy treats a remembered value like a measured robust nearness: it counts
+    /// toward slowing down and side comparison and makes the region close when it exceeds
+    /// the threshold. The seed policy ignores it. [`Outcome::regions`] reports what was
+    /// measured only.
+    pub fn decide_with_memory(
+        &mut self,
+        map: &DisparityView<'_>,
+        remembered: &[f32],
+    ) -> Result<Outcome, MapError> {
+        if remembered.len() != self.params.regions {
+            return Err(MapError::MemoryLength {
+                expected: self.params.regions,
+                got: remembered.len(),
+            });
+        }
+        self.decide_inner(map, Some(remembered))
+    }
+
+    fn decide_inner(
+        &mut self,
+        map: &DisparityView<'_>,
+        remembered: Option<&[f32]>,
+    ) -> Result<Outcome, MapError> {
+        let p = &self.params;
+        if map.width() < p.regions {
+            return Err(MapError::TooNarrow {
+                width: map.width(),
+                regions: p.regions,
+            });
+        }
+        let max = map.max_disp();
+        let threshold = p.close_fraction * max;
+        let mut regions = Vec::with_capacity(p.regions);
+        measure(
+            map,
+            p.regions,
+            p.rows.rows(map.height()),
+            threshold,
+            p.min_close_share,
+            &mut self.scratch,
+            &mut regions,
+        );
+
+        let (decision, speeds) = match &mut self.state {
+            State::Seed { last } => {
+                let [l, c, r] = sectors(&regions, None, threshold, max);
+                seed(p, last, l.close, c.close, r.close)
+            }
+            State::Default { last, turning } => {
+                let pixels: usize = regions.iter().map(|s| s.pixels).sum();
+                let valid: f32 = regions
+                    .iter()
+                    .map(|s| s.valid_share * s.pixels as f32)
+                    .sum();
+                let blind = valid < p.blind_share * pixels as f32;
+                let sec = sectors(&regions, remembered, threshold, max);
+                default(p, last, turning, blind, sec)
+            }
+        };
+        Ok(Outcome {
+            decision,
+            speeds,
+            regions,
+        })
+    }
+}
+
+/// Which regions form the left, center and right sectors (see [`DecisionParams::regions`]).
+fn sector_of(i: usize, n: usize) -> usize {
+    let half = n / 2;
+    if n % 2 == 1 && i == half {
+        1
+    } else if i < half {
+        0
+    } else {
+        2
+    }
+}
+
+fn sectors(
+    regions: &[RegionStats],
+    remembered: Option<&[f32]>,
+    threshold: f32,
+    max: f32,
+) -> [Sector; 3] {
+    let mut out = [Sector::default(); 3];
+    let n = regions.len();
+    for (i, r) in regions.iter().enumerate() {
+        let memory = remembered.map(|m| m[i]).filter(|&d| is_valid(d));
+        let near = match (r.near, memory) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            (a, b) => a.or(b),
+        };
+        let s = &mut out[sector_of(i, n)];
+        s.close |= r.close || memory.is_some_and(|d| d > threshold);
+        s.nearness = s.nearness.max(near.map_or(0.0, |d| d / max));
+    }
+    out
+}
+
+fn turn_speeds(turn: Turn, v: i8) -> Speeds {
+    match turn {
+        Turn::Left => Speeds { left: -v, right: v },
+        Turn::Right => Speeds { left: v, right: -v },
+    }
+}
+
+fn turn(p: &DecisionParams, last: &mut Turn, t: Turn) -> (Decision, Speeds) {
+    *last = t;
+    (t.into(), turn_speeds(t, p.turn_speed))
+}
+
+/// The seed policy's truth table (documented on [`Policy::Seed`]).
+fn seed(p: &DecisionParams, last: &mut Turn, l: bool, c: bool, r: bool) -> (Decision, Speeds) {
+    match (l, c, r) {
+        (false, false, false) => {
+            let v = p.forward_speed;
+            (Decision::Forward, Speeds { left: v, right: v })
+        }
+        (false, _, true) => turn(p, last, Turn::Left),
+        (true, _, false) => turn(p, last, Turn::Right),
+        // Center only, both sides, everything: keep turning the way it last turned.
+        _ => {
+            let t = *last;
+            turn(p, last, t)
+        }
+    }
+}
+
+/// The default policy (documented on [`Policy::Default`]).
+fn default(
+    p: &DecisionParams,
+    last: &mut Turn,
+    turning: &mut Option<Turn>,
+    blind: bool,
+    [l, c, r]: [Sector; 3],
+) -> (Decision, Speeds) {
+    if blind {
+        *turning = None;
+        return (Decision::Stop, Speeds::STOP);
+    }
+    if !(l.close || c.close || r.close) {
+        *turning = None;
+        let nearness = l.nearness.max(c.nearness).max(r.nearness);
+        let v = forward_speed(p, nearness);
+        return (Decision::Forward, Speeds { left: v, right: v });
+    }
+    let t = match *turning {
+        Some(t) => t,
+        None => match (l.close, r.close) {
+            (true, false) => Turn::Right,
+            (false, true) => Turn::Left,
+            _ if r.nearness < l.nearness - p.turn_margin => Turn::Right,
+            _ if l.nearness < r.nearness - p.turn_margin => Turn::Left,
+            _ => *last,
+        },
+    };
+    *turning = Some(t);
+    turn(p, last, t)
+}
+
+/// Full speed up to `slow_from`, falling linearly to `min_forward_speed` at the threshold.
+fn forward_speed(p: &DecisionParams, nearness: f32) -> i8 {
+    let (hi, lo) = (f32::from(p.forward_speed), f32::from(p.min_forward_speed));
+    let start = p.slow_from * p.close_fraction;
+    let t = ((nearness - start) / (p.close_fraction - start)).clamp(0.0, 1.0);
+    (hi - (hi - lo) * t).round() as i8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sectors_for_each_region_count() {
+        let groups = |n: usize| (0..n).map(|i| sector_of(i, n)).collect::<Vec<_>>();
+        assert_eq!(groups(1), [1]);
+        assert_eq!(groups(2), [0, 2]);
+        assert_eq!(groups(3), [0, 1, 2]);
+        assert_eq!(groups(4), [0, 0, 2, 2]);
+        assert_eq!(groups(5), [0, 0, 1, 2, 2]);
+    }
+
+    #[test]
+    fn forward_speed_falls_from_slow_from_to_threshold() {
+        let p = DecisionParams::default(); // 7 -> 3 between 0.48 and 0.8
+        assert_eq!(forward_speed(&p, 0.0), 7);
+        assert_eq!(forward_speed(&p, 0.48), 7);
+        assert_eq!(forward_speed(&p, 0.5), 7);
+        assert_eq!(forward_speed(&p, 0.65), 5);
+        assert_eq!(forward_speed(&p, 0.8), 3);
+        assert_eq!(forward_speed(&p, 1.0), 3);
+    }
+}

@@ -1,0 +1,148 @@
+//! `stereopilot decide`: a pair (or a disparity file) in, a steering decision and its motor
+//! byte out.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use avoid::{DecisionParams, DisparityView, Outcome, Policy};
+use motor::{Command, NibbleOrder};
+use stereo::{DisparityMap, Matcher};
+use stereopilot_io as sio;
+
+use crate::method::MethodArgs;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Left image (PNG, PGM or PPM); omit with --disparity.
+    #[arg(required_unless_present = "disparity", requires = "right")]
+    pub left: Option<PathBuf>,
+    /// Right image, the same size as the left.
+    #[arg(conflicts_with = "disparity")]
+    pub right: Option<PathBuf>,
+    /// Decide from this disparity map (grey PFM, inf = invalid) instead of matching a pair;
+    /// needs --max-disp.
+    #[arg(long, value_name = "DISP.pfm", requires = "max_disp")]
+    pub disparity: Option<PathBuf>,
+    #[command(flatten)]
+    pub decision: DecisionArgs,
+    /// Print JSON: decision, byte, left, right, regions.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub method: MethodArgs,
+}
+
+/// Decision flags, shared with every command that steers.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DecisionArgs {
+    /// Steering policy: seed (the original rules) or default (ours: slows down, turns toward
+    /// the freer side, hysteresis).
+    #[arg(long, default_value = "default")]
+    pub policy: Policy,
+    /// A pixel is close when its disparity exceeds this fraction of the maximum disparity.
+    #[arg(long, default_value_t = 0.8)]
+    pub close: f32,
+    /// Which nibble drives which motor: left-right (upper = left) or right-left.
+    #[arg(long, default_value = "left-right")]
+    pub order: NibbleOrder,
+}
+
+impl DecisionArgs {
+    pub fn params(&self) -> DecisionParams {
+        DecisionParams {
+            policy: self.policy,
+            close_fraction: self.close,
+            ..Default::default()
+        }
+    }
+}
+
+/// Decides on one map and encodes the byte.
+pub fn decide_map(map: &DisparityMap, max_disp: f32, args: &DecisionArgs) -> Result<(Outcome, u8)> {
+    let mut decider = args.params().build()?;
+    let view = DisparityView::new(map.as_slice(), map.width(), map.height(), max_disp)?;
+    let outcome = decider.decide(&view)?;
+    let byte = Command::new(outcome.speeds.left.into(), outcome.speeds.right.into())
+        .map_err(|e| crate::Internal(format!("policy gave an invalid speed: {e}")))?
+        .encode(args.order);
+    Ok((outcome, byte))
+}
+
+/// The human-readable report of a decision.
+pub fn report(outcome: &Outcome, byte: u8) -> String {
+    let mut s = format!(
+        "decision: {}  byte 0x{byte:02x}  (left {:+}, right {:+})\n",
+        outcome.decision.as_str(),
+        outcome.speeds.left,
+        outcome.speeds.right
+    );
+    s.push_str("region  columns     close%  nearest  valid%\n");
+    let names = region_names(outcome.regions.len());
+    for (name, r) in names.iter().zip(&outcome.regions) {
+        let nearest = r.nearest.map_or("-".to_string(), |d| format!("{d:.1}"));
+        s.push_str(&format!(
+            "{name:<7} {:>4}..{:<4} {:>7.1} {nearest:>8} {:>7.1}{}\n",
+            r.columns.start,
+            r.columns.end,
+            100.0 * r.close_share,
+            100.0 * r.valid_share,
+            if r.close { "  close" } else { "" }
+        ));
+    }
+    s
+}
+
+fn region_names(n: usize) -> Vec<String> {
+    if n == 3 {
+        vec!["left".into(), "center".into(), "right".into()]
+    } else {
+        (0..n).map(|i| format!("r{i}")).collect()
+    }
+}
+
+pub fn json(outcome: &Outcome, byte: u8) -> serde_json::Value {
+    serde_json::json!({
+        "decision": outcome.decision.as_str(),
+        "byte": format!("0x{byte:02x}"),
+        "left": outcome.speeds.left,
+        "right": outcome.speeds.right,
+        "regions": outcome.regions,
+    })
+}
+
+pub fn run(a: Args) -> Result<()> {
+    a.decision.params().validate()?;
+    let (map, max_disp) = match (&a.disparity, &a.left, &a.right) {
+        (Some(path), _, _) => {
+            let map = sio::read_pfm_disparity(path)?;
+            let max = a.method.max_disp.context("--disparity needs --max-disp")?;
+            (map, max as f32)
+        }
+        (None, Some(l), Some(r)) => {
+            let params = a.method.params(64)?;
+            let left = sio::read_gray(l)?;
+            let right = sio::read_gray(r)?;
+            let (w, h) = (left.width(), left.height());
+            if (right.width(), right.height()) != (w, h) {
+                bail!(
+                    "left and right images differ in size: {w}x{h} and {}x{}",
+                    right.width(),
+                    right.height()
+                );
+            }
+            let mut m = Matcher::new(params, w, h)?;
+            let mut map = DisparityMap::new(w, h);
+            m.compute(&left.view(), &right.view(), &mut map)
+                .map_err(|e| crate::Internal(e.to_string()))?;
+            (map, params.range.max() as f32)
+        }
+        _ => bail!("give LEFT and RIGHT images, or --disparity DISP.pfm"),
+    };
+    let (outcome, byte) = decide_map(&map, max_disp, &a.decision)?;
+    if a.json {
+        println!("{}", json(&outcome, byte));
+    } else {
+        print!("{}", report(&outcome, byte));
+    }
+    Ok(())
+}
