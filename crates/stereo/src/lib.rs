@@ -28,6 +28,7 @@ mod image;
 mod matcher;
 mod params;
 pub mod reference;
+pub mod sgm;
 pub mod synthetic;
 
 pub use disparity::{DisparityMap, INVALID, is_valid};
