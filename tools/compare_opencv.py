@@ -1,0 +1,89 @@
+#!/usr/bin/env python3
+"""OpenCV StereoBM and StereoSGBM beside stereopilot, same scenes, same metric.
+
+Runs OpenCV StereoBM (window 9, defaults otherwise) and StereoSGBM (window 5, P1 = 8*w*w,
+P2 = 32*w*w) with cv2.setNumThreads(1) on MiddEval3 scene folders, scores them like
+`stereopilot eval` (bad-T on non-occluded pixels, an invalid disparity counting as bad) and
+prints one table with the stereopilot methods given by --method (each a string of
+`stereopilot eval` flags).
+
+    python3 -m venv .venv && .venv/bin/pip install "opencv-python-headless<5" numpy
+    .venv/bin/python tools/compare_opencv.py ../shared/data/middlebury/*/ \\
+        --method "--cost sad --window 9" --method "--cost ssd --window 9"
+"""
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from reference_sad import grey, read_pfm  # noqa: E402
+
+
+def score(disp, gt, mask):
+    evaluated = (mask == 255) & np.isfinite(gt)
+    err = np.where(disp >= 0, np.abs(disp - gt), np.inf)[evaluated]
+    return {
+        "bad": [100.0 * np.mean(err > t) for t in (0.5, 1.0, 2.0, 4.0)],
+        "density": 100.0 * np.mean(np.isfinite(err)),
+    }
+
+
+def opencv_methods(ndisp):
+    nd = (ndisp + 15) // 16 * 16  # OpenCV wants a multiple of 16
+    bm = cv2.StereoBM_create(numDisparities=nd, blockSize=9)
+    w = 5
+    sgbm = cv2.StereoSGBM_create(minDisparity=0, numDisparities=nd, blockSize=w, P1=8 * w * w, P2=32 * w * w)
+    return [("OpenCV StereoBM 9x9", bm), ("OpenCV StereoSGBM 5x5", sgbm)]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scenes", nargs="+", type=Path)
+    ap.add_argument("--method", action="append", default=[], help="stereopilot eval flags, e.g. '--cost sad --window 9'")
+    ap.add_argument("--stereopilot", default="target/release/stereopilot", help="the stereopilot binary")
+    args = ap.parse_args()
+    cv2.setNumThreads(1)
+    rows = {}
+    for scene in args.scenes:
+        ndisp = int(dict(l.split("=", 1) for l in (scene / "calib.txt").read_text().split())["ndisp"])
+        left, right = (grey(scene / f).astype(np.uint8) for f in ("im0.png", "im1.png"))
+        gt = read_pfm(scene / "disp0GT.pfm")
+        mask = cv2.imread(str(scene / "mask0nocc.png"), cv2.IMREAD_GRAYSCALE)
+        for name, matcher in opencv_methods(ndisp):
+            t = time.perf_counter()
+            raw = matcher.compute(left, right)
+            ms = (time.perf_counter() - t) * 1e3
+            disp = np.where(raw >= 0, raw.astype(np.float64) / 16.0, -1.0)
+            disp[disp >= ndisp] = -1.0
+            s = score(disp, gt, mask)
+            s["ms"] = ms
+            rows.setdefault(name, []).append(s)
+    for flags in args.method:
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "r.json"
+            cmd = [args.stereopilot, "eval", *map(str, args.scenes), *shlex.split(flags), "--json", str(out)]
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+            r = json.loads(out.read_text())
+        rows["stereopilot " + r["method"]] = [
+            {"bad": s["bad_nonocc"], "density": s["density"], "ms": s["ms"]} for s in r["scenes"]
+        ]
+    print(f"mean over {len(args.scenes)} scenes, non-occluded pixels, invalid = bad, one thread")
+    print(f"{'method':<32} {'bad-0.5':>7} {'bad-1':>6} {'bad-2':>6} {'bad-4':>6} {'dens%':>6} {'ms':>8}")
+    for name, rs in rows.items():
+        bad = np.mean([r["bad"] for r in rs], axis=0)
+        dens = np.mean([r["density"] for r in rs])
+        ms = np.mean([r["ms"] for r in rs])
+        print(f"{name:<32} {bad[0]:7.1f} {bad[1]:6.1f} {bad[2]:6.1f} {bad[3]:6.1f} {dens:6.1f} {ms:8.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
