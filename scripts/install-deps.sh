@@ -4,6 +4,8 @@
 set -euo pipefail
 packages=(
   socat
+  # crates/camera: video-file sources decode through an ffmpeg pipe
+  ffmpeg
   # firmware/: cross compiler, libc, simulator and the simavr test harness's libraries
   gcc-avr
   binutils-avr

@@ -7,3 +7,9 @@ cargo test --workspace
 # The protocol must stay usable on a microcontroller: build it without std.
 cargo build -p motor --no-default-features
 make -C firmware test
+# Python tools (OpenCV calibration) in a project venv.
+if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest" 2>/dev/null; then
+  python3 -m venv .venv
+  .venv/bin/pip install -q "opencv-python-headless<5" numpy pytest
+fi
+.venv/bin/python -m pytest tools -q

@@ -33,6 +33,8 @@ enum Command {
     Decide(cmd_decide::Args),
     /// Send one motor command (for wiring checks); dry-run prints the byte.
     Motor(cmd_motor::Args),
+    /// List video devices with their formats and controls.
+    Cameras,
     /// Run on the Tsukuba scene bundled in the binary and write pictures to demo-out/.
     Demo(cmd_demo::Args),
 }
@@ -59,6 +61,14 @@ fn one_line(e: &anyhow::Error) -> String {
     line.replace('\n', " ")
 }
 
+fn cameras() -> anyhow::Result<()> {
+    #[cfg(target_os = "linux")]
+    print!("{}", camera::v4l2::list_cameras());
+    #[cfg(not(target_os = "linux"))]
+    println!("camera listing needs Video4Linux (Linux)");
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -66,6 +76,7 @@ fn main() -> ExitCode {
         Command::Eval(a) => cmd_eval::run(a),
         Command::Decide(a) => cmd_decide::run(a),
         Command::Motor(a) => cmd_motor::run(a),
+        Command::Cameras => cameras(),
         Command::Demo(a) => cmd_demo::run(a),
     };
     match result {

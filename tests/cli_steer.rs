@@ -225,3 +225,16 @@ fn motor_writes_to_a_serial_port() {
     assert_eq!(got, 0x2d);
     let _ = socat.kill();
 }
+
+#[test]
+fn cameras_lists_devices_or_says_there_are_none() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["cameras"], dir.path());
+    assert!(o.status.success(), "{o:?}");
+    let out = stdout(&o);
+    assert!(
+        out.contains("no video devices found (looked for /dev/video*)")
+            || out.contains("/dev/video"),
+        "{out}"
+    );
+}
