@@ -38,7 +38,13 @@ fn compute_allocates_nothing() {
         width: 120,
         height: 80,
         background: 2,
-        layers: vec![Layer { x0: 30, y0: 20, x1: 90, y1: 60, disparity: 9 }],
+        layers: vec![Layer {
+            x0: 30,
+            y0: 20,
+            x1: 90,
+            y1: 60,
+            disparity: 9,
+        }],
         seed: 1,
     }
     .render();
