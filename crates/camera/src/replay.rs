@@ -572,20 +572,7 @@ impl FrameSource for RecordingSource {
             self.pending = Some(pair);
             self.next += 1;
         }
-        let ts = self
-            .pending
-            .as_ref()
-            .map(StereoPair::timestamp)
-            .unwrap_or_default();
-        if !self.pacer.wait(ts, timeout) {
-            return Err(SourceError::Timeout { waited: timeout });
-        }
-        self.pacer.delivered(ts);
-        let pair = self.pending.take();
-        if let Some(p) = &pair {
-            self.stats.count_pair(p);
-        }
-        Ok(pair)
+        deliver(&mut self.pending, &mut self.pacer, &mut self.stats, timeout)
     }
 
     fn info(&self) -> SourceInfo {
@@ -727,20 +714,7 @@ impl FrameSource for FolderSource {
             self.pending = Some(pair);
             self.next += 1;
         }
-        let ts = self
-            .pending
-            .as_ref()
-            .map(StereoPair::timestamp)
-            .unwrap_or_default();
-        if !self.pacer.wait(ts, timeout) {
-            return Err(SourceError::Timeout { waited: timeout });
-        }
-        self.pacer.delivered(ts);
-        let pair = self.pending.take();
-        if let Some(p) = &pair {
-            self.stats.count_pair(p);
-        }
-        Ok(pair)
+        deliver(&mut self.pending, &mut self.pacer, &mut self.stats, timeout)
     }
 
     fn info(&self) -> SourceInfo {
@@ -848,4 +822,27 @@ impl FrameSource for MemorySource {
     fn stats(&self) -> SourceStats {
         self.stats
     }
+}
+
+/// Hands out the pending pair once the pacer says it is due (`Ok(None)` when there is none:
+/// the stream has ended); shared by the replay sources.
+fn deliver(
+    pending: &mut Option<StereoPair>,
+    pacer: &mut Pacer,
+    stats: &mut SourceStats,
+    timeout: Duration,
+) -> Result<Option<StereoPair>, SourceError> {
+    let ts = pending
+        .as_ref()
+        .map(StereoPair::timestamp)
+        .unwrap_or_default();
+    if !pacer.wait(ts, timeout) {
+        return Err(SourceError::Timeout { waited: timeout });
+    }
+    pacer.delivered(ts);
+    let pair = pending.take();
+    if let Some(p) = &pair {
+        stats.count_pair(p);
+    }
+    Ok(pair)
 }
