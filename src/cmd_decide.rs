@@ -6,10 +6,11 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use avoid::{DecisionParams, DisparityView, Outcome, Policy};
 use motor::{Command, NibbleOrder};
-use stereo::{DisparityMap, Matcher};
+use stereo::DisparityMap;
 use stereopilot_io as sio;
 
 use crate::method::MethodArgs;
+use crate::output::match_files;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -120,20 +121,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         (None, Some(l), Some(r)) => {
             let params = a.method.params(64)?;
-            let left = sio::read_gray(l)?;
-            let right = sio::read_gray(r)?;
-            let (w, h) = (left.width(), left.height());
-            if (right.width(), right.height()) != (w, h) {
-                bail!(
-                    "left and right images differ in size: {w}x{h} and {}x{}",
-                    right.width(),
-                    right.height()
-                );
-            }
-            let mut m = Matcher::new(params, w, h)?;
-            let mut map = DisparityMap::new(w, h);
-            m.compute(&left.view(), &right.view(), &mut map)
-                .map_err(|e| crate::Internal(e.to_string()))?;
+            let (map, _) = match_files(l, r, params)?;
             (map, params.range.max() as f32)
         }
         _ => bail!("give LEFT and RIGHT images, or --disparity DISP.pfm"),

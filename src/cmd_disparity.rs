@@ -1,14 +1,11 @@
 //! `stereopilot disparity`: one pair in, a disparity map out.
 
+use anyhow::Result;
 use std::path::PathBuf;
-use std::time::Instant;
-
-use anyhow::{Result, bail};
-use stereo::{DisparityMap, Matcher};
 use stereopilot_io as sio;
 
 use crate::method::{MethodArgs, describe};
-use crate::output::write_picture;
+use crate::output::{match_files, write_picture};
 
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("outputs").required(true).multiple(true)))]
@@ -37,25 +34,8 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     let params = a.method.params(64)?;
-    let left = sio::read_gray(&a.left)?;
-    let right = sio::read_gray(&a.right)?;
-    let (w, h) = (left.width(), left.height());
-    if (right.width(), right.height()) != (w, h) {
-        bail!(
-            "left and right images differ in size: {} is {w}x{h}, {} is {}x{}",
-            a.left.display(),
-            a.right.display(),
-            right.width(),
-            right.height()
-        );
-    }
-    let mut matcher = Matcher::new(params, w, h)?;
-    let mut map = DisparityMap::new(w, h);
-    let t = Instant::now();
-    matcher
-        .compute(&left.view(), &right.view(), &mut map)
-        .map_err(|e| crate::Internal(e.to_string()))?;
-    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let (map, ms) = match_files(&a.left, &a.right, params)?;
+    let (w, h) = (map.width(), map.height());
     if let Some(p) = &a.output {
         write_picture(p, &map, &params, a.color)?;
     }

@@ -124,8 +124,8 @@ fn grid_mode_and_ssd_run() {
     let dir = tempfile::tempdir().unwrap();
     let (l, r) = pair(dir.path());
     let (l, r) = (l.to_str().unwrap(), r.to_str().unwrap());
-    let o = run(
-        &[
+    let grid_ssd = |extra: &[&str]| {
+        let mut args = vec![
             "disparity",
             l,
             r,
@@ -137,28 +137,12 @@ fn grid_mode_and_ssd_run() {
             "ssd",
             "--max-disp",
             "16",
-            "--window",
-            "8",
-        ],
-        dir.path(),
-    );
-    assert_bad_input(&o, "even");
-    let o = run(
-        &[
-            "disparity",
-            l,
-            r,
-            "--pfm",
-            "g.pfm",
-            "--mode",
-            "grid",
-            "--cost",
-            "ssd",
-            "--max-disp",
-            "16",
-        ],
-        dir.path(),
-    );
+        ];
+        args.extend_from_slice(extra);
+        run(&args, dir.path())
+    };
+    assert_bad_input(&grid_ssd(&["--window", "8"]), "even");
+    let o = grid_ssd(&[]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("grid SSD 9x9"));
     let map = sio::read_pfm_disparity(&dir.path().join("g.pfm")).unwrap();

@@ -79,13 +79,4 @@ impl DisparityMap {
         }
         self.data.iter().filter(|d| is_valid(**d)).count() as f64 / self.data.len() as f64
     }
-
-    /// Largest valid disparity, if any.
-    pub fn max_valid(&self) -> Option<f32> {
-        self.data
-            .iter()
-            .copied()
-            .filter(|d| is_valid(*d))
-            .reduce(f32::max)
-    }
 }
