@@ -29,6 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     window: Window::new(win)?,
                     range,
                     mode,
+                    ..Default::default()
                 };
                 let mut m = Matcher::new(params, w, h)?;
                 let mut map = DisparityMap::new(w, h);

@@ -53,6 +53,7 @@ pub fn run(a: Args) -> Result<()> {
             window: Window::new(win)?,
             range,
             mode,
+            ..Default::default()
         };
         let (result, map) = score(&scene, params)?;
         if decision.is_none() {

@@ -55,6 +55,7 @@ impl MethodArgs {
                 ModeArg::Dense => Mode::Dense,
                 ModeArg::Grid => Mode::Grid,
             },
+            ..Default::default()
         })
     }
 }
@@ -64,10 +65,13 @@ pub fn describe(p: &MatchParams) -> String {
     let mode = match p.mode {
         Mode::Dense => "dense",
         Mode::Grid => "grid",
+        Mode::Sgm => "SGM",
     };
     let cost = match p.cost {
         Cost::Sad => "SAD",
         Cost::Ssd => "SSD",
+        Cost::Census => "census",
+        Cost::Zncc => "ZNCC",
     };
     let n = p.window.size();
     format!("{mode} {cost} {n}x{n}")

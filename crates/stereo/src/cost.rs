@@ -1,17 +1,21 @@
 //! Per-pixel matching costs, as a trait so each kernel is compiled once per cost with the
-//! cost inlined (no branch on the cost in the inner loops).
+//! cost inlined (no branch on the cost in the inner loops). Window costs are sums of these.
 
-use crate::params::Cost;
-
-/// A cost between one left and one right pixel; window costs are sums of it.
+/// A cost between one left and one right "pixel" (a grey value, a census code, ...).
 pub(crate) trait PixelCost {
-    fn cost(a: u8, b: u8) -> u32;
+    type Px: Copy;
+    fn cost(a: Self::Px, b: Self::Px) -> u32;
 }
 
 pub(crate) struct Sad;
 pub(crate) struct Ssd;
+/// Hamming distance between census codes.
+pub(crate) struct Hamming;
+/// The product `a * b`: its window sum is ZNCC's cross term.
+pub(crate) struct Product;
 
 impl PixelCost for Sad {
+    type Px = u8;
     #[inline(always)]
     fn cost(a: u8, b: u8) -> u32 {
         a.abs_diff(b) as u32
@@ -19,6 +23,7 @@ impl PixelCost for Sad {
 }
 
 impl PixelCost for Ssd {
+    type Px = u8;
     #[inline(always)]
     fn cost(a: u8, b: u8) -> u32 {
         let d = a.abs_diff(b) as u32;
@@ -26,10 +31,18 @@ impl PixelCost for Ssd {
     }
 }
 
-/// The same cost, chosen at run time: for the naive references.
-pub(crate) fn pixel_cost(cost: Cost, a: u8, b: u8) -> u32 {
-    match cost {
-        Cost::Sad => Sad::cost(a, b),
-        Cost::Ssd => Ssd::cost(a, b),
+impl PixelCost for Hamming {
+    type Px = u64;
+    #[inline(always)]
+    fn cost(a: u64, b: u64) -> u32 {
+        (a ^ b).count_ones()
+    }
+}
+
+impl PixelCost for Product {
+    type Px = u8;
+    #[inline(always)]
+    fn cost(a: u8, b: u8) -> u32 {
+        a as u32 * b as u32
     }
 }

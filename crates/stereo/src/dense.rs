@@ -1,13 +1,17 @@
-//! Dense block matching: one disparity per pixel from a window centred on it.
+//! Dense window costs: for every row, the cost of every pixel at every disparity, summed over
+//! a window centred on the pixel.
 //!
 //! Window costs are aggregated with running (box) sums, so a frame costs
 //! O(width x height x disparities) whatever the window size:
 //!
 //! * `colsum[k][x]` holds the cost at disparity `min + k` summed over the window's rows in
 //!   column `x`; moving down one row adds the entering row and subtracts the leaving one.
-//! * Along a row the window sum slides the same way over `colsum`.
+//! * Along a row the window sum slides the same way over `colsum`, giving `rowcost[k][x]`.
 //! * Disparities are the outer loop and x the inner one, so every inner loop walks memory
 //!   contiguously.
+//!
+//! The dense and SGM modes both start here; [`crate::matcher`] turns each row's costs into
+//! disparities (or into the SGM volume).
 //!
 //! Borders (documented behaviour, shared with the reference in [`crate::reference`]):
 //!
@@ -16,28 +20,55 @@
 //!   compared over the same pixels, so the winner-take-all stays fair.
 //! * Near the left edge the search range is clamped: pixel `x` searches only disparities
 //!   `d <= x - radius`, so that the right window stays inside the right image. A pixel where
-//!   not even `min` fits (`x < min + radius`) is [`INVALID`]: the right camera never saw it.
+//!   not even `min` fits (`x < min + radius`) is invalid: the right camera never saw it.
 
 use crate::cost::PixelCost;
-use crate::disparity::INVALID;
-use crate::image::ImageView;
-use crate::params::MatchParams;
+use crate::prepare::Plane;
+use crate::select::UNSEARCHED;
 
 /// Scratch for one image size, allocated once when the matcher is built.
 #[derive(Debug)]
 pub(crate) struct DenseScratch {
+    pub(crate) width: usize,
     colsum: Vec<u32>,
-    best_cost: Vec<u32>,
-    best_k: Vec<u32>,
+    /// The current row's window costs, `[k][x]`, [`UNSEARCHED`] where not searched.
+    pub(crate) rowcost: Vec<u32>,
+    /// Prefix sums of `colsum` along x, `[k][x + 1]`, built only for rows that widen.
+    prefix: Vec<u32>,
+    prefix_row: Option<usize>,
 }
 
 impl DenseScratch {
-    pub(crate) fn new(params: &MatchParams, width: usize) -> Self {
+    pub(crate) fn new(width: usize, nd: usize) -> Self {
         Self {
-            colsum: vec![0; params.range.count() * width],
-            best_cost: vec![0; width],
-            best_k: vec![0; width],
+            width,
+            colsum: vec![0; nd * width],
+            rowcost: vec![0; nd * width],
+            prefix: vec![0; nd * (width + 1)],
+            prefix_row: None,
         }
+    }
+
+    /// The cost at `(x, k)` of the current row summed over columns `x0..=x1` instead of the
+    /// window's own (for x-widening): `O(1)` after one prefix pass per row.
+    pub(crate) fn columns_cost(&mut self, y: usize, k: usize, x0: usize, x1: usize) -> u32 {
+        let w = self.width;
+        if self.prefix_row != Some(y) {
+            for (cs, p) in self
+                .colsum
+                .chunks_exact(w)
+                .zip(self.prefix.chunks_exact_mut(w + 1))
+            {
+                p[0] = 0;
+                for x in 0..w {
+                    // Wrapping: a whole row may exceed u32, a window never does.
+                    p[x + 1] = p[x].wrapping_add(cs[x]);
+                }
+            }
+            self.prefix_row = Some(y);
+        }
+        let p = &self.prefix[k * (w + 1)..(k + 1) * (w + 1)];
+        p[x1 + 1].wrapping_sub(p[x0])
     }
 }
 
@@ -47,8 +78,8 @@ fn slide_rows<C: PixelCost>(
     colsum: &mut [u32],
     width: usize,
     dmin: usize,
-    left: &ImageView,
-    right: &ImageView,
+    left: &Plane<C::Px>,
+    right: &Plane<C::Px>,
     add: Option<usize>,
     sub: Option<usize>,
 ) {
@@ -80,21 +111,21 @@ fn slide_rows<C: PixelCost>(
     }
 }
 
-pub(crate) fn compute<C: PixelCost>(
-    params: &MatchParams,
+/// Computes every row's window costs in turn and hands each to `row_done(y, scratch)`.
+pub(crate) fn for_each_row<C: PixelCost>(
     s: &mut DenseScratch,
-    left: &ImageView,
-    right: &ImageView,
-    out: &mut [f32],
+    rad: usize,
+    dmin: usize,
+    height: usize,
+    left: &Plane<C::Px>,
+    right: &Plane<C::Px>,
+    mut row_done: impl FnMut(usize, &mut DenseScratch),
 ) {
-    let (w, h) = (left.width(), left.height());
-    let rad = params.window.radius();
-    let dmin = params.range.min() as usize;
-    out.fill(INVALID);
-
+    let (w, h) = (s.width, height);
     // colsum[k][x] covers rows y-rad..=y+rad clipped to the image; start with the rows above
     // y = 0's lower half window.
     s.colsum.fill(0);
+    s.prefix_row = None;
     for y in 0..rad.min(h) {
         slide_rows::<C>(&mut s.colsum, w, dmin, left, right, Some(y), None);
     }
@@ -102,39 +133,32 @@ pub(crate) fn compute<C: PixelCost>(
         let add = (y + rad < h).then_some(y + rad);
         let sub = y.checked_sub(rad + 1);
         slide_rows::<C>(&mut s.colsum, w, dmin, left, right, add, sub);
-        s.best_cost.fill(u32::MAX);
-        for (k, cs) in s.colsum.chunks_exact(w).enumerate() {
+        for (k, (cs, rc)) in s
+            .colsum
+            .chunks_exact(w)
+            .zip(s.rowcost.chunks_exact_mut(w))
+            .enumerate()
+        {
             // First centre whose right window starts inside the image: x - rad - d >= 0.
-            let x_lo = dmin + k + rad;
+            let x_lo = (dmin + k + rad).min(w);
+            rc[..x_lo].fill(UNSEARCHED);
             if x_lo >= w {
-                break;
+                continue;
             }
-            let k = k as u32;
             let mut sum: u32 = cs[x_lo - rad..=(x_lo + rad).min(w - 1)].iter().sum();
-            let mut take = |x: usize, sum: u32| {
-                // Strict `<` with k ascending: ties go to the smallest disparity.
-                if sum < s.best_cost[x] {
-                    s.best_cost[x] = sum;
-                    s.best_k[x] = k;
-                }
-            };
-            take(x_lo, sum);
+            rc[x_lo] = sum;
             // Interior: the window gains column x + rad and loses x - rad - 1.
             let x_mid = (x_lo + 1).max(w - rad);
             for x in x_lo + 1..x_mid {
                 sum = sum + cs[x + rad] - cs[x - rad - 1];
-                take(x, sum);
+                rc[x] = sum;
             }
             // Right border: the clipped window only loses columns.
             for x in x_mid..w {
                 sum -= cs[x - rad - 1];
-                take(x, sum);
+                rc[x] = sum;
             }
         }
-        let first = (dmin + rad).min(w);
-        let row = &mut out[y * w + first..(y + 1) * w];
-        for (d, &k) in row.iter_mut().zip(&s.best_k[first..]) {
-            *d = (dmin as u32 + k) as f32;
-        }
+        row_done(y, s);
     }
 }

@@ -111,6 +111,11 @@ impl<'a> ImageView<'a> {
         &self.data[start..start + self.width]
     }
 
+    /// The same pixels as a plane for the cost kernels.
+    pub(crate) fn plane(&self) -> crate::prepare::Plane<'a, u8> {
+        crate::prepare::Plane::new(self.data, self.width, self.stride)
+    }
+
     /// Pixel at `(x, y)`. Panics if out of bounds.
     #[inline]
     pub fn get(&self, x: usize, y: usize) -> u8 {

@@ -27,11 +27,17 @@ mod grid;
 mod image;
 mod matcher;
 mod params;
+mod post;
+mod prepare;
 pub mod reference;
+mod select;
 pub mod sgm;
 pub mod synthetic;
 
 pub use disparity::{DisparityMap, INVALID, is_valid};
 pub use image::{GrayImage, ImageError, ImageView, luma601};
 pub use matcher::{MatchError, Matcher};
-pub use params::{ConfigError, Cost, DisparityRange, MatchParams, Mode, Window};
+pub use params::{
+    CensusWindow, ConfigError, Cost, DisparityRange, MatchParams, Mode, PostParams, Prefilter,
+    Speckle, Subpixel, Window,
+};

@@ -1,13 +1,28 @@
 //! The matcher: built once for an image size, then run on every frame without allocating.
+//!
+//! A frame goes through these stages, each owning its scratch from construction:
+//!
+//! 1. **Prepare**: the x-Sobel prefilter or census transform, and integral images for ZNCC
+//!    statistics and the texture measure ([`crate::prepare`]).
+//! 2. **Costs**: window costs per row ([`crate::dense`]) or per block row ([`crate::grid`]).
+//! 3. **Per row**: texture threshold and x-widening, the ZNCC transform, then either
+//!    selection ([`crate::select`]: winner-take-all, uniqueness, sub-pixel) and the
+//!    left-right check, or (SGM) normalisation into the cost volume, aggregation
+//!    ([`crate::sgm`]) and selection from it.
+//! 4. **Map**: speckle filter and hole filling ([`crate::post`]).
 
 use thiserror::Error;
 
-use crate::cost::{Sad, Ssd};
+use crate::cost::{Hamming, PixelCost, Product, Sad, Ssd};
 use crate::dense::{self, DenseScratch};
-use crate::disparity::DisparityMap;
+use crate::disparity::{DisparityMap, INVALID, is_valid};
 use crate::grid::{self, GridScratch};
 use crate::image::ImageView;
-use crate::params::{ConfigError, Cost, MatchParams, Mode};
+use crate::params::{ConfigError, Cost, MatchParams, Mode, Prefilter};
+use crate::post::{self, SpeckleScratch};
+use crate::prepare::{self, Integral, Plane};
+use crate::select::{self, UNSEARCHED};
+use crate::sgm::Aggregator;
 
 /// Why a frame could not be matched.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
@@ -32,6 +47,37 @@ pub enum MatchError {
 enum Engine {
     Dense(DenseScratch),
     Grid(GridScratch),
+    Sgm(Box<SgmScratch>),
+}
+
+#[derive(Debug)]
+struct SgmScratch {
+    rows: DenseScratch,
+    volume: Vec<u16>,
+    aggregated: Vec<u16>,
+    aggregator: Aggregator,
+}
+
+/// Transformed images (prefilter or census), owned so a frame allocates nothing.
+#[derive(Debug, Default)]
+struct Prepared {
+    left: Vec<u8>,
+    right: Vec<u8>,
+    left_code: Vec<u64>,
+    right_code: Vec<u64>,
+    /// Integral images of L, L^2, R, R^2 (ZNCC).
+    zncc: Option<[Integral; 4]>,
+    /// Integral image of the left image's horizontal gradient (texture threshold).
+    texture: Option<Integral>,
+}
+
+/// Per-row scratch of the selection stage.
+#[derive(Debug)]
+struct RowScratch {
+    best_k: Vec<u32>,
+    right_k: Vec<u32>,
+    textured: Vec<bool>,
+    rx: Vec<usize>,
 }
 
 /// A block matcher for one image size and one set of parameters.
@@ -48,7 +94,7 @@ enum Engine {
 /// let mut out = DisparityMap::new(64, 16);
 /// matcher.compute(&img.view(), &img.view(), &mut out)?;
 /// assert_eq!(out.get(32, 8), Some(0.0)); // identical views: zero disparity
-/// assert_eq!(out.get(0, 8), None); // the window leaves the image: invalid
+/// assert_eq!(out.get(0, 8), None); // the right camera never saw this pixel: invalid
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Debug)]
@@ -57,21 +103,127 @@ pub struct Matcher {
     width: usize,
     height: usize,
     engine: Engine,
+    prepared: Prepared,
+    rows: RowScratch,
+    speckle: Option<SpeckleScratch>,
+}
+
+/// What the per-row stages need to know about the frame.
+struct Ctx<'a> {
+    p: &'a MatchParams,
+    w: usize,
+    h: usize,
+    prepared: &'a Prepared,
+}
+
+impl Ctx<'_> {
+    fn rad(&self) -> usize {
+        self.p.window.radius()
+    }
+
+    fn dmin(&self) -> usize {
+        self.p.range.min() as usize
+    }
+
+    fn rows_of(&self, y: usize) -> (usize, usize) {
+        let r = self.rad();
+        (y.saturating_sub(r), (y + r).min(self.h - 1) + 1)
+    }
+
+    /// Columns `x - rx ..= x + rx`, clipped on the right, as a half-open range.
+    fn cols_of(&self, x: usize, rx: usize) -> (usize, usize) {
+        (x - rx, (x + rx).min(self.w - 1) + 1)
+    }
+
+    /// Whether the rectangle's mean horizontal gradient reaches the texture threshold.
+    fn textured(&self, (x0, x1): (usize, usize), (y0, y1): (usize, usize)) -> bool {
+        let Some(t) = &self.prepared.texture else {
+            return true;
+        };
+        let area = ((x1 - x0) * (y1 - y0)) as f64;
+        t.sum(x0, x1, y0, y1) as f64 >= self.p.post.texture_threshold as f64 * area
+    }
+
+    /// Turns a window sum of `L * R` into the ZNCC cost for disparity `d`.
+    fn zncc(&self, slr: u32, d: usize, (x0, x1): (usize, usize), (y0, y1): (usize, usize)) -> u32 {
+        let [l, ll, r, rr] = self.prepared.zncc.as_ref().expect("built for ZNCC");
+        let n = ((x1 - x0) * (y1 - y0)) as u64;
+        select::zncc_cost(
+            n,
+            l.sum(x0, x1, y0, y1),
+            ll.sum(x0, x1, y0, y1),
+            r.sum(x0 - d, x1 - d, y0, y1),
+            rr.sum(x0 - d, x1 - d, y0, y1),
+            slr as u64,
+        )
+    }
+
+    /// The largest per-pixel cost, for SGM normalisation (0: ZNCC, already normalised).
+    fn unit(&self) -> u64 {
+        let sobel = self.p.prefilter == Prefilter::XSobel;
+        match self.p.cost {
+            Cost::Sad if sobel => 62,
+            Cost::Sad => 255,
+            Cost::Ssd if sobel => 62 * 62,
+            Cost::Ssd => 255 * 255,
+            Cost::Census => self.p.census.bits() as u64,
+            Cost::Zncc => 0,
+        }
+    }
 }
 
 impl Matcher {
     /// Validates `params` for `width x height` images and allocates all scratch memory.
+    ///
+    /// Memory: dense keeps `3 x width x disparities` `u32`s; SGM adds two `u16` volumes of
+    /// `width x height x disparities` (the cost volume and its aggregate) plus the
+    /// aggregator's row state; census adds two `u64` code images; ZNCC four and the texture
+    /// threshold one `u64` integral image of `(width + 1) x (height + 1)`.
     pub fn new(params: MatchParams, width: usize, height: usize) -> Result<Self, ConfigError> {
         params.validate_for(width, height)?;
+        let nd = params.range.count();
+        let pixels = width * height;
         let engine = match params.mode {
-            Mode::Dense => Engine::Dense(DenseScratch::new(&params, width)),
-            Mode::Grid => Engine::Grid(GridScratch::new(&params, width, height)),
+            Mode::Dense => Engine::Dense(DenseScratch::new(width, nd)),
+            Mode::Grid => Engine::Grid(GridScratch::new(params.window.size(), nd, width, height)),
+            Mode::Sgm => Engine::Sgm(Box::new(SgmScratch {
+                rows: DenseScratch::new(width, nd),
+                volume: vec![0; pixels * nd],
+                aggregated: vec![0; pixels * nd],
+                aggregator: Aggregator::new(width, height, nd),
+            })),
         };
+        let mut prepared = Prepared::default();
+        match params.cost {
+            Cost::Sad | Cost::Ssd if params.prefilter == Prefilter::XSobel => {
+                prepared.left = vec![0; pixels];
+                prepared.right = vec![0; pixels];
+            }
+            Cost::Census => {
+                prepared.left_code = vec![0; pixels];
+                prepared.right_code = vec![0; pixels];
+            }
+            Cost::Zncc => {
+                prepared.zncc = Some(std::array::from_fn(|_| Integral::new(width, height)));
+            }
+            _ => {}
+        }
+        if params.post.texture_threshold > 0.0 {
+            prepared.texture = Some(Integral::new(width, height));
+        }
         Ok(Self {
             params,
             width,
             height,
             engine,
+            prepared,
+            rows: RowScratch {
+                best_k: vec![0; width],
+                right_k: vec![0; width],
+                textured: vec![true; width],
+                rx: vec![0; width],
+            },
+            speckle: params.post.speckle.map(|_| SpeckleScratch::new(pixels)),
         })
     }
 
@@ -95,24 +247,70 @@ impl Matcher {
         self.check("left image", left.width(), left.height())?;
         self.check("right image", right.width(), right.height())?;
         self.check("output", out.width(), out.height())?;
-        let p = &self.params;
-        let out = out.as_mut_slice();
-        match (&mut self.engine, p.cost) {
-            (Engine::Dense(s), Cost::Sad) => dense::compute::<Sad>(p, s, left, right, out),
-            (Engine::Dense(s), Cost::Ssd) => dense::compute::<Ssd>(p, s, left, right, out),
-            (Engine::Grid(s), Cost::Sad) => grid::compute::<Sad>(p, s, left, right, out),
-            (Engine::Grid(s), Cost::Ssd) => grid::compute::<Ssd>(p, s, left, right, out),
+        let (w, h) = (self.width, self.height);
+        let p = self.params;
+        let pr = &mut self.prepared;
+        if let Some(t) = &mut pr.texture {
+            t.build(h, |x, y| prepare::xgrad(left, x, y));
+        }
+        if let Some([l, ll, r, rr]) = &mut pr.zncc {
+            l.build(h, |x, y| left.get(x, y) as u64);
+            ll.build(h, |x, y| (left.get(x, y) as u64).pow(2));
+            r.build(h, |x, y| right.get(x, y) as u64);
+            rr.build(h, |x, y| (right.get(x, y) as u64).pow(2));
+        }
+        if p.prefilter == Prefilter::XSobel {
+            prepare::xsobel(left, &mut pr.left);
+            prepare::xsobel(right, &mut pr.right);
+        }
+        if p.cost == Cost::Census {
+            prepare::census(left, p.census, &mut pr.left_code);
+            prepare::census(right, p.census, &mut pr.right_code);
+        }
+        let pr = &self.prepared;
+        let ctx = Ctx {
+            p: &p,
+            w,
+            h,
+            prepared: pr,
+        };
+        let (e, rs, map) = (&mut self.engine, &mut self.rows, out.as_mut_slice());
+        let (lb, rb) = if p.prefilter == Prefilter::XSobel {
+            (
+                Plane::new(&pr.left[..], w, w),
+                Plane::new(&pr.right[..], w, w),
+            )
+        } else {
+            (left.plane(), right.plane())
+        };
+        match p.cost {
+            Cost::Sad => run::<Sad>(&ctx, e, rs, lb, rb, map),
+            Cost::Ssd => run::<Ssd>(&ctx, e, rs, lb, rb, map),
+            Cost::Zncc => run::<Product>(&ctx, e, rs, left.plane(), right.plane(), map),
+            Cost::Census => {
+                let (lc, rc) = (
+                    Plane::new(&pr.left_code[..], w, w),
+                    Plane::new(&pr.right_code[..], w, w),
+                );
+                run::<Hamming>(&ctx, e, rs, lc, rc, map)
+            }
+        }
+        if let (Some(sp), Some(s)) = (p.post.speckle, &mut self.speckle) {
+            post::remove_speckles(map, w, h, sp, s);
+        }
+        if p.post.fill_holes {
+            post::fill_holes(map, w);
         }
         Ok(())
     }
 
     /// In grid mode, the block map of the last [`compute`](Self::compute): one disparity per
     /// `window x window` block, `ceil(width / window) x ceil(height / window)` blocks.
-    /// `None` in dense mode.
+    /// `None` in the other modes.
     pub fn block_map(&self) -> Option<&DisparityMap> {
         match &self.engine {
             Engine::Grid(s) => Some(&s.blocks),
-            Engine::Dense(_) => None,
+            _ => None,
         }
     }
 
@@ -128,5 +326,206 @@ impl Matcher {
                 want_h: self.height,
             })
         }
+    }
+}
+
+// x indexes the row and several per-pixel scratch arrays at once.
+#[allow(clippy::needless_range_loop)]
+fn run<C: PixelCost>(
+    ctx: &Ctx,
+    engine: &mut Engine,
+    rs: &mut RowScratch,
+    left: Plane<C::Px>,
+    right: Plane<C::Px>,
+    map: &mut [f32],
+) {
+    let (w, h, p) = (ctx.w, ctx.h, ctx.p);
+    let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
+    match engine {
+        Engine::Dense(s) => dense::for_each_row::<C>(s, rad, dmin, h, &left, &right, |y, s| {
+            dense_row(ctx, y, s, rs, &mut map[y * w..(y + 1) * w]);
+        }),
+        Engine::Sgm(sgm) => {
+            let SgmScratch {
+                rows,
+                volume,
+                aggregated,
+                aggregator,
+            } = &mut **sgm;
+            let unit = ctx.unit();
+            dense::for_each_row::<C>(rows, rad, dmin, h, &left, &right, |y, s| {
+                let ys = ctx.rows_of(y);
+                for x in 0..w {
+                    let xs = ctx.cols_of(x.max(rad), rad);
+                    let area = ((xs.1 - xs.0) * (ys.1 - ys.0)) as u64;
+                    let v = &mut volume[(y * w + x) * nd..(y * w + x + 1) * nd];
+                    for (k, v) in v.iter_mut().enumerate() {
+                        let mut c = s.rowcost[k * w + x];
+                        if c != UNSEARCHED && p.cost == Cost::Zncc {
+                            c = ctx.zncc(c, dmin + k, xs, ys);
+                        }
+                        *v = select::sgm_normalise(c, area, unit);
+                    }
+                }
+            });
+            aggregator
+                .aggregate(&p.sgm, volume, select::SGM_MAX_COST, aggregated)
+                .expect("sizes and bounds validated when the matcher was built");
+            for y in 0..h {
+                let row = &mut map[y * w..(y + 1) * w];
+                let cost = |x: usize, k: usize| {
+                    if x >= dmin + k + rad {
+                        aggregated[(y * w + x) * nd + k] as u32
+                    } else {
+                        UNSEARCHED
+                    }
+                };
+                for x in 0..w {
+                    row[x] = INVALID;
+                    if x < dmin + rad || !ctx.textured(ctx.cols_of(x, rad), ctx.rows_of(y)) {
+                        continue;
+                    }
+                    if let Some((k, pos)) = select::select(nd, |k| cost(x, k), &p.post) {
+                        rs.best_k[x] = k as u32;
+                        row[x] = dmin as f32 + pos;
+                    }
+                }
+                if let Some(tol) = p.post.lr_check {
+                    lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
+                }
+            }
+        }
+        Engine::Grid(s) => {
+            let n = p.window.size();
+            grid::for_each_block_row::<C>(s, n, dmin, (w, h), &left, &right, |by, s| {
+                grid_row(ctx, by, s);
+            });
+            let bw = s.blocks.width();
+            for y in 0..h {
+                let brow = s.blocks.row(y / n);
+                for x in 0..w {
+                    map[y * w + x] = brow[(x / n).min(bw - 1)];
+                }
+            }
+        }
+    }
+}
+
+/// Texture threshold with x-widening, ZNCC transform, selection and LR check of one row.
+#[allow(clippy::needless_range_loop)]
+fn dense_row(ctx: &Ctx, y: usize, s: &mut DenseScratch, rs: &mut RowScratch, row: &mut [f32]) {
+    let (w, p) = (ctx.w, ctx.p);
+    let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
+    let ys = ctx.rows_of(y);
+    let first = (dmin + rad).min(w);
+    rs.rx.fill(rad);
+    rs.textured.fill(true);
+    if ctx.prepared.texture.is_some() {
+        for x in first..w {
+            if ctx.textured(ctx.cols_of(x, rad), ys) {
+                continue;
+            }
+            rs.textured[x] = false;
+            let max_rx = (p.window.size() * p.post.widen.max(1) as usize / 2).min(x - dmin);
+            let Some(rx) = (rad + 1..=max_rx).find(|&rx| ctx.textured(ctx.cols_of(x, rx), ys))
+            else {
+                continue;
+            };
+            rs.textured[x] = true;
+            rs.rx[x] = rx;
+            let (x0, x1) = ctx.cols_of(x, rx);
+            for k in 0..nd {
+                let c = if dmin + k + rx > x {
+                    UNSEARCHED
+                } else {
+                    s.columns_cost(y, k, x0, x1 - 1)
+                };
+                s.rowcost[k * w + x] = c;
+            }
+        }
+    }
+    if p.cost == Cost::Zncc {
+        for x in first..w {
+            let xs = ctx.cols_of(x, rs.rx[x]);
+            for k in 0..nd {
+                let c = &mut s.rowcost[k * w + x];
+                if *c != UNSEARCHED {
+                    *c = ctx.zncc(*c, dmin + k, xs, ys);
+                }
+            }
+        }
+    }
+    let cost = |x: usize, k: usize| s.rowcost[k * w + x];
+    for x in 0..w {
+        row[x] = INVALID;
+        if x < first || !rs.textured[x] {
+            continue;
+        }
+        if let Some((k, pos)) = select::select(nd, |k| cost(x, k), &p.post) {
+            rs.best_k[x] = k as u32;
+            row[x] = dmin as f32 + pos;
+        }
+    }
+    if let Some(tol) = p.post.lr_check {
+        lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
+    }
+}
+
+/// Invalidates pixels whose match disagrees with the right image's own winner: the right
+/// pixel `xr` takes the best `k` over the left pixels `xr + min + k` that see it.
+fn lr_check(
+    ctx: &Ctx,
+    tol: u32,
+    cost: impl Fn(usize, usize) -> u32,
+    best_k: &[u32],
+    right_k: &mut [u32],
+    row: &mut [f32],
+) {
+    let (w, nd, dmin) = (ctx.w, ctx.p.range.count(), ctx.dmin());
+    for (xr, rk) in right_k.iter_mut().enumerate() {
+        let mut best = (UNSEARCHED, u32::MAX);
+        for k in (0..nd).take_while(|k| xr + dmin + k < w) {
+            let c = cost(xr + dmin + k, k);
+            if c < best.0 {
+                best = (c, k as u32);
+            }
+        }
+        *rk = best.1;
+    }
+    for x in 0..w {
+        if !is_valid(row[x]) {
+            continue;
+        }
+        let k = best_k[x];
+        let rk = right_k[x - dmin - k as usize];
+        if rk == u32::MAX || rk.abs_diff(k) > tol {
+            row[x] = INVALID;
+        }
+    }
+}
+
+/// ZNCC transform, texture threshold and selection of one row of blocks.
+fn grid_row(ctx: &Ctx, by: usize, s: &mut GridScratch) {
+    let (w, h, p) = (ctx.w, ctx.h, ctx.p);
+    let (n, dmin, nd) = (p.window.size(), ctx.dmin(), p.range.count());
+    let bw = s.blocks.width();
+    let ys = (by * n, ((by + 1) * n).min(h));
+    for bx in 0..bw {
+        let xs = (bx * n, ((bx + 1) * n).min(w));
+        if p.cost == Cost::Zncc {
+            for k in 0..nd {
+                let c = &mut s.acc[k * bw + bx];
+                if *c != UNSEARCHED {
+                    *c = ctx.zncc(*c, dmin + k, xs, ys);
+                }
+            }
+        }
+        let v = if ctx.textured(xs, ys) {
+            select::select(nd, |k| s.acc[k * bw + bx], &p.post)
+                .map_or(INVALID, |(_, pos)| dmin as f32 + pos)
+        } else {
+            INVALID
+        };
+        s.blocks.as_mut_slice()[by * bw + bx] = v;
     }
 }

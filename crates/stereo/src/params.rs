@@ -42,6 +42,40 @@ pub enum ConfigError {
         /// Image height.
         height: usize,
     },
+    /// A census window whose code does not fit in 64 bits, or with an even side.
+    #[error(
+        "census window {width}x{height} is invalid: sides must be odd and width x height - 1 at most 64 bits"
+    )]
+    BadCensusWindow {
+        /// Census window width.
+        width: u32,
+        /// Census window height.
+        height: u32,
+    },
+    /// The x-Sobel prefilter only serves SAD and SSD.
+    #[error("the x-Sobel prefilter applies to SAD and SSD only, not {0:?}")]
+    PrefilterNeedsSadSsd(Cost),
+    /// An option that the chosen mode does not support.
+    #[error("{option} is not available in {mode:?} mode")]
+    NotInMode {
+        /// The option.
+        option: &'static str,
+        /// The mode.
+        mode: Mode,
+    },
+    /// A post-processing value out of range.
+    #[error("{what} is {value}, expected {expected}")]
+    BadPost {
+        /// Which setting.
+        what: &'static str,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        expected: &'static str,
+    },
+    /// SGM penalties that cannot work.
+    #[error(transparent)]
+    Sgm(#[from] crate::sgm::SgmError),
     /// Zero width or height.
     #[error("empty image size {width}x{height}")]
     EmptyImage {
@@ -141,6 +175,121 @@ pub enum Cost {
     Sad,
     /// Sum of squared differences.
     Ssd,
+    /// Census transform, compared by Hamming distance, summed over the window: robust to
+    /// brightness differences between the cameras.
+    Census,
+    /// Zero-mean normalised cross-correlation over the window (the original design's
+    /// "variance normalised correlation"), as the cost `1 - zncc` in units of 1/1024.
+    Zncc,
+}
+
+/// A census window: odd sides, at most 64 neighbours (default 9x7, 62 bits).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct CensusWindow {
+    width: u8,
+    height: u8,
+}
+
+impl CensusWindow {
+    /// Validates odd sides with `width * height - 1 <= 64`.
+    pub const fn new(width: u32, height: u32) -> Result<Self, ConfigError> {
+        if width % 2 == 0 || height % 2 == 0 || width * height > 65 || width == 0 || height == 0 {
+            Err(ConfigError::BadCensusWindow { width, height })
+        } else {
+            Ok(Self {
+                width: width as u8,
+                height: height as u8,
+            })
+        }
+    }
+
+    /// Width.
+    pub const fn width(self) -> usize {
+        self.width as usize
+    }
+
+    /// Height.
+    pub const fn height(self) -> usize {
+        self.height as usize
+    }
+
+    /// Bits in a code: neighbours excluding the centre.
+    pub const fn bits(self) -> u32 {
+        (self.width as u32) * (self.height as u32) - 1
+    }
+}
+
+impl Default for CensusWindow {
+    /// 9x7.
+    fn default() -> Self {
+        Self {
+            width: 9,
+            height: 7,
+        }
+    }
+}
+
+/// An image prefilter applied before SAD or SSD.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Prefilter {
+    /// Raw grey values.
+    #[default]
+    None,
+    /// Horizontal Sobel response clipped to +-31 and offset by 31, as OpenCV's StereoBM does:
+    /// removes brightness offsets and emphasises vertical edges.
+    XSobel,
+}
+
+/// Sub-pixel refinement of the winning disparity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Subpixel {
+    /// Integer disparities.
+    #[default]
+    None,
+    /// Parabola through the costs at `d - 1, d, d + 1`.
+    Parabola,
+    /// Equiangular (V-shaped) fit through the same three costs.
+    Equiangular,
+}
+
+/// The speckle filter: connected regions (4-neighbours whose disparities differ by at most
+/// `max_diff`) of at most `max_size` pixels are invalidated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Speckle {
+    /// Largest region size removed, in pixels.
+    pub max_size: usize,
+    /// Largest disparity step within a region, in pixels.
+    pub max_diff: f32,
+}
+
+/// Post-processing, applied in this order: texture threshold (with optional x-widening),
+/// winner-take-all with uniqueness, sub-pixel fit, left-right check, speckle filter, hole
+/// filling. Every step is off by default.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PostParams {
+    /// A pixel whose window has a mean absolute horizontal gradient below this many grey
+    /// levels is textureless: invalid, unless widening finds detail. `0` (default) is off.
+    pub texture_threshold: f32,
+    /// The original design's remedy for textureless windows: widen the window along x, one
+    /// column each side at a time, up to `widen` times its width, until its mean gradient
+    /// reaches the threshold (the search range shrinks to keep the wider right window inside
+    /// the image). `0` or `1` (default) is off. Dense mode only; needs a texture threshold.
+    pub widen: u32,
+    /// Uniqueness margin in percent: the best cost must be lower than every cost outside
+    /// `best +- 1` by this margin, else the pixel is invalid (repeated texture). `0`
+    /// (default) is off.
+    pub uniqueness: u32,
+    /// Sub-pixel fit. Default: none.
+    pub subpixel: Subpixel,
+    /// Left-right consistency: the right image's winner for the matched pixel must agree
+    /// within this many pixels, else the pixel is invalid (occlusions). `None` (default) is
+    /// off. Dense and SGM modes.
+    pub lr_check: Option<u32>,
+    /// Speckle removal. `None` (default) is off. Dense and SGM modes.
+    pub speckle: Option<Speckle>,
+    /// Fill invalid pixels from the farther (smaller) of the nearest valid neighbours on the
+    /// scanline, for a dense map. Default: off.
+    pub fill_holes: bool,
 }
 
 /// How disparities are assigned.
@@ -152,19 +301,31 @@ pub enum Mode {
     /// The original design's speed trick: the image is tiled into window-sized blocks and each
     /// block gets one disparity.
     Grid,
+    /// Semi-global matching: a cost volume (the cost summed over the window, normalised to
+    /// 0..63) aggregated along 4 or 8 paths with penalties P1 and P2, then the same selection
+    /// and post-processing as dense.
+    Sgm,
 }
 
 /// Everything a [`crate::Matcher`] needs to know, with documented defaults.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MatchParams {
     /// Matching cost. Default: [`Cost::Sad`].
     pub cost: Cost,
+    /// Census window, for [`Cost::Census`]. Default: 9x7.
+    pub census: CensusWindow,
+    /// Prefilter for SAD and SSD. Default: none.
+    pub prefilter: Prefilter,
     /// Window (dense) or block (grid) side. Default: 9.
     pub window: Window,
     /// Disparities searched. Default: `0..64`.
     pub range: DisparityRange,
-    /// Dense or grid. Default: [`Mode::Dense`].
+    /// Dense, grid or SGM. Default: [`Mode::Dense`].
     pub mode: Mode,
+    /// SGM penalties and paths, for [`Mode::Sgm`]. Default: see [`crate::sgm::SgmParams`].
+    pub sgm: crate::sgm::SgmParams,
+    /// Post-processing. Default: none.
+    pub post: PostParams,
 }
 
 impl MatchParams {
@@ -179,6 +340,59 @@ impl MatchParams {
                 max: self.range.max,
                 width,
             });
+        }
+        if self.prefilter != Prefilter::None && !matches!(self.cost, Cost::Sad | Cost::Ssd) {
+            return Err(ConfigError::PrefilterNeedsSadSsd(self.cost));
+        }
+        let p = &self.post;
+        let bad = |what, value: f64, expected| {
+            Err(ConfigError::BadPost {
+                what,
+                value: value.to_string(),
+                expected,
+            })
+        };
+        if !(p.texture_threshold >= 0.0 && p.texture_threshold.is_finite()) {
+            return bad(
+                "texture threshold",
+                p.texture_threshold as f64,
+                "a number >= 0",
+            );
+        }
+        if p.widen > 1 && p.texture_threshold == 0.0 {
+            return bad(
+                "widen",
+                p.widen as f64,
+                "0 or 1 without a texture threshold",
+            );
+        }
+        if p.widen > 8 {
+            return bad("widen", p.widen as f64, "at most 8 (times the window)");
+        }
+        if p.uniqueness >= 100 {
+            return bad("uniqueness", p.uniqueness as f64, "a percentage below 100");
+        }
+        if let Some(s) = p.speckle {
+            if !(s.max_diff >= 0.0 && s.max_diff.is_finite()) {
+                return bad("speckle range", s.max_diff as f64, "a number >= 0");
+            }
+        }
+        let not_in = |option| {
+            Err(ConfigError::NotInMode {
+                option,
+                mode: self.mode,
+            })
+        };
+        match self.mode {
+            Mode::Grid if p.widen > 1 => return not_in("x-widening"),
+            Mode::Grid if p.lr_check.is_some() => return not_in("the left-right check"),
+            Mode::Grid if p.speckle.is_some() => return not_in("the speckle filter"),
+            Mode::Sgm if p.widen > 1 => return not_in("x-widening"),
+            Mode::Sgm => {
+                self.sgm.validate()?;
+                self.sgm.check_max_cost(crate::select::SGM_MAX_COST)?;
+            }
+            _ => {}
         }
         if self.window.size() > width || self.window.size() > height {
             return Err(ConfigError::WindowLargerThanImage {

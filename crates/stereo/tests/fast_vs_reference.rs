@@ -1,9 +1,11 @@
 //! The fast matchers must equal the naive references bit for bit, on random images of odd
-//! sizes, with padded strides, for every cost and mode.
+//! sizes, with padded strides, for every cost, mode and post-processing step.
 
 use proptest::prelude::*;
+use stereo::sgm::{Paths, SgmParams};
 use stereo::{
-    Cost, DisparityMap, DisparityRange, ImageView, MatchParams, Matcher, Mode, Window, reference,
+    CensusWindow, Cost, DisparityMap, DisparityRange, ImageView, MatchParams, Matcher, Mode,
+    PostParams, Prefilter, Speckle, Subpixel, Window, reference,
 };
 
 #[derive(Debug, Clone)]
@@ -17,44 +19,116 @@ struct Case {
     params: MatchParams,
 }
 
-fn case() -> impl Strategy<Value = Case> {
+fn cost() -> impl Strategy<Value = (Cost, Prefilter, CensusWindow)> {
     (
-        prop_oneof![Just(1u32), Just(3), Just(5), Just(7), Just(9)],
-        prop_oneof![Just(Cost::Sad), Just(Cost::Ssd)],
-        prop_oneof![Just(Mode::Dense), Just(Mode::Grid)],
-        0usize..4,
-        0usize..4,
+        prop_oneof![
+            Just(Cost::Sad),
+            Just(Cost::Ssd),
+            Just(Cost::Census),
+            Just(Cost::Zncc)
+        ],
+        any::<bool>(),
+        prop_oneof![Just((3, 3)), Just((5, 3)), Just((5, 5)), Just((9, 7))],
+    )
+        .prop_map(|(c, sobel, (cw, ch))| {
+            let pre = if sobel && matches!(c, Cost::Sad | Cost::Ssd) {
+                Prefilter::XSobel
+            } else {
+                Prefilter::None
+            };
+            (c, pre, CensusWindow::new(cw, ch).unwrap())
+        })
+}
+
+fn post() -> impl Strategy<Value = PostParams> {
+    (
+        prop_oneof![Just(0.0f32), 1.0f32..40.0],
+        prop_oneof![Just(0u32), 2u32..4],
+        prop_oneof![Just(0u32), Just(10), Just(40)],
+        prop_oneof![
+            Just(Subpixel::None),
+            Just(Subpixel::Parabola),
+            Just(Subpixel::Equiangular)
+        ],
+        prop_oneof![Just(None), (0u32..2).prop_map(Some)],
+        prop_oneof![
+            Just(None),
+            (0usize..20, 0.0f32..2.0).prop_map(|(s, d)| Some(Speckle {
+                max_size: s,
+                max_diff: d
+            }))
+        ],
         any::<bool>(),
     )
-        .prop_flat_map(|(win, cost, mode, left_pad, right_pad, smooth)| {
+        .prop_map(|(t, widen, u, subpixel, lr, speckle, fill)| PostParams {
+            texture_threshold: t,
+            widen: if t > 0.0 { widen } else { 0 },
+            uniqueness: u,
+            subpixel,
+            lr_check: lr,
+            speckle,
+            fill_holes: fill,
+        })
+}
+
+fn case() -> impl Strategy<Value = Case> {
+    (
+        prop_oneof![Just(1u32), Just(3), Just(5), Just(7)],
+        cost(),
+        prop_oneof![Just(Mode::Dense), Just(Mode::Grid), Just(Mode::Sgm)],
+        post(),
+        (1u16..20, 0u16..150, any::<bool>()),
+        (0usize..4, 0usize..4, any::<bool>()),
+    )
+        .prop_flat_map(|(win, cost, mode, post, sgm, pads)| {
             let wmin = win as usize;
-            (
-                wmin..41,
-                wmin..23,
-                Just((win, cost, mode, left_pad, right_pad, smooth)),
-            )
+            (wmin..33, wmin..19, Just((win, cost, mode, post, sgm, pads)))
         })
-        .prop_flat_map(|(width, height, (win, cost, mode, lp, rp, smooth))| {
-            let ls = (width + lp) * height;
-            let rs = (width + rp) * height;
-            // Low-contrast images make ties likely, which exercises the tie rule.
-            let px = if smooth { 0u8..=3 } else { 0u8..=255 };
-            (
-                proptest::collection::vec(px.clone(), ls),
-                proptest::collection::vec(px, rs),
-                0u32..6,
-                1u32..=(width.min(18) as u32),
-                Just((width, height, win, cost, mode, lp, rp)),
-            )
-        })
+        .prop_flat_map(
+            |(width, height, (win, cost, mode, post, sgm, (lp, rp, smooth)))| {
+                // Low-contrast images make ties likely, which exercises the tie rule.
+                let px = if smooth { 0u8..=3 } else { 0u8..=255 };
+                (
+                    proptest::collection::vec(px.clone(), (width + lp) * height),
+                    proptest::collection::vec(px, (width + rp) * height),
+                    0u32..5,
+                    1u32..=(width.min(12) as u32),
+                    Just((width, height, win, cost, mode, post, sgm, lp, rp)),
+                )
+            },
+        )
         .prop_filter_map(
-            "range must fit",
-            |(left, right, dmin, nd, (width, height, win, cost, mode, lp, rp))| {
+            "parameters must be valid",
+            |(
+                left,
+                right,
+                dmin,
+                nd,
+                (
+                    width,
+                    height,
+                    win,
+                    (cost, prefilter, census),
+                    mode,
+                    post,
+                    (p1, extra, eight),
+                    lp,
+                    rp,
+                ),
+            )| {
                 let params = MatchParams {
                     cost,
+                    census,
+                    prefilter,
                     mode,
                     window: Window::new(win).ok()?,
                     range: DisparityRange::new(dmin, dmin + nd).ok()?,
+                    sgm: SgmParams {
+                        p1,
+                        p2: p1 + extra,
+                        paths: if eight { Paths::Eight } else { Paths::Four },
+                    },
+                    post,
                 };
                 params.validate_for(width, height).ok()?;
                 Some(Case {
@@ -75,7 +149,7 @@ fn bits(m: &DisparityMap) -> Vec<u32> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(400))]
+    #![proptest_config(ProptestConfig::with_cases(600))]
 
     #[test]
     fn fast_equals_reference(c in case()) {

@@ -55,6 +55,7 @@ fn compute_allocates_nothing() {
                 mode,
                 window: Window::new(7).unwrap(),
                 range: DisparityRange::new(0, 16).unwrap(),
+                ..Default::default()
             };
             let mut m = Matcher::new(params, 120, 80).unwrap();
             let mut out = DisparityMap::new(120, 80);

@@ -52,6 +52,7 @@ fn params(cost: Cost, mode: Mode, win: u32) -> MatchParams {
         mode,
         window: Window::new(win).unwrap(),
         range: DisparityRange::new(0, 24).unwrap(),
+        ..Default::default()
     }
 }
 
