@@ -7,16 +7,26 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
+use stereo::synthetic::Alteration;
 use stereo::{DisparityMap, MatchParams, Matcher};
 use stereopilot_io::{self as sio, Metrics, Scene};
 
 use crate::method::{MethodArgs, describe};
+
+fn parse_alteration(s: &str) -> Result<Alteration, String> {
+    Alteration::parse(s)
+        .ok_or_else(|| format!("{s:?}: expected gain=G (G >= 0), offset=O or vignette=S (0 to 1)"))
+}
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// MiddEval3 scene folders (im0.png, im1.png, disp0GT.pfm, mask0nocc.png, calib.txt).
     #[arg(required = true, value_name = "SCENE_DIR")]
     pub scenes: Vec<PathBuf>,
+    /// Change the right image before matching, as a camera with other exposure would:
+    /// gain=0.7, offset=40 or vignette=0.45 (corners keep 55%).
+    #[arg(long, value_name = "SPEC", value_parser = parse_alteration)]
+    pub alter_right: Option<Alteration>,
     /// Also write the numbers as JSON here.
     #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
@@ -110,7 +120,10 @@ pub fn run(a: Args) -> Result<()> {
     // Load and validate everything before the first match, so bad input fails fast.
     let mut scenes = Vec::with_capacity(a.scenes.len());
     for dir in &a.scenes {
-        let scene = Scene::load(dir)?;
+        let mut scene = Scene::load(dir)?;
+        if let Some(alt) = a.alter_right {
+            scene.right = alt.apply(&scene.right);
+        }
         let params = a.method.params(scene.calib.ndisp)?;
         params
             .validate_for(scene.left.width(), scene.left.height())

@@ -1,8 +1,15 @@
-//! The matching flags shared by every subcommand that matches.
+//! The matching flags shared by every subcommand that matches, and the presets.
+//!
+//! Every flag is optional: a flag given on the command line overrides the preset (or, without
+//! `--preset`, the library default shown in `--help`).
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use clap::ValueEnum;
-use stereo::{Cost, DisparityRange, MatchParams, Mode, Window};
+use stereo::sgm::{Paths, SgmParams};
+use stereo::{
+    CensusWindow, Cost, DisparityRange, MatchParams, Mode, PostParams, Prefilter, Speckle,
+    Subpixel, Window,
+};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum CostArg {
@@ -10,6 +17,10 @@ pub enum CostArg {
     Sad,
     /// Sum of squared differences.
     Ssd,
+    /// Census transform with Hamming distance (robust to brightness differences).
+    Census,
+    /// Zero-mean normalised cross-correlation (robust to gain and offset).
+    Zncc,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -18,49 +29,236 @@ pub enum ModeArg {
     Dense,
     /// One disparity per window-sized block (the original design's speed trick).
     Grid,
+    /// Semi-global matching: path aggregation over the cost volume.
+    Sgm,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SubpixelArg {
+    None,
+    Parabola,
+    Equiangular,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PrefilterArg {
+    None,
+    Xsobel,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// Grid census 5x5, block 9: the original design's speed trick, made brightness-robust.
+    Fast,
+    /// Dense census 5x5, window 9, LR check 1, parabola sub-pixel, speckles (100 px, range 1),
+    /// holes filled: the best local method.
+    Balanced,
+    /// SGM on census 5x5 (window 1, P1 6, P2 60, 8 paths), LR check 1, parabola sub-pixel,
+    /// speckles (100 px, range 1), holes filled.
+    Quality,
+}
+
+impl Preset {
+    pub fn params(self) -> MatchParams {
+        let post = PostParams {
+            subpixel: Subpixel::Parabola,
+            lr_check: Some(1),
+            speckle: Some(Speckle {
+                max_size: 100,
+                max_diff: 1.0,
+            }),
+            fill_holes: true,
+            ..Default::default()
+        };
+        let base = MatchParams {
+            cost: Cost::Census,
+            census: CensusWindow::new(5, 5).expect("valid census window"),
+            window: Window::new(9).expect("odd"),
+            ..Default::default()
+        };
+        match self {
+            Preset::Fast => MatchParams {
+                mode: Mode::Grid,
+                ..base
+            },
+            Preset::Balanced => MatchParams {
+                mode: Mode::Dense,
+                post,
+                ..base
+            },
+            Preset::Quality => MatchParams {
+                mode: Mode::Sgm,
+                window: Window::new(1).expect("odd"),
+                sgm: SgmParams {
+                    p1: 6,
+                    p2: 60,
+                    paths: Paths::Eight,
+                },
+                post,
+                ..base
+            },
+        }
+    }
 }
 
 /// Matching method flags.
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone, Default, clap::Args)]
 pub struct MethodArgs {
-    /// Matching cost.
-    #[arg(long, value_enum, default_value_t = CostArg::Sad)]
-    pub cost: CostArg,
-    /// Window side (dense) or block side (grid): odd, 1 to 63.
-    #[arg(long, default_value_t = 9)]
-    pub window: u32,
-    /// Smallest disparity searched.
-    #[arg(long, default_value_t = 0)]
-    pub min_disp: u32,
+    /// Start from a preset; other flags override it.
+    #[arg(long, value_enum)]
+    pub preset: Option<Preset>,
+    /// Matching cost [default: sad].
+    #[arg(long, value_enum)]
+    pub cost: Option<CostArg>,
+    /// Census window WxH, odd sides, at most 64 bits [default: 9x7].
+    #[arg(long, value_name = "WxH")]
+    pub census: Option<String>,
+    /// Prefilter for SAD/SSD [default: none].
+    #[arg(long, value_enum)]
+    pub prefilter: Option<PrefilterArg>,
+    /// Window side (dense, SGM) or block side (grid): odd, 1 to 63 [default: 9].
+    #[arg(long)]
+    pub window: Option<u32>,
+    /// Smallest disparity searched [default: 0].
+    #[arg(long)]
+    pub min_disp: Option<u32>,
     /// One past the largest disparity searched [default: 64; for eval, the scene's ndisp].
     #[arg(long)]
     pub max_disp: Option<u32>,
-    /// Dense (per pixel) or grid (per block).
-    #[arg(long, value_enum, default_value_t = ModeArg::Dense)]
-    pub mode: ModeArg,
+    /// Dense (per pixel), grid (per block) or sgm (semi-global) [default: dense].
+    #[arg(long, value_enum)]
+    pub mode: Option<ModeArg>,
+    /// Texture threshold: mean |x-gradient| (grey levels) below which a window is textureless
+    /// and invalid [default: 0, off].
+    #[arg(long)]
+    pub texture: Option<f32>,
+    /// Widen textureless windows along x up to N times the window (needs --texture; dense)
+    /// [default: off].
+    #[arg(long, value_name = "N")]
+    pub widen: Option<u32>,
+    /// Uniqueness margin in percent [default: 0, off].
+    #[arg(long)]
+    pub uniqueness: Option<u32>,
+    /// Sub-pixel fit [default: none].
+    #[arg(long, value_enum)]
+    pub subpixel: Option<SubpixelArg>,
+    /// Left-right check tolerance in pixels; negative turns it off [default: off].
+    #[arg(long, value_name = "PX", allow_negative_numbers = true)]
+    pub lr_check: Option<i32>,
+    /// Remove speckles up to this many pixels; 0 turns it off [default: 0].
+    #[arg(long, value_name = "PIXELS")]
+    pub speckle_size: Option<usize>,
+    /// Largest disparity step inside a speckle region [default: 1].
+    #[arg(long, value_name = "PX")]
+    pub speckle_range: Option<f32>,
+    /// Fill invalid pixels from the farther neighbour on the scanline (true/false) [default: false].
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub fill: Option<bool>,
+    /// SGM penalty for one-disparity steps [default: 10].
+    #[arg(long)]
+    pub p1: Option<u16>,
+    /// SGM penalty for larger steps [default: 120].
+    #[arg(long)]
+    pub p2: Option<u16>,
+    /// SGM paths, 4 or 8 [default: 8].
+    #[arg(long)]
+    pub paths: Option<u32>,
 }
 
 impl MethodArgs {
     /// The validated parameters, with `default_max` when `--max-disp` is not given.
     pub fn params(&self, default_max: u32) -> Result<MatchParams> {
-        let max = self.max_disp.unwrap_or(default_max);
-        Ok(MatchParams {
-            cost: match self.cost {
+        let mut p = self
+            .preset
+            .map_or_else(MatchParams::default, Preset::params);
+        if let Some(c) = self.cost {
+            p.cost = match c {
                 CostArg::Sad => Cost::Sad,
                 CostArg::Ssd => Cost::Ssd,
-            },
-            window: Window::new(self.window)?,
-            range: DisparityRange::new(self.min_disp, max)?,
-            mode: match self.mode {
+                CostArg::Census => Cost::Census,
+                CostArg::Zncc => Cost::Zncc,
+            };
+        }
+        if let Some(c) = &self.census {
+            let parsed = c
+                .split_once('x')
+                .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)));
+            let Some((cw, ch)) = parsed else {
+                bail!("--census {c:?}: expected WxH, e.g. 9x7");
+            };
+            p.census = CensusWindow::new(cw, ch)?;
+        }
+        if let Some(f) = self.prefilter {
+            p.prefilter = match f {
+                PrefilterArg::None => Prefilter::None,
+                PrefilterArg::Xsobel => Prefilter::XSobel,
+            };
+        }
+        if let Some(w) = self.window {
+            p.window = Window::new(w)?;
+        }
+        let min = self.min_disp.unwrap_or(p.range.min());
+        p.range = DisparityRange::new(min, self.max_disp.unwrap_or(default_max))?;
+        if let Some(m) = self.mode {
+            p.mode = match m {
                 ModeArg::Dense => Mode::Dense,
                 ModeArg::Grid => Mode::Grid,
-            },
-            ..Default::default()
-        })
+                ModeArg::Sgm => Mode::Sgm,
+            };
+        }
+        let post = &mut p.post;
+        if let Some(t) = self.texture {
+            post.texture_threshold = t;
+        }
+        if let Some(n) = self.widen {
+            post.widen = n;
+        }
+        if let Some(u) = self.uniqueness {
+            post.uniqueness = u;
+        }
+        if let Some(s) = self.subpixel {
+            post.subpixel = match s {
+                SubpixelArg::None => Subpixel::None,
+                SubpixelArg::Parabola => Subpixel::Parabola,
+                SubpixelArg::Equiangular => Subpixel::Equiangular,
+            };
+        }
+        if let Some(t) = self.lr_check {
+            post.lr_check = u32::try_from(t).ok();
+        }
+        if self.speckle_size.is_some() || self.speckle_range.is_some() {
+            let old = post.speckle.unwrap_or(Speckle {
+                max_size: 0,
+                max_diff: 1.0,
+            });
+            let size = self.speckle_size.unwrap_or(old.max_size);
+            post.speckle = (size > 0).then_some(Speckle {
+                max_size: size,
+                max_diff: self.speckle_range.unwrap_or(old.max_diff),
+            });
+        }
+        if let Some(f) = self.fill {
+            post.fill_holes = f;
+        }
+        let sgm: &mut SgmParams = &mut p.sgm;
+        if let Some(v) = self.p1 {
+            sgm.p1 = v;
+        }
+        if let Some(v) = self.p2 {
+            sgm.p2 = v;
+        }
+        if let Some(n) = self.paths {
+            sgm.paths = match n {
+                4 => Paths::Four,
+                8 => Paths::Eight,
+                _ => bail!("--paths {n}: SGM aggregates 4 or 8 paths"),
+            };
+        }
+        Ok(p)
     }
 }
 
-/// A short human name for a method, e.g. `dense SAD 9x9`.
+/// A short human name for a method, e.g. `dense SAD 9x9` or `SGM census 9x7 1x1 +lr+fill`.
 pub fn describe(p: &MatchParams) -> String {
     let mode = match p.mode {
         Mode::Dense => "dense",
@@ -68,11 +266,26 @@ pub fn describe(p: &MatchParams) -> String {
         Mode::Sgm => "SGM",
     };
     let cost = match p.cost {
-        Cost::Sad => "SAD",
-        Cost::Ssd => "SSD",
-        Cost::Census => "census",
-        Cost::Zncc => "ZNCC",
+        Cost::Sad => "SAD".to_string(),
+        Cost::Ssd => "SSD".to_string(),
+        Cost::Census => format!("census {}x{}", p.census.width(), p.census.height()),
+        Cost::Zncc => "ZNCC".to_string(),
     };
     let n = p.window.size();
-    format!("{mode} {cost} {n}x{n}")
+    let mut s = format!("{mode} {cost} {n}x{n}");
+    let q = &p.post;
+    let mut tag = |on: bool, t: &str| {
+        if on {
+            s.push_str(t);
+        }
+    };
+    tag(p.prefilter == Prefilter::XSobel, " +xsobel");
+    tag(q.texture_threshold > 0.0, " +texture");
+    tag(q.widen > 1, " +widen");
+    tag(q.uniqueness > 0, " +unique");
+    tag(q.subpixel != Subpixel::None, " +subpixel");
+    tag(q.lr_check.is_some(), " +lr");
+    tag(q.speckle.is_some(), " +speckle");
+    tag(q.fill_holes, " +fill");
+    s
 }

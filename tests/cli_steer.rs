@@ -202,11 +202,12 @@ fn motor_writes_to_a_serial_port() {
             ptys.push(p.trim().to_string());
         }
     }
-    let reader = std::fs::File::open(&ptys[1]).unwrap();
+    let mut reader = std::fs::File::open(&ptys[1]).unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
-        for b in reader.bytes() {
-            if tx.send(b.unwrap()).is_err() {
+        let mut b = [0u8; 1];
+        while reader.read_exact(&mut b).is_ok() {
+            if tx.send(b[0]).is_err() {
                 break;
             }
         }

@@ -134,3 +134,88 @@ impl Scene {
         best
     }
 }
+
+/// A camera difference applied to one image: what auto-exposure does to a stereo pair.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Alteration {
+    /// Multiply every pixel (e.g. 0.7), rounded and clamped.
+    Gain(f32),
+    /// Add to every pixel (e.g. +40), clamped.
+    Offset(f32),
+    /// Radial darkening: a pixel at distance `r` from the centre is multiplied by
+    /// `1 - strength * (r / r_corner)^2`, so the corners keep `1 - strength`.
+    Vignette(f32),
+}
+
+impl Alteration {
+    /// Parses `gain=0.7`, `offset=40` or `vignette=0.45`.
+    pub fn parse(s: &str) -> Option<Self> {
+        let (k, v) = s.split_once('=')?;
+        let v: f32 = v.trim().parse().ok().filter(|v: &f32| v.is_finite())?;
+        match k.trim() {
+            "gain" if v >= 0.0 => Some(Self::Gain(v)),
+            "offset" => Some(Self::Offset(v)),
+            "vignette" if (0.0..=1.0).contains(&v) => Some(Self::Vignette(v)),
+            _ => None,
+        }
+    }
+
+    /// A changed copy of `img`.
+    pub fn apply(self, img: &GrayImage) -> GrayImage {
+        let (w, h) = (img.width(), img.height());
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let corner2 = (cx * cx + cy * cy).max(1.0);
+        let data = img
+            .as_bytes()
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                let v = v as f32;
+                let out = match self {
+                    Self::Gain(g) => v * g,
+                    Self::Offset(o) => v + o,
+                    Self::Vignette(s) => {
+                        let (x, y) = ((i % w) as f32 - cx, (i / w) as f32 - cy);
+                        v * (1.0 - s * (x * x + y * y) / corner2)
+                    }
+                };
+                out.round().clamp(0.0, 255.0) as u8
+            })
+            .collect();
+        GrayImage::from_vec(w, h, data).expect("same size")
+    }
+}
+
+/// Smooth texture for sub-pixel tests: hash noise at integer columns, linearly interpolated.
+fn smooth(u: f64, y: usize, seed: u32) -> f64 {
+    let (u0, t) = (u.floor(), u - u.floor());
+    let a = noise(u0 as i64, y, 0, seed) as f64;
+    let b = noise(u0 as i64 + 1, y, 0, seed) as f64;
+    a + (b - a) * t
+}
+
+/// A slanted plane filling the view: true disparity `d(x) = d0 + slope * x` at left column
+/// `x` (all rows), textured smoothly so a sub-pixel fit has something to fit. Returns the
+/// pair and its (non-integer) truth.
+pub fn slanted_plane(width: usize, height: usize, d0: f64, slope: f64, seed: u32) -> Pair {
+    // Texture is fixed to the surface: left column x shows surface point x; the right pixel
+    // xr shows the point x with x - d(x) = xr, i.e. x = (xr + d0) / (1 - slope).
+    let mut left = vec![0u8; width * height];
+    let mut right = vec![0u8; width * height];
+    let mut truth = vec![0f32; width * height];
+    for y in 0..height {
+        for x in 0..width {
+            let i = y * width + x;
+            left[i] = smooth(x as f64 / 2.0, y, seed).round() as u8;
+            right[i] = smooth((x as f64 + d0) / (1.0 - slope) / 2.0, y, seed).round() as u8;
+            truth[i] = (d0 + slope * x as f64) as f32;
+        }
+    }
+    Pair {
+        left: GrayImage::from_vec(width, height, left).expect("sized"),
+        right: GrayImage::from_vec(width, height, right).expect("sized"),
+        truth: DisparityMap::from_vec(width, height, truth).expect("sized"),
+        surface: vec![0; width * height],
+        visible_in_right: vec![true; width * height],
+    }
+}
