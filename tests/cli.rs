@@ -356,3 +356,108 @@ fn help_on_every_subcommand() {
     let o = run(&[], dir.path());
     assert_eq!(o.status.code(), Some(2));
 }
+
+fn bad2(dir: &Path, args: &[&str]) -> f64 {
+    let mut all = vec!["eval", "Tsukuba", "--json", "b.json"];
+    all.extend_from_slice(args);
+    let o = run(&all, dir);
+    assert!(o.status.success(), "{}", text(&o));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("b.json")).unwrap()).unwrap();
+    json["mean"]["bad_nonocc"][2].as_f64().unwrap()
+}
+
+#[test]
+fn census_presets_shrug_off_brightness_changes_that_break_sad() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_scene(&dir.path().join("Tsukuba"));
+    let d = dir.path();
+    for alt in ["gain=0.7", "offset=40", "vignette=0.45"] {
+        for preset in ["balanced", "quality"] {
+            let (base, changed) = (
+                bad2(d, &["--preset", preset]),
+                bad2(d, &["--preset", preset, "--alter-right", alt]),
+            );
+            assert!(
+                changed - base < 1.5,
+                "{preset} with {alt}: {base:.1} -> {changed:.1}"
+            );
+        }
+        let (base, changed) = (
+            bad2(d, &["--cost", "sad"]),
+            bad2(d, &["--cost", "sad", "--alter-right", alt]),
+        );
+        assert!(
+            changed - base > 20.0,
+            "plain SAD with {alt}: {base:.1} -> {changed:.1}"
+        );
+    }
+}
+
+#[test]
+fn presets_and_post_processing_flags_reach_the_matcher() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_scene(&dir.path().join("Tsukuba"));
+    let d = dir.path();
+    let plain = bad2(d, &["--cost", "sad"]);
+    let balanced = bad2(d, &["--preset", "balanced"]);
+    let quality = bad2(d, &["--preset", "quality"]);
+    assert!(
+        balanced < plain && quality < balanced,
+        "sad {plain:.1}, balanced {balanced:.1}, quality {quality:.1}"
+    );
+    // A flag overrides the preset: without filling, the LR check leaves holes.
+    let o = run(
+        &[
+            "eval", "Tsukuba", "--preset", "balanced", "--fill", "false", "--json", "b.json",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("b.json")).unwrap()).unwrap();
+    assert!(json["mean"]["density"].as_f64().unwrap() < 99.0, "{json}");
+    assert!(json["method"].as_str().unwrap().contains("+lr"), "{json}");
+}
+
+#[test]
+fn bad_method_flags_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_scene(&dir.path().join("Tsukuba"));
+    let cases: &[(&[&str], &str)] = &[
+        (&["eval", "Tsukuba", "--census", "8x7"], "census window 8x7"),
+        (&["eval", "Tsukuba", "--census", "big"], "expected WxH"),
+        (&["eval", "Tsukuba", "--paths", "6"], "4 or 8"),
+        (
+            &["eval", "Tsukuba", "--alter-right", "foo=1"],
+            "expected gain",
+        ),
+        (&["eval", "Tsukuba", "--widen", "3"], "widen"),
+        (
+            &["eval", "Tsukuba", "--mode", "grid", "--lr-check", "1"],
+            "not available in Grid mode",
+        ),
+        (
+            &[
+                "eval",
+                "Tsukuba",
+                "--prefilter",
+                "xsobel",
+                "--cost",
+                "census",
+            ],
+            "SAD and SSD only",
+        ),
+        (
+            &[
+                "eval", "Tsukuba", "--mode", "sgm", "--p1", "50", "--p2", "10",
+            ],
+            "p2 must be at least p1",
+        ),
+        (&["eval", "Tsukuba", "--uniqueness", "100"], "uniqueness"),
+        (&["eval", "Tsukuba", "--texture=-1"], "texture threshold is -1"),
+    ];
+    for (args, want) in cases {
+        assert_bad_input(&run(args, dir.path()), want);
+    }
+}

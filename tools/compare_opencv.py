@@ -76,12 +76,12 @@ def main():
             {"bad": s["bad_nonocc"], "density": s["density"], "ms": s["ms"]} for s in r["scenes"]
         ]
     print(f"mean over {len(args.scenes)} scenes, non-occluded pixels, invalid = bad, one thread")
-    print(f"{'method':<32} {'bad-0.5':>7} {'bad-1':>6} {'bad-2':>6} {'bad-4':>6} {'dens%':>6} {'ms':>8}")
+    print(f"{'method':<60} {'bad-0.5':>7} {'bad-1':>6} {'bad-2':>6} {'bad-4':>6} {'dens%':>6} {'ms':>8}")
     for name, rs in rows.items():
         bad = np.mean([r["bad"] for r in rs], axis=0)
         dens = np.mean([r["density"] for r in rs])
         ms = np.mean([r["ms"] for r in rs])
-        print(f"{name:<32} {bad[0]:7.1f} {bad[1]:6.1f} {bad[2]:6.1f} {bad[3]:6.1f} {dens:6.1f} {ms:8.2f}")
+        print(f"{name:<60} {bad[0]:7.1f} {bad[1]:6.1f} {bad[2]:6.1f} {bad[3]:6.1f} {dens:6.1f} {ms:8.2f}")
     return 0
 
 
