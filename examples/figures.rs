@@ -22,7 +22,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let name = scene.name.to_lowercase();
         let max = scene.calib.ndisp as f32;
         sio::write_png_gray(&out.join(format!("{name}-left.png")), &scene.left)?;
-        sio::write_png_rgb(&out.join(format!("{name}-truth.png")), &sio::colorize(&scene.truth, max))?;
+        sio::write_png_rgb(
+            &out.join(format!("{name}-truth.png")),
+            &sio::colorize(&scene.truth, max),
+        )?;
         println!("wrote {name}-left.png, {name}-truth.png");
     }
     let scene = Scene::load(Path::new("data/tsukuba"))?;

@@ -15,6 +15,6 @@ for scene in tsukuba teddy; do
   m sad3 --cost sad --window 3
   m sad21 --cost sad --window 21
   m census --preset balanced
-  m zncc --preset balanced --cost zncc
+  m zncc --preset balanced --cost zncc --prefilter xsobel
   m sgm --preset quality
 done

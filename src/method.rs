@@ -107,13 +107,13 @@ pub struct MethodArgs {
     /// Start from a preset; other flags override it.
     #[arg(long, value_enum)]
     pub preset: Option<Preset>,
-    /// Matching cost [default: sad].
+    /// Matching cost [default: sad; census with --mode sgm].
     #[arg(long, value_enum)]
     pub cost: Option<CostArg>,
     /// Census window WxH, odd sides, at most 64 bits [default: 9x7].
     #[arg(long, value_name = "WxH")]
     pub census: Option<String>,
-    /// Prefilter for SAD/SSD [default: none].
+    /// Prefilter for SAD, SSD and ZNCC [default: none].
     #[arg(long, value_enum)]
     pub prefilter: Option<PrefilterArg>,
     /// Window side (dense, SGM) or block side (grid): odd, 1 to 63 [default: 9].
@@ -205,6 +205,10 @@ impl MethodArgs {
                 ModeArg::Grid => Mode::Grid,
                 ModeArg::Sgm => Mode::Sgm,
             };
+            // SGM's cost volume is census unless a cost is asked for.
+            if p.mode == Mode::Sgm && self.cost.is_none() && self.preset.is_none() {
+                p.cost = Cost::Census;
+            }
         }
         let post = &mut p.post;
         if let Some(t) = self.texture {

@@ -446,7 +446,7 @@ fn bad_method_flags_are_refused() {
                 "--cost",
                 "census",
             ],
-            "SAD and SSD only",
+            "SAD, SSD and ZNCC only",
         ),
         (
             &[
@@ -455,7 +455,10 @@ fn bad_method_flags_are_refused() {
             "p2 must be at least p1",
         ),
         (&["eval", "Tsukuba", "--uniqueness", "100"], "uniqueness"),
-        (&["eval", "Tsukuba", "--texture=-1"], "texture threshold is -1"),
+        (
+            &["eval", "Tsukuba", "--texture=-1"],
+            "texture threshold is -1",
+        ),
     ];
     for (args, want) in cases {
         assert_bad_input(&run(args, dir.path()), want);

@@ -195,7 +195,7 @@ impl Matcher {
         };
         let mut prepared = Prepared::default();
         match params.cost {
-            Cost::Sad | Cost::Ssd if params.prefilter == Prefilter::XSobel => {
+            _ if params.prefilter == Prefilter::XSobel => {
                 prepared.left = vec![0; pixels];
                 prepared.right = vec![0; pixels];
             }
@@ -203,10 +203,10 @@ impl Matcher {
                 prepared.left_code = vec![0; pixels];
                 prepared.right_code = vec![0; pixels];
             }
-            Cost::Zncc => {
-                prepared.zncc = Some(std::array::from_fn(|_| Integral::new(width, height)));
-            }
             _ => {}
+        }
+        if params.cost == Cost::Zncc {
+            prepared.zncc = Some(std::array::from_fn(|_| Integral::new(width, height)));
         }
         if params.post.texture_threshold > 0.0 {
             prepared.texture = Some(Integral::new(width, height));
@@ -253,15 +253,20 @@ impl Matcher {
         if let Some(t) = &mut pr.texture {
             t.build(h, |x, y| prepare::xgrad(left, x, y));
         }
-        if let Some([l, ll, r, rr]) = &mut pr.zncc {
-            l.build(h, |x, y| left.get(x, y) as u64);
-            ll.build(h, |x, y| (left.get(x, y) as u64).pow(2));
-            r.build(h, |x, y| right.get(x, y) as u64);
-            rr.build(h, |x, y| (right.get(x, y) as u64).pow(2));
-        }
         if p.prefilter == Prefilter::XSobel {
             prepare::xsobel(left, &mut pr.left);
             prepare::xsobel(right, &mut pr.right);
+        }
+        if let Some([l, ll, r, rr]) = &mut pr.zncc {
+            // The statistics are of the values correlated: prefiltered or raw.
+            let sobel = p.prefilter == Prefilter::XSobel;
+            let (pl, pr_) = (&pr.left, &pr.right);
+            let lv = |x: usize, y: usize| if sobel { pl[y * w + x] } else { left.get(x, y) } as u64;
+            let rv = |x: usize, y: usize| if sobel { pr_[y * w + x] } else { right.get(x, y) } as u64;
+            l.build(h, lv);
+            ll.build(h, |x, y| lv(x, y).pow(2));
+            r.build(h, rv);
+            rr.build(h, |x, y| rv(x, y).pow(2));
         }
         if p.cost == Cost::Census {
             prepare::census(left, p.census, &mut pr.left_code);
@@ -286,7 +291,7 @@ impl Matcher {
         match p.cost {
             Cost::Sad => run::<Sad>(&ctx, e, rs, lb, rb, map),
             Cost::Ssd => run::<Ssd>(&ctx, e, rs, lb, rb, map),
-            Cost::Zncc => run::<Product>(&ctx, e, rs, left.plane(), right.plane(), map),
+            Cost::Zncc => run::<Product>(&ctx, e, rs, lb, rb, map),
             Cost::Census => {
                 let (lc, rc) = (
                     Plane::new(&pr.left_code[..], w, w),

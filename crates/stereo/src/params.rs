@@ -52,8 +52,8 @@ pub enum ConfigError {
         /// Census window height.
         height: u32,
     },
-    /// The x-Sobel prefilter only serves SAD and SSD.
-    #[error("the x-Sobel prefilter applies to SAD and SSD only, not {0:?}")]
+    /// The x-Sobel prefilter serves SAD, SSD and ZNCC, not census.
+    #[error("the x-Sobel prefilter applies to SAD, SSD and ZNCC only, not {0:?}")]
     PrefilterNeedsSadSsd(Cost),
     /// An option that the chosen mode does not support.
     #[error("{option} is not available in {mode:?} mode")]
@@ -236,7 +236,8 @@ pub enum Prefilter {
     #[default]
     None,
     /// Horizontal Sobel response clipped to +-31 and offset by 31, as OpenCV's StereoBM does:
-    /// removes brightness offsets and emphasises vertical edges.
+    /// removes brightness offsets and emphasises vertical edges. Under ZNCC it also cancels
+    /// slow gain changes across the image (a vignette), which become offsets in the gradient.
     XSobel,
 }
 
@@ -314,7 +315,7 @@ pub struct MatchParams {
     pub cost: Cost,
     /// Census window, for [`Cost::Census`]. Default: 9x7.
     pub census: CensusWindow,
-    /// Prefilter for SAD and SSD. Default: none.
+    /// Prefilter for SAD, SSD and ZNCC. Default: none.
     pub prefilter: Prefilter,
     /// Window (dense) or block (grid) side. Default: 9.
     pub window: Window,
@@ -341,7 +342,7 @@ impl MatchParams {
                 width,
             });
         }
-        if self.prefilter != Prefilter::None && !matches!(self.cost, Cost::Sad | Cost::Ssd) {
+        if self.prefilter != Prefilter::None && self.cost == Cost::Census {
             return Err(ConfigError::PrefilterNeedsSadSsd(self.cost));
         }
         let p = &self.post;

@@ -72,7 +72,10 @@ fn window_cost(
     for y in y0..y1 {
         for x in x0..x1 {
             sum += pixel(p, l, r, x, x - d, y);
-            let (a, b) = (l.get(x, y) as u64, r.get(x - d, y) as u64);
+            let (a, b) = match p.prefilter {
+                Prefilter::XSobel => (sobel_at(l, x, y) as u64, sobel_at(r, x - d, y) as u64),
+                Prefilter::None => (l.get(x, y) as u64, r.get(x - d, y) as u64),
+            };
             (sl, sll, sr, srr) = (sl + a, sll + a * a, sr + b, srr + b * b);
         }
     }

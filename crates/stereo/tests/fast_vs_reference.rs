@@ -31,7 +31,7 @@ fn cost() -> impl Strategy<Value = (Cost, Prefilter, CensusWindow)> {
         prop_oneof![Just((3, 3)), Just((5, 3)), Just((5, 5)), Just((9, 7))],
     )
         .prop_map(|(c, sobel, (cw, ch))| {
-            let pre = if sobel && matches!(c, Cost::Sad | Cost::Ssd) {
+            let pre = if sobel && c != Cost::Census {
                 Prefilter::XSobel
             } else {
                 Prefilter::None
