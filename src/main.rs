@@ -3,6 +3,7 @@
 //!
 //! Exit codes: 0 success, 2 bad input or usage (a one-line error), 1 internal error.
 
+mod cmd_bench;
 mod cmd_decide;
 mod cmd_demo;
 mod cmd_disparity;
@@ -29,6 +30,8 @@ enum Command {
     Disparity(cmd_disparity::Args),
     /// Score a method on MiddEval3 scene folders against their ground truth.
     Eval(cmd_eval::Args),
+    /// Time matching alone on one pair, repeated: median and minimum per frame.
+    Bench(cmd_bench::Args),
     /// Decide where to steer from a stereo pair or a disparity map.
     Decide(cmd_decide::Args),
     /// Send one motor command (for wiring checks); dry-run prints the byte.
@@ -74,6 +77,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Disparity(a) => cmd_disparity::run(a),
         Command::Eval(a) => cmd_eval::run(a),
+        Command::Bench(a) => cmd_bench::run(a),
         Command::Decide(a) => cmd_decide::run(a),
         Command::Motor(a) => cmd_motor::run(a),
         Command::Cameras => cameras(),

@@ -4,11 +4,14 @@
 //! Window costs are aggregated with running (box) sums, so a frame costs
 //! O(width x height x disparities) whatever the window size:
 //!
-//! * `colsum[k][x]` holds the cost at disparity `min + k` summed over the window's rows in
+//! * `colsum[x][k]` holds the cost at disparity `min + k` summed over the window's rows in
 //!   column `x`; moving down one row adds the entering row and subtracts the leaving one.
-//! * Along a row the window sum slides the same way over `colsum`, giving `rowcost[k][x]`.
-//! * Disparities are the outer loop and x the inner one, so every inner loop walks memory
-//!   contiguously.
+//! * Along a row the window sum slides the same way over `colsum`, giving `rowcost[x][k]`.
+//! * Disparities are the inner, contiguous index, so every update is one straight pass over
+//!   `nd` lanes that the compiler vectorises (the right row is read reversed, so that
+//!   `R[x - d]` runs forward as `d` grows). The kernels are compiled twice on x86-64, for the
+//!   baseline and for AVX2, and chosen at run time; elsewhere (aarch64 NEON) the baseline
+//!   vectorises.
 //!
 //! The dense and SGM modes both start here; [`crate::matcher`] turns each row's costs into
 //! disparities (or into the SGM volume).
@@ -30,10 +33,11 @@ use crate::select::UNSEARCHED;
 #[derive(Debug)]
 pub(crate) struct DenseScratch {
     pub(crate) width: usize,
+    pub(crate) nd: usize,
     colsum: Vec<u32>,
-    /// The current row's window costs, `[k][x]`, [`UNSEARCHED`] where not searched.
+    /// The current row's window costs, `[x][k]`, [`UNSEARCHED`] where not searched.
     pub(crate) rowcost: Vec<u32>,
-    /// Prefix sums of `colsum` along x, `[k][x + 1]`, built only for rows that widen.
+    /// Prefix sums of `colsum` along x, `[x][k]`, built only for rows that widen.
     prefix: Vec<u32>,
     prefix_row: Option<usize>,
 }
@@ -42,6 +46,7 @@ impl DenseScratch {
     pub(crate) fn new(width: usize, nd: usize) -> Self {
         Self {
             width,
+            nd,
             colsum: vec![0; nd * width],
             rowcost: vec![0; nd * width],
             prefix: vec![0; nd * (width + 1)],
@@ -52,68 +57,93 @@ impl DenseScratch {
     /// The cost at `(x, k)` of the current row summed over columns `x0..=x1` instead of the
     /// window's own (for x-widening): `O(1)` after one prefix pass per row.
     pub(crate) fn columns_cost(&mut self, y: usize, k: usize, x0: usize, x1: usize) -> u32 {
-        let w = self.width;
+        let (w, nd) = (self.width, self.nd);
         if self.prefix_row != Some(y) {
-            for (cs, p) in self
-                .colsum
-                .chunks_exact(w)
-                .zip(self.prefix.chunks_exact_mut(w + 1))
-            {
-                p[0] = 0;
-                for x in 0..w {
+            self.prefix[..nd].fill(0);
+            for x in 0..w {
+                let (done, rest) = self.prefix.split_at_mut((x + 1) * nd);
+                let (prev, cs) = (&done[x * nd..], &self.colsum[x * nd..(x + 1) * nd]);
+                for ((p, &a), &c) in rest[..nd].iter_mut().zip(prev).zip(cs) {
                     // Wrapping: a whole row may exceed u32, a window never does.
-                    p[x + 1] = p[x].wrapping_add(cs[x]);
+                    *p = a.wrapping_add(c);
                 }
             }
             self.prefix_row = Some(y);
         }
-        let p = &self.prefix[k * (w + 1)..(k + 1) * (w + 1)];
-        p[x1 + 1].wrapping_sub(p[x0])
+        self.prefix[(x1 + 1) * nd + k].wrapping_sub(self.prefix[x0 * nd + k])
     }
 }
 
-/// Moves the column sums down: adds the costs of row `add` and subtracts those of row `sub`.
+/// A right-image row reversed and padded: `rev[(w - 1 - x + dmin) + k] = R[x - dmin - k]`,
+/// with pad values where `x - dmin - k < 0` (their costs are never searched).
 #[inline]
+fn reversed<T: Copy>(row: &[T], pad: T, out: &mut [T]) {
+    let w = row.len();
+    for (o, &v) in out[..w].iter_mut().zip(row.iter().rev()) {
+        *o = v;
+    }
+    out[w..].fill(pad);
+}
+
+/// Moves the column sums down: adds the costs of row `add` and subtracts those of row `sub`.
+#[inline(always)]
 fn slide_rows<C: PixelCost>(
     colsum: &mut [u32],
-    width: usize,
+    nd: usize,
     dmin: usize,
-    left: &Plane<C::Px>,
-    right: &Plane<C::Px>,
-    add: Option<usize>,
-    sub: Option<usize>,
+    rows: [Option<(&[C::Px], &[C::Px])>; 2],
 ) {
-    for (k, cs) in colsum.chunks_exact_mut(width).enumerate() {
-        let d = dmin + k;
-        if d >= width {
-            break;
+    let w = colsum.len() / nd;
+    for x in 0..w {
+        let cs = &mut colsum[x * nd..(x + 1) * nd];
+        let base = w - 1 - x + dmin;
+        match rows {
+            [Some((la, ra)), None] => {
+                let (l, r) = (la[x], &ra[base..base + nd]);
+                for (c, &rv) in cs.iter_mut().zip(r) {
+                    *c += C::cost(l, rv);
+                }
+            }
+            [None, Some((ls, rs))] => {
+                let (l, r) = (ls[x], &rs[base..base + nd]);
+                for (c, &rv) in cs.iter_mut().zip(r) {
+                    *c -= C::cost(l, rv);
+                }
+            }
+            [Some((la, ra)), Some((ls, rs))] => {
+                let (l, r, l0, r0) = (la[x], &ra[base..base + nd], ls[x], &rs[base..base + nd]);
+                for ((c, &rv), &rv0) in cs.iter_mut().zip(r).zip(r0) {
+                    *c = *c + C::cost(l, rv) - C::cost(l0, rv0);
+                }
+            }
+            [None, None] => {}
         }
-        let cs = &mut cs[d..];
-        let row = |y: usize| (&left.row(y)[d..], &right.row(y)[..width - d]);
-        match (add.map(row), sub.map(row)) {
-            (Some((la, ra)), None) => {
-                for ((c, &l), &r) in cs.iter_mut().zip(la).zip(ra) {
-                    *c += C::cost(l, r);
-                }
-            }
-            (None, Some((ls, rs))) => {
-                for ((c, &l), &r) in cs.iter_mut().zip(ls).zip(rs) {
-                    *c -= C::cost(l, r);
-                }
-            }
-            (Some((la, ra)), Some((ls, rs))) => {
-                for ((((c, &l), &r), &l0), &r0) in cs.iter_mut().zip(la).zip(ra).zip(ls).zip(rs) {
-                    *c = *c + C::cost(l, r) - C::cost(l0, r0);
-                }
-            }
-            (None, None) => {}
+    }
+}
+
+/// Row buffers for the kernel: the reversed right rows entering and leaving the window.
+#[derive(Debug)]
+pub(crate) struct RowBuffers<T> {
+    add: Vec<T>,
+    sub: Vec<T>,
+}
+
+impl<T: Copy> RowBuffers<T> {
+    pub(crate) fn new(width: usize, nd: usize, dmin: usize, pad: T) -> Self {
+        Self {
+            add: vec![pad; width + nd + dmin],
+            sub: vec![pad; width + nd + dmin],
         }
     }
 }
 
 /// Computes every row's window costs in turn and hands each to `row_done(y, scratch)`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn for_each_row<C: PixelCost>(
     s: &mut DenseScratch,
+    buf: &mut RowBuffers<C::Px>,
+    pad: C::Px,
     rad: usize,
     dmin: usize,
     height: usize,
@@ -121,44 +151,74 @@ pub(crate) fn for_each_row<C: PixelCost>(
     right: &Plane<C::Px>,
     mut row_done: impl FnMut(usize, &mut DenseScratch),
 ) {
-    let (w, h) = (s.width, height);
-    // colsum[k][x] covers rows y-rad..=y+rad clipped to the image; start with the rows above
+    let (h, nd) = (height, s.nd);
+    // colsum[x][k] covers rows y-rad..=y+rad clipped to the image; start with the rows above
     // y = 0's lower half window.
     s.colsum.fill(0);
     s.prefix_row = None;
+    let slide = |s: &mut DenseScratch,
+                 buf: &mut RowBuffers<C::Px>,
+                 add: Option<usize>,
+                 sub: Option<usize>| {
+        if let Some(y) = add {
+            reversed(right.row(y), pad, &mut buf.add);
+        }
+        if let Some(y) = sub {
+            reversed(right.row(y), pad, &mut buf.sub);
+        }
+        let rows = [
+            add.map(|y| (left.row(y), &buf.add[..])),
+            sub.map(|y| (left.row(y), &buf.sub[..])),
+        ];
+        slide_rows::<C>(&mut s.colsum, nd, dmin, rows);
+    };
     for y in 0..rad.min(h) {
-        slide_rows::<C>(&mut s.colsum, w, dmin, left, right, Some(y), None);
+        slide(s, buf, Some(y), None);
     }
     for y in 0..h {
         let add = (y + rad < h).then_some(y + rad);
         let sub = y.checked_sub(rad + 1);
-        slide_rows::<C>(&mut s.colsum, w, dmin, left, right, add, sub);
-        for (k, (cs, rc)) in s
-            .colsum
-            .chunks_exact(w)
-            .zip(s.rowcost.chunks_exact_mut(w))
-            .enumerate()
-        {
-            // First centre whose right window starts inside the image: x - rad - d >= 0.
-            let x_lo = (dmin + k + rad).min(w);
-            rc[..x_lo].fill(UNSEARCHED);
-            if x_lo >= w {
-                continue;
+        slide(s, buf, add, sub);
+        horizontal(s, rad, dmin);
+        row_done(y, s);
+    }
+}
+
+/// `rowcost[x] = sum of colsum[x - rad ..= x + rad]` (clipped on the right) for `x >= rad`,
+/// then [`UNSEARCHED`] wherever the right window would start left of the image.
+#[inline(always)]
+fn horizontal(s: &mut DenseScratch, rad: usize, dmin: usize) {
+    let (w, nd) = (s.width, s.nd);
+    let (cs, rc) = (&s.colsum, &mut s.rowcost);
+    rc[..rad.min(w) * nd].fill(UNSEARCHED);
+    if rad >= w {
+        return;
+    }
+    let first = &mut rc[rad * nd..(rad + 1) * nd];
+    first.fill(0);
+    for x in 0..=(2 * rad).min(w - 1) {
+        for (a, &c) in first.iter_mut().zip(&cs[x * nd..(x + 1) * nd]) {
+            *a += c;
+        }
+    }
+    for x in rad + 1..w {
+        let (done, rest) = rc.split_at_mut(x * nd);
+        let (prev, cur) = (&done[(x - 1) * nd..], &mut rest[..nd]);
+        let gone = &cs[(x - rad - 1) * nd..(x - rad) * nd];
+        if x + rad < w {
+            let new = &cs[(x + rad) * nd..(x + rad + 1) * nd];
+            for (((o, &p), &n), &g) in cur.iter_mut().zip(prev).zip(new).zip(gone) {
+                *o = p + n - g;
             }
-            let mut sum: u32 = cs[x_lo - rad..=(x_lo + rad).min(w - 1)].iter().sum();
-            rc[x_lo] = sum;
-            // Interior: the window gains column x + rad and loses x - rad - 1.
-            let x_mid = (x_lo + 1).max(w - rad);
-            for x in x_lo + 1..x_mid {
-                sum = sum + cs[x + rad] - cs[x - rad - 1];
-                rc[x] = sum;
-            }
-            // Right border: the clipped window only loses columns.
-            for x in x_mid..w {
-                sum -= cs[x - rad - 1];
-                rc[x] = sum;
+        } else {
+            for ((o, &p), &g) in cur.iter_mut().zip(prev).zip(gone) {
+                *o = p - g;
             }
         }
-        row_done(y, s);
+    }
+    // Pixel x searches k <= x - rad - dmin only.
+    for x in rad..w {
+        let searched = (x + 1).saturating_sub(rad + dmin).min(nd);
+        rc[x * nd + searched..(x + 1) * nd].fill(UNSEARCHED);
     }
 }

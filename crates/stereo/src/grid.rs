@@ -18,6 +18,8 @@ pub(crate) struct GridScratch {
     /// The current block row's costs, `[k][bx]`, [`UNSEARCHED`] where not searched.
     pub(crate) acc: Vec<u32>,
     pub(crate) blocks: DisparityMap,
+    /// One block's cost curve, gathered for selection.
+    pub(crate) curve: Vec<u32>,
 }
 
 /// Number of blocks along a side of `len` pixels.
@@ -31,6 +33,7 @@ impl GridScratch {
         Self {
             acc: vec![0; nd * bw],
             blocks: DisparityMap::new(bw, bh),
+            curve: vec![0; nd],
         }
     }
 }

@@ -14,7 +14,7 @@
 use thiserror::Error;
 
 use crate::cost::{Hamming, PixelCost, Product, Sad, Ssd};
-use crate::dense::{self, DenseScratch};
+use crate::dense::{self, DenseScratch, RowBuffers};
 use crate::disparity::{DisparityMap, INVALID, is_valid};
 use crate::grid::{self, GridScratch};
 use crate::image::ImageView;
@@ -69,6 +69,9 @@ struct Prepared {
     zncc: Option<[Integral; 4]>,
     /// Integral image of the left image's horizontal gradient (texture threshold).
     texture: Option<Integral>,
+    /// Reversed right rows for the dense kernels, of grey values or census codes.
+    rev_bytes: Option<RowBuffers<u8>>,
+    rev_codes: Option<RowBuffers<u64>>,
 }
 
 /// Per-row scratch of the selection stage.
@@ -208,6 +211,14 @@ impl Matcher {
         if params.cost == Cost::Zncc {
             prepared.zncc = Some(std::array::from_fn(|_| Integral::new(width, height)));
         }
+        let dmin = params.range.min() as usize;
+        if params.mode != Mode::Grid {
+            if params.cost == Cost::Census {
+                prepared.rev_codes = Some(RowBuffers::new(width, nd, dmin, 0));
+            } else {
+                prepared.rev_bytes = Some(RowBuffers::new(width, nd, dmin, 0));
+            }
+        }
         if params.post.texture_threshold > 0.0 {
             prepared.texture = Some(Integral::new(width, height));
         }
@@ -272,6 +283,11 @@ impl Matcher {
             prepare::census(left, p.census, &mut pr.left_code);
             prepare::census(right, p.census, &mut pr.right_code);
         }
+        // The reversed-row buffers are the one mutable part of the preparation.
+        let (mut rev_bytes, mut rev_codes) = (
+            self.prepared.rev_bytes.take(),
+            self.prepared.rev_codes.take(),
+        );
         let pr = &self.prepared;
         let ctx = Ctx {
             p: &p,
@@ -288,18 +304,19 @@ impl Matcher {
         } else {
             (left.plane(), right.plane())
         };
+        let (lc, rc) = (
+            Plane::new(&pr.left_code[..], w, w),
+            Plane::new(&pr.right_code[..], w, w),
+        );
         match p.cost {
-            Cost::Sad => run::<Sad>(&ctx, e, rs, lb, rb, map),
-            Cost::Ssd => run::<Ssd>(&ctx, e, rs, lb, rb, map),
-            Cost::Zncc => run::<Product>(&ctx, e, rs, lb, rb, map),
-            Cost::Census => {
-                let (lc, rc) = (
-                    Plane::new(&pr.left_code[..], w, w),
-                    Plane::new(&pr.right_code[..], w, w),
-                );
-                run::<Hamming>(&ctx, e, rs, lc, rc, map)
-            }
+            Cost::Sad => dispatch::<Sad>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
+            Cost::Ssd => dispatch::<Ssd>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
+            Cost::Zncc => dispatch::<Product>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
+            Cost::Census => dispatch::<Hamming>(&ctx, e, rs, rev_codes.as_mut(), lc, rc, map),
         }
+        self.prepared.rev_bytes = rev_bytes;
+        self.prepared.rev_codes = rev_codes;
+        let map = out.as_mut_slice();
         if let (Some(sp), Some(s)) = (p.post.speckle, &mut self.speckle) {
             post::remove_speckles(map, w, h, sp, s);
         }
@@ -334,22 +351,77 @@ impl Matcher {
     }
 }
 
+/// Runs the frame with the widest vector unit this CPU has: the same code, compiled for AVX2
+/// where available, for the baseline otherwise (SSE2 on x86-64, NEON on aarch64).
+fn dispatch<C: PixelCost>(
+    ctx: &Ctx,
+    engine: &mut Engine,
+    rs: &mut RowScratch,
+    rev: Option<&mut RowBuffers<C::Px>>,
+    left: Plane<C::Px>,
+    right: Plane<C::Px>,
+    map: &mut [f32],
+) where
+    C::Px: Default,
+{
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        unsafe { run_avx2::<C>(ctx, engine, rs, rev, left, right, map) };
+        return;
+    }
+    run::<C>(ctx, engine, rs, rev, left, right, map);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2<C: PixelCost>(
+    ctx: &Ctx,
+    engine: &mut Engine,
+    rs: &mut RowScratch,
+    rev: Option<&mut RowBuffers<C::Px>>,
+    left: Plane<C::Px>,
+    right: Plane<C::Px>,
+    map: &mut [f32],
+) where
+    C::Px: Default,
+{
+    run::<C>(ctx, engine, rs, rev, left, right, map);
+}
+
 // x indexes the row and several per-pixel scratch arrays at once.
 #[allow(clippy::needless_range_loop)]
+#[inline(always)]
 fn run<C: PixelCost>(
     ctx: &Ctx,
     engine: &mut Engine,
     rs: &mut RowScratch,
+    rev: Option<&mut RowBuffers<C::Px>>,
     left: Plane<C::Px>,
     right: Plane<C::Px>,
     map: &mut [f32],
-) {
+) where
+    C::Px: Default,
+{
     let (w, h, p) = (ctx.w, ctx.h, ctx.p);
     let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
     match engine {
-        Engine::Dense(s) => dense::for_each_row::<C>(s, rad, dmin, h, &left, &right, |y, s| {
-            dense_row(ctx, y, s, rs, &mut map[y * w..(y + 1) * w]);
-        }),
+        Engine::Dense(s) => {
+            let rev = rev.expect("allocated for dense mode");
+            dense::for_each_row::<C>(
+                s,
+                rev,
+                C::Px::default(),
+                rad,
+                dmin,
+                h,
+                &left,
+                &right,
+                |y, s| {
+                    dense_row(ctx, y, s, rs, &mut map[y * w..(y + 1) * w]);
+                },
+            )
+        }
         Engine::Sgm(sgm) => {
             let SgmScratch {
                 rows,
@@ -358,39 +430,54 @@ fn run<C: PixelCost>(
                 aggregator,
             } = &mut **sgm;
             let unit = ctx.unit();
-            dense::for_each_row::<C>(rows, rad, dmin, h, &left, &right, |y, s| {
-                let ys = ctx.rows_of(y);
-                for x in 0..w {
-                    let xs = ctx.cols_of(x.max(rad), rad);
-                    let area = ((xs.1 - xs.0) * (ys.1 - ys.0)) as u64;
-                    let v = &mut volume[(y * w + x) * nd..(y * w + x + 1) * nd];
-                    for (k, v) in v.iter_mut().enumerate() {
-                        let mut c = s.rowcost[k * w + x];
-                        if c != UNSEARCHED && p.cost == Cost::Zncc {
-                            c = ctx.zncc(c, dmin + k, xs, ys);
+            let rev = rev.expect("allocated for SGM mode");
+            dense::for_each_row::<C>(
+                rows,
+                rev,
+                C::Px::default(),
+                rad,
+                dmin,
+                h,
+                &left,
+                &right,
+                |y, s| {
+                    let ys = ctx.rows_of(y);
+                    for x in 0..w {
+                        let xs = ctx.cols_of(x.max(rad), rad);
+                        let area = ((xs.1 - xs.0) * (ys.1 - ys.0)) as u64;
+                        let v = &mut volume[(y * w + x) * nd..(y * w + x + 1) * nd];
+                        for (k, v) in v.iter_mut().enumerate() {
+                            let mut c = s.rowcost[x * nd + k];
+                            if c != UNSEARCHED && p.cost == Cost::Zncc {
+                                c = ctx.zncc(c, dmin + k, xs, ys);
+                            }
+                            *v = select::sgm_normalise(c, area, unit);
                         }
-                        *v = select::sgm_normalise(c, area, unit);
                     }
-                }
-            });
+                },
+            );
             aggregator
                 .aggregate(&p.sgm, volume, select::SGM_MAX_COST, aggregated)
                 .expect("sizes and bounds validated when the matcher was built");
             for y in 0..h {
                 let row = &mut map[y * w..(y + 1) * w];
-                let cost = |x: usize, k: usize| {
-                    if x >= dmin + k + rad {
-                        aggregated[(y * w + x) * nd + k] as u32
-                    } else {
-                        UNSEARCHED
+                // The aggregate as u32 costs with unsearched entries marked, one row at a time.
+                let curve = &mut rows.rowcost;
+                for x in 0..w {
+                    let agg = &aggregated[(y * w + x) * nd..(y * w + x + 1) * nd];
+                    let searched = (x + 1).saturating_sub(rad + dmin).min(nd);
+                    for (k, (c, &a)) in curve[x * nd..(x + 1) * nd].iter_mut().zip(agg).enumerate()
+                    {
+                        *c = if k < searched { a as u32 } else { UNSEARCHED };
                     }
-                };
+                }
+                let cost = |x: usize, k: usize| curve[x * nd + k];
                 for x in 0..w {
                     row[x] = INVALID;
                     if x < dmin + rad || !ctx.textured(ctx.cols_of(x, rad), ctx.rows_of(y)) {
                         continue;
                     }
-                    if let Some((k, pos)) = select::select(nd, |k| cost(x, k), &p.post) {
+                    if let Some((k, pos)) = select::select(&curve[x * nd..(x + 1) * nd], &p.post) {
                         rs.best_k[x] = k as u32;
                         row[x] = dmin as f32 + pos;
                     }
@@ -445,7 +532,7 @@ fn dense_row(ctx: &Ctx, y: usize, s: &mut DenseScratch, rs: &mut RowScratch, row
                 } else {
                     s.columns_cost(y, k, x0, x1 - 1)
                 };
-                s.rowcost[k * w + x] = c;
+                s.rowcost[x * nd + k] = c;
             }
         }
     }
@@ -453,20 +540,20 @@ fn dense_row(ctx: &Ctx, y: usize, s: &mut DenseScratch, rs: &mut RowScratch, row
         for x in first..w {
             let xs = ctx.cols_of(x, rs.rx[x]);
             for k in 0..nd {
-                let c = &mut s.rowcost[k * w + x];
+                let c = &mut s.rowcost[x * nd + k];
                 if *c != UNSEARCHED {
                     *c = ctx.zncc(*c, dmin + k, xs, ys);
                 }
             }
         }
     }
-    let cost = |x: usize, k: usize| s.rowcost[k * w + x];
+    let cost = |x: usize, k: usize| s.rowcost[x * nd + k];
     for x in 0..w {
         row[x] = INVALID;
         if x < first || !rs.textured[x] {
             continue;
         }
-        if let Some((k, pos)) = select::select(nd, |k| cost(x, k), &p.post) {
+        if let Some((k, pos)) = select::select(&s.rowcost[x * nd..(x + 1) * nd], &p.post) {
             rs.best_k[x] = k as u32;
             row[x] = dmin as f32 + pos;
         }
@@ -526,8 +613,10 @@ fn grid_row(ctx: &Ctx, by: usize, s: &mut GridScratch) {
             }
         }
         let v = if ctx.textured(xs, ys) {
-            select::select(nd, |k| s.acc[k * bw + bx], &p.post)
-                .map_or(INVALID, |(_, pos)| dmin as f32 + pos)
+            for k in 0..nd {
+                s.curve[k] = s.acc[k * bw + bx];
+            }
+            select::select(&s.curve, &p.post).map_or(INVALID, |(_, pos)| dmin as f32 + pos)
         } else {
             INVALID
         };

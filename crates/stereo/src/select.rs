@@ -72,38 +72,28 @@ pub(crate) fn subpixel_offset(kind: Subpixel, c0: u32, c1: u32, c2: u32) -> f32 
     off.clamp(-0.5, 0.5) as f32
 }
 
-/// Selects from a cost curve of `nd` entries (`cost(k)`, [`UNSEARCHED`] where not searched):
-/// the winner `k` (ties to the smallest) and its refined position, or `None` when nothing was
-/// searched or the uniqueness test fails.
+/// Selects from a cost curve ([`UNSEARCHED`] where not searched): the winner `k` (ties to
+/// the smallest) and its refined position, or `None` when nothing was searched or the
+/// uniqueness test fails.
 #[inline]
-pub(crate) fn select(
-    nd: usize,
-    cost: impl Fn(usize) -> u32,
-    post: &PostParams,
-) -> Option<(usize, f32)> {
-    let mut best = (UNSEARCHED, usize::MAX);
-    for k in 0..nd {
-        let c = cost(k);
-        if c < best.0 {
-            best = (c, k);
-        }
-    }
-    let (c1, k1) = best;
+pub(crate) fn select(curve: &[u32], post: &PostParams) -> Option<(usize, f32)> {
+    let c1 = curve.iter().copied().min()?;
     if c1 == UNSEARCHED {
         return None;
     }
+    let k1 = curve.iter().position(|&c| c == c1)?;
     if post.uniqueness > 0 {
         let margin = 100 - post.uniqueness as u64;
-        for k in (0..nd).filter(|k| k.abs_diff(k1) > 1) {
-            let c = cost(k);
-            if c != UNSEARCHED && (c as u64) * margin < (c1 as u64) * 100 {
-                return None;
-            }
+        let beaten = curve.iter().enumerate().any(|(k, &c)| {
+            k.abs_diff(k1) > 1 && c != UNSEARCHED && (c as u64) * margin < (c1 as u64) * 100
+        });
+        if beaten {
+            return None;
         }
     }
     let mut pos = k1 as f32;
-    if post.subpixel != Subpixel::None && k1 > 0 && k1 + 1 < nd {
-        let (c0, c2) = (cost(k1 - 1), cost(k1 + 1));
+    if post.subpixel != Subpixel::None && k1 > 0 && k1 + 1 < curve.len() {
+        let (c0, c2) = (curve[k1 - 1], curve[k1 + 1]);
         if c0 != UNSEARCHED && c2 != UNSEARCHED {
             pos += subpixel_offset(post.subpixel, c0, c1, c2);
         }
@@ -145,13 +135,10 @@ mod tests {
             uniqueness: 15,
             ..Default::default()
         };
-        assert_eq!(
-            select(6, |k| curve[k], &PostParams::default()).unwrap().0,
-            1
-        );
-        assert!(select(6, |k| curve[k], &post).is_none());
+        assert_eq!(select(&curve, &PostParams::default()).unwrap().0, 1);
+        assert!(select(&curve, &post).is_none());
         let unique = [50u32, 10, 40, 60, 30, 70];
-        assert_eq!(select(6, |k| unique[k], &post).unwrap().0, 1);
-        assert!(select(3, |_| UNSEARCHED, &post).is_none());
+        assert_eq!(select(&unique, &post).unwrap().0, 1);
+        assert!(select(&[UNSEARCHED; 3], &post).is_none());
     }
 }

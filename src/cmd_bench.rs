@@ -1,0 +1,75 @@
+//! `stereopilot bench`: matching time alone, repeated, for speed comparisons.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+use stereo::{DisparityMap, Matcher};
+use stereopilot_io as sio;
+
+use crate::method::{MethodArgs, describe};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Left image (PNG, PGM or PPM).
+    pub left: PathBuf,
+    /// Right image, the same size as the left.
+    pub right: PathBuf,
+    /// Frames to time (after one warm-up frame).
+    #[arg(long, default_value_t = 20)]
+    pub repeat: usize,
+    /// Also write the timings as JSON here.
+    #[arg(long, value_name = "OUT.json")]
+    pub json: Option<PathBuf>,
+    #[command(flatten)]
+    pub method: MethodArgs,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    if a.repeat == 0 {
+        bail!("--repeat must be at least 1");
+    }
+    let params = a.method.params(64)?;
+    let left = sio::read_gray(&a.left)?;
+    let right = sio::read_gray(&a.right)?;
+    let (w, h) = (left.width(), left.height());
+    if (right.width(), right.height()) != (w, h) {
+        bail!(
+            "left and right images differ in size: {w}x{h} and {}x{}",
+            right.width(),
+            right.height()
+        );
+    }
+    let mut matcher = Matcher::new(params, w, h)?;
+    let mut map = DisparityMap::new(w, h);
+    let (l, r) = (left.view(), right.view());
+    let mut frame = || -> Result<f64> {
+        let t = Instant::now();
+        matcher
+            .compute(&l, &r, &mut map)
+            .map_err(|e| crate::Internal(e.to_string()))?;
+        Ok(t.elapsed().as_secs_f64() * 1e3)
+    };
+    frame()?;
+    let mut times = (0..a.repeat)
+        .map(|_| frame())
+        .collect::<Result<Vec<f64>>>()?;
+    times.sort_by(f64::total_cmp);
+    let (median, min) = (times[times.len() / 2], times[0]);
+    let method = describe(&params);
+    println!(
+        "{w}x{h}, disparities {}..{}, {method}: median {median:.3} ms, min {min:.3} ms over {} frames",
+        params.range.min(),
+        params.range.max(),
+        a.repeat
+    );
+    if let Some(path) = &a.json {
+        let json = serde_json::json!({
+            "width": w, "height": h, "method": method,
+            "min_disp": params.range.min(), "max_disp": params.range.max(),
+            "median_ms": median, "min_ms": min, "frames": a.repeat,
+        });
+        sio::write_atomic(path, json.to_string().as_bytes())?;
+    }
+    Ok(())
+}
