@@ -18,7 +18,8 @@ impl PixelCost for Sad {
     type Px = u8;
     #[inline(always)]
     fn cost(a: u8, b: u8) -> u32 {
-        a.abs_diff(b) as u32
+        // max - min rather than abs_diff: the form that vectorises (vpmaxub/vpminub).
+        (a.max(b) - a.min(b)) as u32
     }
 }
 
@@ -26,7 +27,7 @@ impl PixelCost for Ssd {
     type Px = u8;
     #[inline(always)]
     fn cost(a: u8, b: u8) -> u32 {
-        let d = a.abs_diff(b) as u32;
+        let d = (a.max(b) - a.min(b)) as u32;
         d * d
     }
 }

@@ -40,11 +40,18 @@ pub(crate) struct DenseScratch {
     /// Prefix sums of `colsum` along x, `[x][k]`, built only for rows that widen.
     prefix: Vec<u32>,
     prefix_row: Option<usize>,
+    /// Whether this CPU runs the AVX2 builds of the kernels (checked once).
+    pub(crate) avx2: bool,
 }
 
 impl DenseScratch {
     pub(crate) fn new(width: usize, nd: usize) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
         Self {
+            avx2,
             width,
             nd,
             colsum: vec![0; nd * width],
@@ -86,6 +93,9 @@ fn reversed<T: Copy>(row: &[T], pad: T, out: &mut [T]) {
 }
 
 /// Moves the column sums down: adds the costs of row `add` and subtracts those of row `sub`.
+///
+/// Each pixel's `nd` lanes are updated in fixed chunks of 16 so the compiler emits full
+/// vectors, with a scalar tail.
 #[inline(always)]
 fn slide_rows<C: PixelCost>(
     colsum: &mut [u32],
@@ -93,32 +103,71 @@ fn slide_rows<C: PixelCost>(
     dmin: usize,
     rows: [Option<(&[C::Px], &[C::Px])>; 2],
 ) {
+    const L: usize = 16;
     let w = colsum.len() / nd;
-    for x in 0..w {
-        let cs = &mut colsum[x * nd..(x + 1) * nd];
-        let base = w - 1 - x + dmin;
-        match rows {
-            [Some((la, ra)), None] => {
+    match rows {
+        [Some((la, ra)), None] => {
+            for x in 0..w {
+                let base = w - 1 - x + dmin;
                 let (l, r) = (la[x], &ra[base..base + nd]);
-                for (c, &rv) in cs.iter_mut().zip(r) {
-                    *c += C::cost(l, rv);
+                let (cv, ct) = colsum[x * nd..(x + 1) * nd].as_chunks_mut::<L>();
+                let (rv, rt) = r.as_chunks::<L>();
+                for (c, r) in cv.iter_mut().zip(rv) {
+                    for i in 0..L {
+                        c[i] += C::cost(l, r[i]);
+                    }
+                }
+                for (c, &r) in ct.iter_mut().zip(rt) {
+                    *c += C::cost(l, r);
                 }
             }
-            [None, Some((ls, rs))] => {
+        }
+        [None, Some((ls, rs))] => {
+            for x in 0..w {
+                let base = w - 1 - x + dmin;
                 let (l, r) = (ls[x], &rs[base..base + nd]);
-                for (c, &rv) in cs.iter_mut().zip(r) {
-                    *c -= C::cost(l, rv);
+                for (c, &r) in colsum[x * nd..(x + 1) * nd].iter_mut().zip(r) {
+                    *c -= C::cost(l, r);
                 }
             }
-            [Some((la, ra)), Some((ls, rs))] => {
+        }
+        [Some((la, ra)), Some((ls, rs))] => {
+            for x in 0..w {
+                let base = w - 1 - x + dmin;
                 let (l, r, l0, r0) = (la[x], &ra[base..base + nd], ls[x], &rs[base..base + nd]);
-                for ((c, &rv), &rv0) in cs.iter_mut().zip(r).zip(r0) {
+                let (cv, ct) = colsum[x * nd..(x + 1) * nd].as_chunks_mut::<L>();
+                let ((rv, rt), (rv0, rt0)) = (r.as_chunks::<L>(), r0.as_chunks::<L>());
+                for ((c, r), r0) in cv.iter_mut().zip(rv).zip(rv0) {
+                    for i in 0..L {
+                        c[i] = c[i] + C::cost(l, r[i]) - C::cost(l0, r0[i]);
+                    }
+                }
+                for ((c, &rv), &rv0) in ct.iter_mut().zip(rt).zip(rt0) {
                     *c = *c + C::cost(l, rv) - C::cost(l0, rv0);
                 }
             }
-            [None, None] => {}
         }
+        [None, None] => {}
     }
+}
+
+/// [`slide_rows`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn slide_rows_avx2<C: PixelCost>(
+    colsum: &mut [u32],
+    nd: usize,
+    dmin: usize,
+    rows: [Option<(&[C::Px], &[C::Px])>; 2],
+) {
+    slide_rows::<C>(colsum, nd, dmin, rows)
+}
+
+/// [`horizontal`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn horizontal_avx2(s: &mut DenseScratch, rad: usize, dmin: usize) {
+    horizontal(s, rad, dmin)
 }
 
 /// Row buffers for the kernel: the reversed right rows entering and leaving the window.
@@ -170,7 +219,15 @@ pub(crate) fn for_each_row<C: PixelCost>(
             add.map(|y| (left.row(y), &buf.add[..])),
             sub.map(|y| (left.row(y), &buf.sub[..])),
         ];
-        slide_rows::<C>(&mut s.colsum, nd, dmin, rows);
+        if s.avx2 {
+            // SAFETY: `avx2` is only set when the CPU supports AVX2.
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                slide_rows_avx2::<C>(&mut s.colsum, nd, dmin, rows)
+            };
+        } else {
+            slide_rows::<C>(&mut s.colsum, nd, dmin, rows);
+        }
     };
     for y in 0..rad.min(h) {
         slide(s, buf, Some(y), None);
@@ -179,7 +236,15 @@ pub(crate) fn for_each_row<C: PixelCost>(
         let add = (y + rad < h).then_some(y + rad);
         let sub = y.checked_sub(rad + 1);
         slide(s, buf, add, sub);
-        horizontal(s, rad, dmin);
+        if s.avx2 {
+            // SAFETY: `avx2` is only set when the CPU supports AVX2.
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                horizontal_avx2(s, rad, dmin)
+            };
+        } else {
+            horizontal(s, rad, dmin);
+        }
         row_done(y, s);
     }
 }

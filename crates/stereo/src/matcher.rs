@@ -309,10 +309,10 @@ impl Matcher {
             Plane::new(&pr.right_code[..], w, w),
         );
         match p.cost {
-            Cost::Sad => dispatch::<Sad>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
-            Cost::Ssd => dispatch::<Ssd>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
-            Cost::Zncc => dispatch::<Product>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
-            Cost::Census => dispatch::<Hamming>(&ctx, e, rs, rev_codes.as_mut(), lc, rc, map),
+            Cost::Sad => run::<Sad>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
+            Cost::Ssd => run::<Ssd>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
+            Cost::Zncc => run::<Product>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
+            Cost::Census => run::<Hamming>(&ctx, e, rs, rev_codes.as_mut(), lc, rc, map),
         }
         self.prepared.rev_bytes = rev_bytes;
         self.prepared.rev_codes = rev_codes;
@@ -351,47 +351,8 @@ impl Matcher {
     }
 }
 
-/// Runs the frame with the widest vector unit this CPU has: the same code, compiled for AVX2
-/// where available, for the baseline otherwise (SSE2 on x86-64, NEON on aarch64).
-fn dispatch<C: PixelCost>(
-    ctx: &Ctx,
-    engine: &mut Engine,
-    rs: &mut RowScratch,
-    rev: Option<&mut RowBuffers<C::Px>>,
-    left: Plane<C::Px>,
-    right: Plane<C::Px>,
-    map: &mut [f32],
-) where
-    C::Px: Default,
-{
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        unsafe { run_avx2::<C>(ctx, engine, rs, rev, left, right, map) };
-        return;
-    }
-    run::<C>(ctx, engine, rs, rev, left, right, map);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn run_avx2<C: PixelCost>(
-    ctx: &Ctx,
-    engine: &mut Engine,
-    rs: &mut RowScratch,
-    rev: Option<&mut RowBuffers<C::Px>>,
-    left: Plane<C::Px>,
-    right: Plane<C::Px>,
-    map: &mut [f32],
-) where
-    C::Px: Default,
-{
-    run::<C>(ctx, engine, rs, rev, left, right, map);
-}
-
 // x indexes the row and several per-pixel scratch arrays at once.
 #[allow(clippy::needless_range_loop)]
-#[inline(always)]
 fn run<C: PixelCost>(
     ctx: &Ctx,
     engine: &mut Engine,
@@ -418,7 +379,16 @@ fn run<C: PixelCost>(
                 &left,
                 &right,
                 |y, s| {
-                    dense_row(ctx, y, s, rs, &mut map[y * w..(y + 1) * w]);
+                    let row = &mut map[y * w..(y + 1) * w];
+                    if s.avx2 {
+                        // SAFETY: `avx2` is only set when the CPU supports AVX2.
+                        #[cfg(target_arch = "x86_64")]
+                        unsafe {
+                            dense_row_avx2(ctx, y, s, rs, row)
+                        };
+                    } else {
+                        dense_row(ctx, y, s, rs, row);
+                    }
                 },
             )
         }
@@ -503,8 +473,22 @@ fn run<C: PixelCost>(
     }
 }
 
+/// [`dense_row`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn dense_row_avx2(
+    ctx: &Ctx,
+    y: usize,
+    s: &mut DenseScratch,
+    rs: &mut RowScratch,
+    row: &mut [f32],
+) {
+    dense_row(ctx, y, s, rs, row)
+}
+
 /// Texture threshold with x-widening, ZNCC transform, selection and LR check of one row.
 #[allow(clippy::needless_range_loop)]
+#[inline(always)]
 fn dense_row(ctx: &Ctx, y: usize, s: &mut DenseScratch, rs: &mut RowScratch, row: &mut [f32]) {
     let (w, p) = (ctx.w, ctx.p);
     let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());

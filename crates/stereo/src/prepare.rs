@@ -52,23 +52,53 @@ pub(crate) fn xsobel(img: &ImageView, out: &mut [u8]) {
 
 /// The census code of every pixel: one bit per neighbour in the window (row-major, the
 /// centre skipped), set when the neighbour is darker than the centre.
+///
+/// Interior columns take straight shifted slices (vectorisable); only the `rx` columns at
+/// each side clamp their neighbours' coordinates.
 pub(crate) fn census(img: &ImageView, win: CensusWindow, out: &mut [u64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        unsafe { census_avx2(img, win, out) };
+        return;
+    }
+    census_rows(img, win, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn census_avx2(img: &ImageView, win: CensusWindow, out: &mut [u64]) {
+    census_rows(img, win, out)
+}
+
+#[inline(always)]
+fn census_rows(img: &ImageView, win: CensusWindow, out: &mut [u64]) {
     let (w, h) = (img.width(), img.height());
     let (rx, ry) = (win.width() / 2, win.height() / 2);
+    let inner = (rx.min(w), w.saturating_sub(rx).max(rx.min(w)));
     for y in 0..h {
         let o = &mut out[y * w..(y + 1) * w];
         o.fill(0);
+        let crow = img.row(y);
         for dy in 0..win.height() {
-            let yy = (y + dy).saturating_sub(ry).min(h - 1);
-            let nrow = img.row(yy);
-            let crow = img.row(y);
+            let nrow = img.row((y + dy).saturating_sub(ry).min(h - 1));
             for dx in 0..win.width() {
                 if dy == ry && dx == rx {
                     continue;
                 }
-                for (x, code) in o.iter_mut().enumerate() {
+                let (a, b) = inner;
+                if a < b {
+                    for ((code, &c), &n) in o[a..b]
+                        .iter_mut()
+                        .zip(&crow[a..b])
+                        .zip(&nrow[a + dx - rx..b + dx - rx])
+                    {
+                        *code = (*code << 1) | (n < c) as u64;
+                    }
+                }
+                for x in (0..a).chain(b..w) {
                     let xx = (x + dx).saturating_sub(rx).min(w - 1);
-                    *code = (*code << 1) | (nrow[xx] < crow[x]) as u64;
+                    o[x] = (o[x] << 1) | (nrow[xx] < crow[x]) as u64;
                 }
             }
         }

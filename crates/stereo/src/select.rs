@@ -72,16 +72,42 @@ pub(crate) fn subpixel_offset(kind: Subpixel, c0: u32, c1: u32, c2: u32) -> f32 
     off.clamp(-0.5, 0.5) as f32
 }
 
+/// The smallest value and its first index, in two vectorisable passes: a lane-wise minimum
+/// over fixed chunks, then a chunked search for the first lane equal to it.
+#[inline(always)]
+fn argmin(curve: &[u32]) -> Option<(u32, usize)> {
+    const L: usize = 16;
+    let (chunks, tail) = curve.as_chunks::<L>();
+    let mut lanes = [u32::MAX; L];
+    for c in chunks {
+        for i in 0..L {
+            lanes[i] = lanes[i].min(c[i]);
+        }
+    }
+    let m = tail
+        .iter()
+        .copied()
+        .fold(lanes.into_iter().min()?, u32::min);
+    if curve.is_empty() {
+        return None;
+    }
+    for (j, c) in chunks.iter().enumerate() {
+        if c.iter().any(|&v| v == m) {
+            return Some((m, j * L + c.iter().position(|&v| v == m)?));
+        }
+    }
+    Some((m, chunks.len() * L + tail.iter().position(|&v| v == m)?))
+}
+
 /// Selects from a cost curve ([`UNSEARCHED`] where not searched): the winner `k` (ties to
 /// the smallest) and its refined position, or `None` when nothing was searched or the
 /// uniqueness test fails.
-#[inline]
+#[inline(always)]
 pub(crate) fn select(curve: &[u32], post: &PostParams) -> Option<(usize, f32)> {
-    let c1 = curve.iter().copied().min()?;
+    let (c1, k1) = argmin(curve)?;
     if c1 == UNSEARCHED {
         return None;
     }
-    let k1 = curve.iter().position(|&c| c == c1)?;
     if post.uniqueness > 0 {
         let margin = 100 - post.uniqueness as u64;
         let beaten = curve.iter().enumerate().any(|(k, &c)| {
