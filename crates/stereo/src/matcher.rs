@@ -109,6 +109,15 @@ pub struct Matcher {
     prepared: Prepared,
     rows: RowScratch,
     speckle: Option<SpeckleScratch>,
+    /// Whether the AVX2 builds of the kernels run (x86-64 CPUs that have it).
+    avx2: bool,
+}
+
+fn detect_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
 }
 
 /// What the per-row stages need to know about the frame.
@@ -235,6 +244,7 @@ impl Matcher {
                 rx: vec![0; width],
             },
             speckle: params.post.speckle.map(|_| SpeckleScratch::new(pixels)),
+            avx2: detect_avx2(),
         })
     }
 
@@ -280,8 +290,8 @@ impl Matcher {
             rr.build(h, |x, y| rv(x, y).pow(2));
         }
         if p.cost == Cost::Census {
-            prepare::census(left, p.census, &mut pr.left_code);
-            prepare::census(right, p.census, &mut pr.right_code);
+            prepare::census(left, p.census, &mut pr.left_code, self.avx2);
+            prepare::census(right, p.census, &mut pr.right_code, self.avx2);
         }
         // The reversed-row buffers are the one mutable part of the preparation.
         let (mut rev_bytes, mut rev_codes) = (
@@ -324,6 +334,18 @@ impl Matcher {
             post::fill_holes(map, w);
         }
         Ok(())
+    }
+
+    /// Runs the portable kernels even where AVX2 is available: for tests and benchmarks that
+    /// compare the two builds (their results are identical).
+    pub fn use_portable_kernels(&mut self) {
+        self.avx2 = false;
+        if let Engine::Dense(s) = &mut self.engine {
+            s.avx2 = false;
+        }
+        if let Engine::Sgm(s) = &mut self.engine {
+            s.rows.avx2 = false;
+        }
     }
 
     /// In grid mode, the block map of the last [`compute`](Self::compute): one disparity per

@@ -55,13 +55,14 @@ pub(crate) fn xsobel(img: &ImageView, out: &mut [u8]) {
 ///
 /// Interior columns take straight shifted slices (vectorisable); only the `rx` columns at
 /// each side clamp their neighbours' coordinates.
-pub(crate) fn census(img: &ImageView, win: CensusWindow, out: &mut [u64]) {
+pub(crate) fn census(img: &ImageView, win: CensusWindow, out: &mut [u64], avx2: bool) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
+    if avx2 {
+        // SAFETY: callers pass `avx2` only when the CPU supports AVX2.
         unsafe { census_avx2(img, win, out) };
         return;
     }
+    let _ = avx2;
     census_rows(img, win, out);
 }
 

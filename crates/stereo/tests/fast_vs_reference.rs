@@ -166,7 +166,11 @@ proptest! {
         } else {
             prop_assert!(m.block_map().is_none());
         }
-        // A second frame through the same scratch gives the same answer.
+        // A second frame through the same scratch gives the same answer, and so do the
+        // portable kernels where the CPU has AVX2.
+        m.compute(&l, &r, &mut out).unwrap();
+        prop_assert_eq!(bits(&out), bits(&want));
+        m.use_portable_kernels();
         m.compute(&l, &r, &mut out).unwrap();
         prop_assert_eq!(bits(&out), bits(&want));
     }

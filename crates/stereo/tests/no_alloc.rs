@@ -1,20 +1,34 @@
 //! Matching a frame allocates nothing once the matcher is built: a counting global allocator
-//! watches `Matcher::compute` for every cost and mode.
+//! watches `Matcher::compute` for every cost and mode. Only allocations on the measuring
+//! thread count, so the test harness's own threads cannot disturb it.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use stereo::synthetic::{Layer, Scene};
-use stereo::{Cost, DisparityMap, DisparityRange, MatchParams, Matcher, Mode, Window};
+use stereo::{
+    Cost, DisparityMap, DisparityRange, MatchParams, Matcher, Mode, PostParams, Speckle, Subpixel,
+    Window,
+};
 
 struct Counting;
 
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 // SAFETY: forwards to the system allocator unchanged; only counts calls.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -23,7 +37,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new) }
     }
@@ -48,22 +62,38 @@ fn compute_allocates_nothing() {
         seed: 1,
     }
     .render();
-    for cost in [Cost::Sad, Cost::Ssd] {
-        for mode in [Mode::Dense, Mode::Grid] {
+    for cost in [Cost::Sad, Cost::Ssd, Cost::Census, Cost::Zncc] {
+        for mode in [Mode::Dense, Mode::Grid, Mode::Sgm] {
+            let local = mode != Mode::Grid;
+            let post = PostParams {
+                texture_threshold: 2.0,
+                widen: if mode == Mode::Dense { 3 } else { 0 },
+                uniqueness: 10,
+                subpixel: Subpixel::Parabola,
+                lr_check: local.then_some(1),
+                speckle: local.then_some(Speckle {
+                    max_size: 20,
+                    max_diff: 1.0,
+                }),
+                fill_holes: true,
+            };
             let params = MatchParams {
                 cost,
                 mode,
                 window: Window::new(7).unwrap(),
                 range: DisparityRange::new(0, 16).unwrap(),
+                post,
                 ..Default::default()
             };
             let mut m = Matcher::new(params, 120, 80).unwrap();
             let mut out = DisparityMap::new(120, 80);
             let (l, r) = (p.left.view(), p.right.view());
             let before = ALLOCS.load(Ordering::SeqCst);
+            COUNTING.with(|c| c.set(true));
             for _ in 0..3 {
                 m.compute(&l, &r, &mut out).unwrap();
             }
+            COUNTING.with(|c| c.set(false));
             let after = ALLOCS.load(Ordering::SeqCst);
             assert_eq!(after - before, 0, "{cost:?} {mode:?} allocated");
         }
