@@ -14,6 +14,12 @@ packages=(
   libsimavr-dev
   libelf-dev
   pkg-config
+  # ARM cross builds of the matcher, run under qemu-user (scripts/arm.sh)
+  gcc-aarch64-linux-gnu
+  gcc-arm-linux-gnueabihf
+  libc6-dev-arm64-cross
+  libc6-dev-armhf-cross
+  qemu-user
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -7,6 +7,7 @@ cargo test --workspace
 # The protocol must stay usable on a microcontroller: build it without std.
 cargo build -p motor --no-default-features
 make -C firmware test
+bash scripts/arm.sh
 # Python tools (OpenCV calibration) in a project venv.
 if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest" 2>/dev/null; then
   python3 -m venv .venv

@@ -65,10 +65,10 @@ fn one_line(e: &anyhow::Error) -> String {
 }
 
 fn cameras() -> anyhow::Result<()> {
-    #[cfg(target_os = "linux")]
+    #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
     print!("{}", camera::v4l2::list_cameras());
-    #[cfg(not(target_os = "linux"))]
-    println!("camera listing needs Video4Linux (Linux)");
+    #[cfg(not(all(target_os = "linux", target_pointer_width = "64")))]
+    println!("camera listing needs Video4Linux on 64-bit Linux (this build has no V4L2 capture)");
     Ok(())
 }
 

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# ARM checks: cross-build for the robot's boards, run the matcher tests under qemu-user, and
+# check that disparity maps are bit-identical to the x86-64 ones.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+rustup target add aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf >/dev/null
+cargo build -q
+host=./target/debug/stereopilot
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+methods=("--cost sad" "--preset fast" "--preset balanced" "--preset balanced --cost zncc --prefilter xsobel" "--preset quality")
+for target in aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf; do
+  case $target in
+    aarch64*) qemu="qemu-aarch64 -L /usr/aarch64-linux-gnu" ;;
+    armv7*) qemu="qemu-arm -L /usr/arm-linux-gnueabihf" ;;
+  esac
+  echo "== $target: matcher tests under qemu"
+  cargo test -q -p stereo --target "$target"
+  cargo build -q --target "$target"
+  arm=./target/$target/debug/stereopilot
+  same=0
+  for m in "${methods[@]}"; do
+    # shellcheck disable=SC2086
+    $host disparity data/tsukuba/im0.png data/tsukuba/im1.png --max-disp 16 $m --pfm "$tmp/x86.pfm" >/dev/null
+    # shellcheck disable=SC2086
+    $qemu "$arm" disparity data/tsukuba/im0.png data/tsukuba/im1.png --max-disp 16 $m --pfm "$tmp/arm.pfm" >/dev/null
+    if cmp -s "$tmp/x86.pfm" "$tmp/arm.pfm"; then
+      same=$((same + 1))
+    else
+      echo "$target: $m differs from x86-64" >&2
+      exit 1
+    fi
+  done
+  echo "$target bit-identical maps: $same passed, 0 failed"
+done
