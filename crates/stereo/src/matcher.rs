@@ -346,6 +346,9 @@ impl Matcher {
         if let Engine::Sgm(s) = &mut self.engine {
             s.rows.avx2 = false;
         }
+        if let Engine::Grid(s) = &mut self.engine {
+            s.use_portable_kernels();
+        }
     }
 
     /// In grid mode, the block map of the last [`compute`](Self::compute): one disparity per
