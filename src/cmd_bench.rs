@@ -40,7 +40,7 @@ pub fn run(a: Args) -> Result<()> {
             right.height()
         );
     }
-    let mut matcher = Matcher::new(params, w, h)?;
+    let mut matcher = Matcher::new(params, w, h)?.with_threads(a.method.threads as usize);
     let mut map = DisparityMap::new(w, h);
     let (l, r) = (left.view(), right.view());
     let mut frame = || -> Result<f64> {
@@ -58,16 +58,17 @@ pub fn run(a: Args) -> Result<()> {
     let (median, min) = (times[times.len() / 2], times[0]);
     let method = describe(&params);
     println!(
-        "{w}x{h}, disparities {}..{}, {method}: median {median:.3} ms, min {min:.3} ms over {} frames",
+        "{w}x{h}, disparities {}..{}, {method}, {} thread(s): median {median:.3} ms, min {min:.3} ms over {} frames",
         params.range.min(),
         params.range.max(),
+        a.method.threads,
         a.repeat
     );
     if let Some(path) = &a.json {
         let json = serde_json::json!({
             "width": w, "height": h, "method": method,
             "min_disp": params.range.min(), "max_disp": params.range.max(),
-            "median_ms": median, "min_ms": min, "frames": a.repeat,
+            "median_ms": median, "min_ms": min, "frames": a.repeat, "threads": a.method.threads,
         });
         sio::write_atomic(path, json.to_string().as_bytes())?;
     }

@@ -121,7 +121,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         (None, Some(l), Some(r)) => {
             let params = a.method.params(64)?;
-            let (map, _) = match_files(l, r, params)?;
+            let (map, _) = match_files(l, r, params, a.method.threads)?;
             (map, params.range.max() as f32)
         }
         _ => bail!("give LEFT and RIGHT images, or --disparity DISP.pfm"),

@@ -55,7 +55,7 @@ pub fn run(a: Args) -> Result<()> {
             mode,
             ..Default::default()
         };
-        let (result, map) = score(&scene, params)?;
+        let (result, map) = score(&scene, params, 1)?;
         if decision.is_none() {
             decision = Some(decide_map(&map, range.max() as f32, &steer)?);
         }

@@ -34,7 +34,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     let params = a.method.params(64)?;
-    let (map, ms) = match_files(&a.left, &a.right, params)?;
+    let (map, ms) = match_files(&a.left, &a.right, params, a.method.threads)?;
     let (w, h) = (map.width(), map.height());
     if let Some(p) = &a.output {
         write_picture(p, &map, &params, a.color)?;

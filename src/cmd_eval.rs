@@ -49,10 +49,15 @@ pub struct SceneResult {
 }
 
 /// Matches one scene and scores it.
-pub fn score(scene: &Scene, params: MatchParams) -> Result<(SceneResult, DisparityMap)> {
+pub fn score(
+    scene: &Scene,
+    params: MatchParams,
+    threads: u32,
+) -> Result<(SceneResult, DisparityMap)> {
     let (w, h) = (scene.left.width(), scene.left.height());
-    let mut matcher =
-        Matcher::new(params, w, h).with_context(|| format!("scene {} ({w}x{h})", scene.name))?;
+    let mut matcher = Matcher::new(params, w, h)
+        .with_context(|| format!("scene {} ({w}x{h})", scene.name))?
+        .with_threads(threads as usize);
     let mut map = DisparityMap::new(w, h);
     let t = Instant::now();
     matcher
@@ -136,7 +141,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut results = Vec::with_capacity(scenes.len());
     for (scene, params) in &scenes {
         bar.set_message(scene.name.clone());
-        results.push(score(scene, *params)?.0);
+        results.push(score(scene, *params, a.method.threads)?.0);
         bar.inc(1);
     }
     bar.finish_and_clear();

@@ -163,6 +163,10 @@ pub struct MethodArgs {
     /// SGM paths, 4 or 8 [default: 8].
     #[arg(long)]
     pub paths: Option<u32>,
+    /// Threads for dense matching (row strips; identical results). One is predictable on a
+    /// robot.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
+    pub threads: u32,
 }
 
 impl MethodArgs {

@@ -9,7 +9,12 @@ use stereopilot_io as sio;
 
 /// Reads a left/right pair of image files, checks that their sizes agree and matches them.
 /// Returns the map and the milliseconds spent matching (not reading).
-pub fn match_files(left: &Path, right: &Path, params: MatchParams) -> Result<(DisparityMap, f64)> {
+pub fn match_files(
+    left: &Path,
+    right: &Path,
+    params: MatchParams,
+    threads: u32,
+) -> Result<(DisparityMap, f64)> {
     let l = sio::read_gray(left)?;
     let r = sio::read_gray(right)?;
     let (w, h) = (l.width(), l.height());
@@ -22,7 +27,7 @@ pub fn match_files(left: &Path, right: &Path, params: MatchParams) -> Result<(Di
             r.height()
         );
     }
-    let mut matcher = Matcher::new(params, w, h)?;
+    let mut matcher = Matcher::new(params, w, h)?.with_threads(threads as usize);
     let mut map = DisparityMap::new(w, h);
     let t = Instant::now();
     matcher

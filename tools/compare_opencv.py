@@ -44,13 +44,77 @@ def opencv_methods(ndisp):
     return [("OpenCV StereoBM 9x9", bm), ("OpenCV StereoSGBM 5x5", sgbm)]
 
 
+def timed(fn, repeat):
+    fn()
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - t) * 1e3)
+    times.sort()
+    return times[len(times) // 2], times[0]
+
+
+def bench(args):
+    """Median and minimum milliseconds per frame, one thread, and stereopilot/OpenCV ratios."""
+    w, h = (int(v) for v in args.size.split("x"))
+    scene = args.scenes[0]
+    left, right = (cv2.resize(grey(scene / f).astype(np.uint8), (w, h), interpolation=cv2.INTER_AREA)
+                   for f in ("im0.png", "im1.png"))
+    nd = args.ndisp
+    rows = []
+    bm = cv2.StereoBM_create(numDisparities=nd, blockSize=9)
+    sgbm = cv2.StereoSGBM_create(minDisparity=0, numDisparities=nd, blockSize=5, P1=8 * 25, P2=32 * 25)
+    opencv = {"StereoBM": timed(lambda: bm.compute(left, right), args.repeat),
+              "StereoSGBM": timed(lambda: sgbm.compute(left, right), args.repeat)}
+    with tempfile.TemporaryDirectory() as tmp:
+        lp, rp = Path(tmp) / "l.png", Path(tmp) / "r.png"
+        cv2.imwrite(str(lp), left)
+        cv2.imwrite(str(rp), right)
+        for flags, versus in args.method and [(m, "StereoBM") for m in args.method] or DEFAULT_BENCH:
+            out = Path(tmp) / "b.json"
+            cmd = [args.stereopilot, "bench", str(lp), str(rp), "--max-disp", str(nd), "--repeat", str(args.repeat),
+                   *shlex.split(flags), "--json", str(out)]
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+            r = json.loads(out.read_text())
+            rows.append((flags, r["method"], r["median_ms"], r["min_ms"], versus))
+    print(f"{scene.name} scaled to {w}x{h}, {nd} disparities, one thread, median (min) ms per frame")
+    for name, (med, mn) in opencv.items():
+        print(f"{'OpenCV ' + name:<46} {med:8.3f} ({mn:.3f})")
+    for flags, method, med, mn, versus in rows:
+        ratio = med / opencv[versus][0]
+        print(f"{flags:<46} {med:8.3f} ({mn:.3f})  {ratio:5.2f}x {versus}   [{method}]")
+    return 0
+
+
+# (stereopilot bench flags, the OpenCV matcher it is compared with)
+DEFAULT_BENCH = [
+    ("--cost sad --window 9", "StereoBM"),
+    ("--cost sad --window 5", "StereoBM"),
+    ("--cost sad --window 21", "StereoBM"),
+    ("--cost census --census 5x5 --window 9", "StereoBM"),
+    ("--cost census --window 9", "StereoBM"),
+    ("--mode grid --cost sad --window 9", "StereoBM"),
+    ("--preset fast", "StereoBM"),
+    ("--preset balanced", "StereoBM"),
+    ("--mode sgm --window 1 --paths 4", "StereoSGBM"),
+    ("--preset quality", "StereoSGBM"),
+]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenes", nargs="+", type=Path)
     ap.add_argument("--method", action="append", default=[], help="stereopilot eval flags, e.g. '--cost sad --window 9'")
     ap.add_argument("--stereopilot", default="target/release/stereopilot", help="the stereopilot binary")
+    ap.add_argument("--bench", action="store_true", help="time both on the first scene scaled to --size instead of scoring")
+    ap.add_argument("--size", default="320x240", help="WxH for --bench")
+    ap.add_argument("--ndisp", type=int, default=64, help="disparities for --bench")
+    ap.add_argument("--repeat", type=int, default=30, help="frames timed per method for --bench")
     args = ap.parse_args()
     cv2.setNumThreads(1)
+    if args.bench:
+        return bench(args)
     rows = {}
     for scene in args.scenes:
         ndisp = int(dict(l.split("=", 1) for l in (scene / "calib.txt").read_text().split())["ndisp"])

@@ -177,6 +177,68 @@ pub(crate) struct RowBuffers<T> {
     sub: Vec<T>,
 }
 
+/// The pixel types the dense kernels read, and where a strip keeps their row buffers.
+pub(crate) trait StripPx: Copy + Default + Send + Sync {
+    /// This type's row buffers, out of a strip's two.
+    fn pick<'a>(
+        bytes: &'a mut RowBuffers<u8>,
+        codes: &'a mut RowBuffers<u64>,
+    ) -> &'a mut RowBuffers<Self>;
+}
+
+/// One horizontal strip of the image and the scratch its thread owns.
+#[derive(Debug)]
+pub(crate) struct Strip {
+    pub(crate) rows: std::ops::Range<usize>,
+    pub(crate) scratch: DenseScratch,
+    pub(crate) bytes: RowBuffers<u8>,
+    pub(crate) codes: RowBuffers<u64>,
+}
+
+impl StripPx for u8 {
+    fn pick<'a>(
+        bytes: &'a mut RowBuffers<u8>,
+        _: &'a mut RowBuffers<u64>,
+    ) -> &'a mut RowBuffers<u8> {
+        bytes
+    }
+}
+
+impl StripPx for u64 {
+    fn pick<'a>(
+        _: &'a mut RowBuffers<u8>,
+        codes: &'a mut RowBuffers<u64>,
+    ) -> &'a mut RowBuffers<u64> {
+        codes
+    }
+}
+
+impl Strip {
+    /// Strips for `threads` threads over `height` rows; only the row buffers of the pixel
+    /// type in use (`codes` for census) get their full size.
+    pub(crate) fn split(
+        width: usize,
+        height: usize,
+        nd: usize,
+        dmin: usize,
+        threads: usize,
+        census: bool,
+    ) -> Vec<Strip> {
+        let n = threads.clamp(1, height.max(1));
+        let per = height.div_ceil(n);
+        let (bw, cw) = if census { (0, width) } else { (width, 0) };
+        (0..n)
+            .map(|i| Strip {
+                rows: (i * per).min(height)..((i + 1) * per).min(height),
+                scratch: DenseScratch::new(width, nd),
+                bytes: RowBuffers::new(bw, nd, dmin, 0),
+                codes: RowBuffers::new(cw, nd, dmin, 0),
+            })
+            .filter(|s| !s.rows.is_empty())
+            .collect()
+    }
+}
+
 impl<T: Copy> RowBuffers<T> {
     pub(crate) fn new(width: usize, nd: usize, dmin: usize, pad: T) -> Self {
         Self {
@@ -196,13 +258,16 @@ pub(crate) fn for_each_row<C: PixelCost>(
     rad: usize,
     dmin: usize,
     height: usize,
+    rows: std::ops::Range<usize>,
     left: &Plane<C::Px>,
     right: &Plane<C::Px>,
     mut row_done: impl FnMut(usize, &mut DenseScratch),
 ) {
     let (h, nd) = (height, s.nd);
-    // colsum[x][k] covers rows y-rad..=y+rad clipped to the image; start with the rows above
-    // y = 0's lower half window.
+    // colsum[x][k] covers rows y-rad..=y+rad clipped to the image. Before the first row of
+    // the strip it holds rows first-rad-1 .. first+rad-1, so that the first step adds row
+    // first+rad and removes row first-rad-1 like every other step. Sums are exact integers,
+    // so any split into strips gives the same costs.
     s.colsum.fill(0);
     s.prefix_row = None;
     let slide = |s: &mut DenseScratch,
@@ -229,10 +294,11 @@ pub(crate) fn for_each_row<C: PixelCost>(
             slide_rows::<C>(&mut s.colsum, nd, dmin, rows);
         }
     };
-    for y in 0..rad.min(h) {
+    let first = rows.start;
+    for y in first.saturating_sub(rad + 1)..(first + rad).min(h) {
         slide(s, buf, Some(y), None);
     }
-    for y in 0..h {
+    for y in rows {
         let add = (y + rad < h).then_some(y + rad);
         let sub = y.checked_sub(rad + 1);
         slide(s, buf, add, sub);

@@ -119,11 +119,19 @@ pub(crate) fn for_each_block_row<C: PixelCost>(
         } else {
             column_sums::<C>(&mut s.colacc, w, dmin, ys, left, right);
         }
-        for (k, (acc, ca)) in s.acc.chunks_exact_mut(bw).zip(s.colacc.chunks_exact(w)).enumerate() {
+        for (k, (acc, ca)) in s
+            .acc
+            .chunks_exact_mut(bw)
+            .zip(s.colacc.chunks_exact(w))
+            .enumerate()
+        {
             // Blocks whose left column x0 satisfies x0 >= d are searched.
             let first = (dmin + k).div_ceil(n).min(bw);
             acc[..first].fill(UNSEARCHED);
-            for (a, cols) in acc[first..].iter_mut().zip(ca[(first * n).min(w)..].chunks(n)) {
+            for (a, cols) in acc[first..]
+                .iter_mut()
+                .zip(ca[(first * n).min(w)..].chunks(n))
+            {
                 *a = cols.iter().sum();
             }
         }

@@ -14,7 +14,7 @@
 use thiserror::Error;
 
 use crate::cost::{Hamming, PixelCost, Product, Sad, Ssd};
-use crate::dense::{self, DenseScratch, RowBuffers};
+use crate::dense::{self, DenseScratch, RowBuffers, Strip, StripPx};
 use crate::disparity::{DisparityMap, INVALID, is_valid};
 use crate::grid::{self, GridScratch};
 use crate::image::ImageView;
@@ -45,7 +45,8 @@ pub enum MatchError {
 
 #[derive(Debug)]
 enum Engine {
-    Dense(DenseScratch),
+    /// One strip per thread, each with its own scratch and its own row scratch.
+    Dense(Vec<(Strip, RowScratch)>),
     Grid(GridScratch),
     Sgm(Box<SgmScratch>),
 }
@@ -83,6 +84,17 @@ struct RowScratch {
     rx: Vec<usize>,
 }
 
+impl RowScratch {
+    fn new(width: usize) -> Self {
+        Self {
+            best_k: vec![0; width],
+            right_k: vec![0; width],
+            textured: vec![true; width],
+            rx: vec![0; width],
+        }
+    }
+}
+
 /// A block matcher for one image size and one set of parameters.
 ///
 /// ```
@@ -111,6 +123,8 @@ pub struct Matcher {
     speckle: Option<SpeckleScratch>,
     /// Whether the AVX2 builds of the kernels run (x86-64 CPUs that have it).
     avx2: bool,
+    /// The threads of [`Matcher::with_threads`], if more than one.
+    pool: Option<rayon::ThreadPool>,
 }
 
 fn detect_avx2() -> bool {
@@ -196,7 +210,19 @@ impl Matcher {
         let nd = params.range.count();
         let pixels = width * height;
         let engine = match params.mode {
-            Mode::Dense => Engine::Dense(DenseScratch::new(width, nd)),
+            Mode::Dense => Engine::Dense(
+                Strip::split(
+                    width,
+                    height,
+                    nd,
+                    params.range.min() as usize,
+                    1,
+                    params.cost == Cost::Census,
+                )
+                .into_iter()
+                .map(|s| (s, RowScratch::new(width)))
+                .collect(),
+            ),
             Mode::Grid => Engine::Grid(GridScratch::new(params.window.size(), nd, width, height)),
             Mode::Sgm => Engine::Sgm(Box::new(SgmScratch {
                 rows: DenseScratch::new(width, nd),
@@ -221,7 +247,7 @@ impl Matcher {
             prepared.zncc = Some(std::array::from_fn(|_| Integral::new(width, height)));
         }
         let dmin = params.range.min() as usize;
-        if params.mode != Mode::Grid {
+        if params.mode == Mode::Sgm {
             if params.cost == Cost::Census {
                 prepared.rev_codes = Some(RowBuffers::new(width, nd, dmin, 0));
             } else {
@@ -237,12 +263,8 @@ impl Matcher {
             height,
             engine,
             prepared,
-            rows: RowScratch {
-                best_k: vec![0; width],
-                right_k: vec![0; width],
-                textured: vec![true; width],
-                rx: vec![0; width],
-            },
+            rows: RowScratch::new(width),
+            pool: None,
             speckle: params.post.speckle.map(|_| SpeckleScratch::new(pixels)),
             avx2: detect_avx2(),
         })
@@ -306,6 +328,7 @@ impl Matcher {
             prepared: pr,
         };
         let (e, rs, map) = (&mut self.engine, &mut self.rows, out.as_mut_slice());
+        let pool = self.pool.as_ref();
         let (lb, rb) = if p.prefilter == Prefilter::XSobel {
             (
                 Plane::new(&pr.left[..], w, w),
@@ -319,10 +342,10 @@ impl Matcher {
             Plane::new(&pr.right_code[..], w, w),
         );
         match p.cost {
-            Cost::Sad => run::<Sad>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
-            Cost::Ssd => run::<Ssd>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
-            Cost::Zncc => run::<Product>(&ctx, e, rs, rev_bytes.as_mut(), lb, rb, map),
-            Cost::Census => run::<Hamming>(&ctx, e, rs, rev_codes.as_mut(), lc, rc, map),
+            Cost::Sad => run::<Sad>(&ctx, e, rs, pool, rev_bytes.as_mut(), lb, rb, map),
+            Cost::Ssd => run::<Ssd>(&ctx, e, rs, pool, rev_bytes.as_mut(), lb, rb, map),
+            Cost::Zncc => run::<Product>(&ctx, e, rs, pool, rev_bytes.as_mut(), lb, rb, map),
+            Cost::Census => run::<Hamming>(&ctx, e, rs, pool, rev_codes.as_mut(), lc, rc, map),
         }
         self.prepared.rev_bytes = rev_bytes;
         self.prepared.rev_codes = rev_codes;
@@ -336,12 +359,53 @@ impl Matcher {
         Ok(())
     }
 
+    /// Matches dense mode in `threads` horizontal strips in parallel (default 1: no threads,
+    /// for predictable timing on a robot). Results are identical for any thread count; other
+    /// modes run on one thread. With more than one thread a frame may allocate (the thread
+    /// pool's bookkeeping).
+    pub fn with_threads(mut self, threads: usize) -> Self {
+        let threads = threads.max(1);
+        let dense = matches!(self.engine, Engine::Dense(_));
+        if dense {
+            let p = &self.params;
+            let avx2 = self.avx2;
+            let strips = Strip::split(
+                self.width,
+                self.height,
+                p.range.count(),
+                p.range.min() as usize,
+                threads,
+                p.cost == Cost::Census,
+            );
+            self.engine = Engine::Dense(
+                strips
+                    .into_iter()
+                    .map(|mut s| {
+                        s.scratch.avx2 = avx2;
+                        (s, RowScratch::new(self.width))
+                    })
+                    .collect(),
+            );
+        }
+        self.pool = (dense && threads > 1)
+            .then(|| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .ok()
+            })
+            .flatten();
+        self
+    }
+
     /// Runs the portable kernels even where AVX2 is available: for tests and benchmarks that
     /// compare the two builds (their results are identical).
     pub fn use_portable_kernels(&mut self) {
         self.avx2 = false;
-        if let Engine::Dense(s) = &mut self.engine {
-            s.avx2 = false;
+        if let Engine::Dense(strips) = &mut self.engine {
+            for (s, _) in strips {
+                s.scratch.avx2 = false;
+            }
         }
         if let Engine::Sgm(s) = &mut self.engine {
             s.rows.avx2 = false;
@@ -378,44 +442,74 @@ impl Matcher {
 
 // x indexes the row and several per-pixel scratch arrays at once.
 #[allow(clippy::needless_range_loop)]
+#[allow(clippy::too_many_arguments)]
 fn run<C: PixelCost>(
     ctx: &Ctx,
     engine: &mut Engine,
     rs: &mut RowScratch,
+    pool: Option<&rayon::ThreadPool>,
     rev: Option<&mut RowBuffers<C::Px>>,
     left: Plane<C::Px>,
     right: Plane<C::Px>,
     map: &mut [f32],
 ) where
-    C::Px: Default,
+    C::Px: StripPx,
 {
     let (w, h, p) = (ctx.w, ctx.h, ctx.p);
     let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
     match engine {
-        Engine::Dense(s) => {
-            let rev = rev.expect("allocated for dense mode");
-            dense::for_each_row::<C>(
-                s,
-                rev,
-                C::Px::default(),
-                rad,
-                dmin,
-                h,
-                &left,
-                &right,
-                |y, s| {
-                    let row = &mut map[y * w..(y + 1) * w];
-                    if s.avx2 {
-                        // SAFETY: `avx2` is only set when the CPU supports AVX2.
-                        #[cfg(target_arch = "x86_64")]
-                        unsafe {
-                            dense_row_avx2(ctx, y, s, rs, row)
-                        };
-                    } else {
-                        dense_row(ctx, y, s, rs, row);
+        Engine::Dense(strips) => {
+            let strip = |(strip, rs): &mut (Strip, RowScratch), out: &mut [f32]| {
+                let Strip {
+                    rows,
+                    scratch: s,
+                    bytes,
+                    codes,
+                } = strip;
+                let (first, range) = (rows.start, rows.clone());
+                let buf = C::Px::pick(bytes, codes);
+                dense::for_each_row::<C>(
+                    s,
+                    buf,
+                    C::Px::default(),
+                    rad,
+                    dmin,
+                    h,
+                    range,
+                    &left,
+                    &right,
+                    |y, s| {
+                        let row = &mut out[(y - first) * w..(y - first + 1) * w];
+                        if s.avx2 {
+                            // SAFETY: `avx2` is only set when the CPU supports AVX2.
+                            #[cfg(target_arch = "x86_64")]
+                            unsafe {
+                                dense_row_avx2(ctx, y, s, rs, row)
+                            };
+                        } else {
+                            dense_row(ctx, y, s, rs, row);
+                        }
+                    },
+                );
+            };
+            match pool {
+                Some(pool) => {
+                    use rayon::prelude::*;
+                    let per = strips[0].0.rows.len();
+                    pool.install(|| {
+                        strips
+                            .par_iter_mut()
+                            .zip(map.par_chunks_mut(per * w))
+                            .for_each(|(s, out)| strip(s, out))
+                    });
+                }
+                None => {
+                    for s in strips.iter_mut() {
+                        let range = s.0.rows.clone();
+                        strip(s, &mut map[range.start * w..range.end * w]);
                     }
-                },
-            )
+                }
+            }
         }
         Engine::Sgm(sgm) => {
             let SgmScratch {
@@ -433,6 +527,7 @@ fn run<C: PixelCost>(
                 rad,
                 dmin,
                 h,
+                0..h,
                 &left,
                 &right,
                 |y, s| {

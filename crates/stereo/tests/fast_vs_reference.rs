@@ -173,5 +173,9 @@ proptest! {
         m.use_portable_kernels();
         m.compute(&l, &r, &mut out).unwrap();
         prop_assert_eq!(bits(&out), bits(&want));
+        // Any number of threads gives the same map.
+        let mut threaded = Matcher::new(c.params, c.width, c.height).unwrap().with_threads(3);
+        threaded.compute(&l, &r, &mut out).unwrap();
+        prop_assert_eq!(bits(&out), bits(&want));
     }
 }
