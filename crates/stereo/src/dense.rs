@@ -92,6 +92,9 @@ fn reversed<T: Copy>(row: &[T], pad: T, out: &mut [T]) {
     out[w..].fill(pad);
 }
 
+/// A left row and the matching reversed right row.
+type RowPair<'a, T> = Option<(&'a [T], &'a [T])>;
+
 /// Moves the column sums down: adds the costs of row `add` and subtracts those of row `sub`.
 ///
 /// Each pixel's `nd` lanes are updated in fixed chunks of 16 so the compiler emits full
@@ -101,7 +104,7 @@ fn slide_rows<C: PixelCost>(
     colsum: &mut [u32],
     nd: usize,
     dmin: usize,
-    rows: [Option<(&[C::Px], &[C::Px])>; 2],
+    rows: [RowPair<C::Px>; 2],
 ) {
     const L: usize = 16;
     let w = colsum.len() / nd;
@@ -158,7 +161,7 @@ unsafe fn slide_rows_avx2<C: PixelCost>(
     colsum: &mut [u32],
     nd: usize,
     dmin: usize,
-    rows: [Option<(&[C::Px], &[C::Px])>; 2],
+    rows: [RowPair<C::Px>; 2],
 ) {
     slide_rows::<C>(colsum, nd, dmin, rows)
 }
