@@ -112,9 +112,9 @@ impl<S: FrameSource> FrameSource for FaultySource<S> {
         if self.disconnected.is_some() {
             return Err(self.lost());
         }
-        if self.stall_until.is_none() {
-            if let Some((n, _)) = self.plan.front() {
-                if *n <= self.delivered {
+        if self.stall_until.is_none()
+            && let Some((n, _)) = self.plan.front()
+                && *n <= self.delivered {
                     let (_, fault) = self.plan.pop_front().expect("front exists");
                     match fault {
                         Fault::Stall(d) => self.stall_until = Some(Instant::now() + d),
@@ -142,8 +142,6 @@ impl<S: FrameSource> FrameSource for FaultySource<S> {
                         }
                     }
                 }
-            }
-        }
         let mut timeout = timeout;
         if let Some(until) = self.stall_until {
             let now = Instant::now();

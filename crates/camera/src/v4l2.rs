@@ -995,8 +995,8 @@ impl FrameSource for V4l2Source {
         // The loop expects the same geometry after a reopen (its matcher and
         // rectification maps are sized for it).
         let sizes = |r: &Option<CameraReport>| r.as_ref().map(|r| (r.width, r.height));
-        if let (Some(old), Some(new)) = (sizes(&before[0]), sizes(&self.reports[0])) {
-            if old != new {
+        if let (Some(old), Some(new)) = (sizes(&before[0]), sizes(&self.reports[0]))
+            && old != new {
                 self.stop_capture();
                 self.lost = Some((Side::Left, "size changed on reopen".into()));
                 return Err(SourceError::invalid(
@@ -1007,7 +1007,6 @@ impl FrameSource for V4l2Source {
                     ),
                 ));
             }
-        }
         self.stats.reopens += 1;
         Ok(())
     }

@@ -92,7 +92,7 @@ fn argmin(curve: &[u32]) -> Option<(u32, usize)> {
         return None;
     }
     for (j, c) in chunks.iter().enumerate() {
-        if c.iter().any(|&v| v == m) {
+        if c.contains(&m) {
             return Some((m, j * L + c.iter().position(|&v| v == m)?));
         }
     }
