@@ -167,9 +167,10 @@ impl Recorder {
             seen.push(c);
         }
         if let Ok(mut rd) = fs::read_dir(&dir)
-            && rd.next().is_some() {
-                return Err(RecordError::NotEmpty(dir));
-            }
+            && rd.next().is_some()
+        {
+            return Err(RecordError::NotEmpty(dir));
+        }
         let pairs = dir.join(PAIRS_DIR);
         fs::create_dir_all(&pairs).map_err(rec_io(&pairs))?;
         let settings_path = dir.join(SETTINGS_FILE);
@@ -216,12 +217,13 @@ impl Recorder {
         }
         let seq = pair.sequence();
         if let Some(prev) = self.last_sequence
-            && seq <= prev {
-                return Err(RecordError::OutOfOrder {
-                    sequence: seq,
-                    previous: prev,
-                });
-            }
+            && seq <= prev
+        {
+            return Err(RecordError::OutOfOrder {
+                sequence: seq,
+                previous: prev,
+            });
+        }
         let left_name = format!("{PAIRS_DIR}/{seq:06}-left.png");
         let right_name = format!("{PAIRS_DIR}/{seq:06}-right.png");
         for (name, frame) in [(&left_name, pair.left()), (&right_name, pair.right())] {

@@ -114,34 +114,32 @@ impl<S: FrameSource> FrameSource for FaultySource<S> {
         }
         if self.stall_until.is_none()
             && let Some((n, _)) = self.plan.front()
-                && *n <= self.delivered {
-                    let (_, fault) = self.plan.pop_front().expect("front exists");
-                    match fault {
-                        Fault::Stall(d) => self.stall_until = Some(Instant::now() + d),
-                        Fault::Corrupt => {
-                            self.stats.corrupt_frames += 1;
-                            return Err(SourceError::Corrupt {
-                                what: "test camera".into(),
-                                reason: "injected corrupt frame".into(),
-                            });
-                        }
-                        Fault::Disconnect { failed_reopens } => {
-                            self.disconnected = Some(failed_reopens);
-                            return Err(self.lost());
-                        }
-                        Fault::End => {
-                            self.ended = true;
-                            return Ok(None);
-                        }
-                        Fault::Fatal => {
-                            self.failed = true;
-                            return Err(SourceError::invalid(
-                                "test source",
-                                "injected fatal error",
-                            ));
-                        }
-                    }
+            && *n <= self.delivered
+        {
+            let (_, fault) = self.plan.pop_front().expect("front exists");
+            match fault {
+                Fault::Stall(d) => self.stall_until = Some(Instant::now() + d),
+                Fault::Corrupt => {
+                    self.stats.corrupt_frames += 1;
+                    return Err(SourceError::Corrupt {
+                        what: "test camera".into(),
+                        reason: "injected corrupt frame".into(),
+                    });
                 }
+                Fault::Disconnect { failed_reopens } => {
+                    self.disconnected = Some(failed_reopens);
+                    return Err(self.lost());
+                }
+                Fault::End => {
+                    self.ended = true;
+                    return Ok(None);
+                }
+                Fault::Fatal => {
+                    self.failed = true;
+                    return Err(SourceError::invalid("test source", "injected fatal error"));
+                }
+            }
+        }
         let mut timeout = timeout;
         if let Some(until) = self.stall_until {
             let now = Instant::now();

@@ -996,17 +996,18 @@ impl FrameSource for V4l2Source {
         // rectification maps are sized for it).
         let sizes = |r: &Option<CameraReport>| r.as_ref().map(|r| (r.width, r.height));
         if let (Some(old), Some(new)) = (sizes(&before[0]), sizes(&self.reports[0]))
-            && old != new {
-                self.stop_capture();
-                self.lost = Some((Side::Left, "size changed on reopen".into()));
-                return Err(SourceError::invalid(
-                    "reopened cameras",
-                    format!(
-                        "now give {}x{} instead of {}x{}",
-                        new.0, new.1, old.0, old.1
-                    ),
-                ));
-            }
+            && old != new
+        {
+            self.stop_capture();
+            self.lost = Some((Side::Left, "size changed on reopen".into()));
+            return Err(SourceError::invalid(
+                "reopened cameras",
+                format!(
+                    "now give {}x{} instead of {}x{}",
+                    new.0, new.1, old.0, old.1
+                ),
+            ));
+        }
         self.stats.reopens += 1;
         Ok(())
     }

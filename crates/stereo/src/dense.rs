@@ -100,12 +100,7 @@ type RowPair<'a, T> = Option<(&'a [T], &'a [T])>;
 /// Each pixel's `nd` lanes are updated in fixed chunks of 16 so the compiler emits full
 /// vectors, with a scalar tail.
 #[inline(always)]
-fn slide_rows<C: PixelCost>(
-    colsum: &mut [u32],
-    nd: usize,
-    dmin: usize,
-    rows: [RowPair<C::Px>; 2],
-) {
+fn slide_rows<C: PixelCost>(colsum: &mut [u32], nd: usize, dmin: usize, rows: [RowPair<C::Px>; 2]) {
     const L: usize = 16;
     let w = colsum.len() / nd;
     match rows {

@@ -193,7 +193,12 @@ pub struct CensusWindow {
 impl CensusWindow {
     /// Validates odd sides with `width * height - 1 <= 64`.
     pub const fn new(width: u32, height: u32) -> Result<Self, ConfigError> {
-        if width.is_multiple_of(2) || height.is_multiple_of(2) || width * height > 65 || width == 0 || height == 0 {
+        if width.is_multiple_of(2)
+            || height.is_multiple_of(2)
+            || width * height > 65
+            || width == 0
+            || height == 0
+        {
             Err(ConfigError::BadCensusWindow { width, height })
         } else {
             Ok(Self {
@@ -374,9 +379,10 @@ impl MatchParams {
             return bad("uniqueness", p.uniqueness as f64, "a percentage below 100");
         }
         if let Some(s) = p.speckle
-            && !(s.max_diff >= 0.0 && s.max_diff.is_finite()) {
-                return bad("speckle range", s.max_diff as f64, "a number >= 0");
-            }
+            && !(s.max_diff >= 0.0 && s.max_diff.is_finite())
+        {
+            return bad("speckle range", s.max_diff as f64, "a number >= 0");
+        }
         let not_in = |option| {
             Err(ConfigError::NotInMode {
                 option,

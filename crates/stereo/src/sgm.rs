@@ -294,6 +294,35 @@ impl Aggregator {
         max_cost: u16,
         out: &mut [u16],
     ) -> Result<(), SgmError> {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { self.aggregate_avx2(params, cost, max_cost, out) };
+        }
+        self.aggregate_impl(params, cost, max_cost, out)
+    }
+
+    /// [`Aggregator::aggregate`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn aggregate_avx2(
+        &mut self,
+        params: &SgmParams,
+        cost: &[u16],
+        max_cost: u16,
+        out: &mut [u16],
+    ) -> Result<(), SgmError> {
+        self.aggregate_impl(params, cost, max_cost, out)
+    }
+
+    #[inline(always)]
+    fn aggregate_impl(
+        &mut self,
+        params: &SgmParams,
+        cost: &[u16],
+        max_cost: u16,
+        out: &mut [u16],
+    ) -> Result<(), SgmError> {
         params.validate()?;
         params.check_max_cost(max_cost)?;
         for (what, got) in [("cost", cost.len()), ("out", out.len())] {
@@ -392,6 +421,7 @@ enum Diag {
 
 /// The horizontal path along one row. `ASSIGN` writes `out` rather than adding to it: the first
 /// path of the forward pass, which saves clearing `out`.
+#[inline(always)]
 fn horizontal<'a, const ASSIGN: bool>(
     c_row: &[u16],
     o_row: &mut [u16],
@@ -444,6 +474,7 @@ impl RowPath {
 
     /// The vertical path: one row, from the same pixel of the previous row of the pass, whose
     /// `L` is in `self.l` and is replaced by this row's.
+    #[inline(always)]
     fn vertical(
         &mut self,
         first_row: bool,
@@ -474,6 +505,7 @@ impl RowPath {
     /// pass, whose `L` is in `self.l` and is replaced by this row's. Visiting `x` away from that
     /// neighbour (descending for [`Diag::FromLeft`]) means each old value is read before it is
     /// overwritten, so one row suffices.
+    #[inline(always)]
     fn diagonal(
         &mut self,
         first_row: bool,

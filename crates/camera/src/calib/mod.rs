@@ -741,12 +741,13 @@ impl StereoCalibration {
             }
         }
         if let Some(e) = &self.extrinsics
-            && e.t[0].abs() <= e.t[1].abs() {
-                return Err(CalibError::Inconsistent(format!(
-                    "T = {:?} is mostly vertical; stereopilot matches along rows only",
-                    e.t
-                )));
-            }
+            && e.t[0].abs() <= e.t[1].abs()
+        {
+            return Err(CalibError::Inconsistent(format!(
+                "T = {:?} is mostly vertical; stereopilot matches along rows only",
+                e.t
+            )));
+        }
         Ok(())
     }
 
