@@ -46,10 +46,7 @@ pub(crate) struct DenseScratch {
 
 impl DenseScratch {
     pub(crate) fn new(width: usize, nd: usize) -> Self {
-        #[cfg(target_arch = "x86_64")]
-        let avx2 = std::is_x86_feature_detected!("avx2");
-        #[cfg(not(target_arch = "x86_64"))]
-        let avx2 = false;
+        let avx2 = crate::prepare::detect_avx2();
         Self {
             avx2,
             width,

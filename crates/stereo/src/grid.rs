@@ -39,16 +39,9 @@ impl GridScratch {
             blocks: DisparityMap::new(bw, bh),
             curve: vec![0; nd],
             colacc: vec![0; nd * width],
-            avx2: detect_avx2(),
+            avx2: crate::prepare::detect_avx2(),
         }
     }
-}
-
-fn detect_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    false
 }
 
 impl GridScratch {

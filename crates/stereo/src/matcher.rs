@@ -127,13 +127,6 @@ pub struct Matcher {
     pool: Option<rayon::ThreadPool>,
 }
 
-fn detect_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    false
-}
-
 /// What the per-row stages need to know about the frame.
 struct Ctx<'a> {
     p: &'a MatchParams,
@@ -266,7 +259,7 @@ impl Matcher {
             rows: RowScratch::new(width),
             pool: None,
             speckle: params.post.speckle.map(|_| SpeckleScratch::new(pixels)),
-            avx2: detect_avx2(),
+            avx2: crate::prepare::detect_avx2(),
         })
     }
 

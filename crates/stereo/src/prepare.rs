@@ -6,6 +6,15 @@
 use crate::image::ImageView;
 use crate::params::CensusWindow;
 
+/// Whether this CPU runs the AVX2 builds of the kernels (x86-64 only; elsewhere the one
+/// portable build is already vectorised for the target).
+pub(crate) fn detect_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 /// A borrowed plane of any pixel type: the input of the window-cost kernels.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Plane<'a, T> {

@@ -295,7 +295,7 @@ impl Aggregator {
         out: &mut [u16],
     ) -> Result<(), SgmError> {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
+        if crate::prepare::detect_avx2() {
             // SAFETY: the CPU supports AVX2, checked just above.
             return unsafe { self.aggregate_avx2(params, cost, max_cost, out) };
         }
