@@ -12,7 +12,7 @@ use motor::NibbleOrder;
 
 use crate::cmd_decide::{DecisionArgs, decide_map, report};
 use crate::cmd_eval::{SceneResult, score, table};
-use crate::method::describe;
+use crate::method::{Preset, describe};
 use crate::output::write_picture;
 
 #[derive(Debug, clap::Args)]
@@ -44,17 +44,25 @@ pub fn run(a: Args) -> Result<()> {
         close: 0.8,
         order: NibbleOrder::LeftRight,
     };
-    let methods = [("dense-sad9", Mode::Dense, 9), ("grid-sad9", Mode::Grid, 9)];
-    let mut results = Vec::new();
-    let mut decision = None;
-    for (stem, mode, win) in methods {
-        let params = MatchParams {
+    let sad = |mode, win| -> Result<MatchParams> {
+        Ok(MatchParams {
             cost: Cost::Sad,
             window: Window::new(win)?,
             range,
             mode,
             ..Default::default()
-        };
+        })
+    };
+    let with_range = |p: MatchParams| MatchParams { range, ..p };
+    let methods = [
+        ("balanced", with_range(Preset::Balanced.params())),
+        ("quality", with_range(Preset::Quality.params())),
+        ("dense-sad9", sad(Mode::Dense, 9)?),
+        ("grid-sad9", sad(Mode::Grid, 9)?),
+    ];
+    let mut results = Vec::new();
+    let mut decision = None;
+    for (stem, params) in methods {
         let (result, map) = score(&scene, params, 1)?;
         if decision.is_none() {
             decision = Some(decide_map(&map, range.max() as f32, &steer)?);
@@ -75,7 +83,7 @@ pub fn run(a: Args) -> Result<()> {
     println!("ground truth: wrote {}", truth.display());
     if let Some((outcome, byte)) = decision {
         println!(
-            "\nsteering on the dense map (policy {}):",
+            "\nsteering on the balanced map (policy {}):",
             steer.policy.as_str()
         );
         print!("{}", report(&outcome, byte));

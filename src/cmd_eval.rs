@@ -89,16 +89,17 @@ struct Report<'a> {
 /// `mean` is set; `first` names the label column.
 pub fn table(first: &str, rows: &[(&str, &SceneResult)], mean: bool) -> String {
     let mut s = String::new();
+    let lw = rows.iter().map(|(l, _)| l.len()).chain([14, first.len()]).max().unwrap_or(14);
     let _ = writeln!(
         s,
-        "{:<14} {:>9} {:>7} | nonocc bad%: {:>5} {:>5} {:>5} {:>5} | all bad%: {:>5} {:>5} {:>5} {:>5} | {:>6} {:>6} {:>8}",
+        "{:<lw$} {:>9} {:>7} | nonocc bad%: {:>5} {:>5} {:>5} {:>5} | all bad%: {:>5} {:>5} {:>5} {:>5} | {:>6} {:>6} {:>8}",
         first, "size", "disp", "0.5", "1", "2", "4", "0.5", "1", "2", "4", "avgerr", "dens%", "ms"
     );
     let row = |s: &mut String, name: &str, size: &str, disp: &str, m: &Metrics, ms: f64| {
         let b = |v: &[f64; 4]| v.map(|x| format!("{x:5.1}")).join(" ");
         let _ = writeln!(
             s,
-            "{name:<14} {size:>9} {disp:>7} | {:>12} {} | {:>9} {} | {:>6.2} {:>6.1} {ms:>8.2}",
+            "{name:<lw$} {size:>9} {disp:>7} | {:>12} {} | {:>9} {} | {:>6.2} {:>6.1} {ms:>8.2}",
             "",
             b(&m.bad_nonocc),
             "",

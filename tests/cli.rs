@@ -335,6 +335,8 @@ fn demo_writes_pictures_and_score() {
     assert!(o.status.success(), "{}", text(&o));
     let files = files_in(&dir.path().join("out"));
     for f in [
+        "tsukuba-balanced.png",
+        "tsukuba-quality.png",
         "tsukuba-dense-sad9.png",
         "tsukuba-grid-sad9.png",
         "tsukuba-truth.png",
