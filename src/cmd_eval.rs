@@ -89,7 +89,12 @@ struct Report<'a> {
 /// `mean` is set; `first` names the label column.
 pub fn table(first: &str, rows: &[(&str, &SceneResult)], mean: bool) -> String {
     let mut s = String::new();
-    let lw = rows.iter().map(|(l, _)| l.len()).chain([14, first.len()]).max().unwrap_or(14);
+    let lw = rows
+        .iter()
+        .map(|(l, _)| l.len())
+        .chain([14, first.len()])
+        .max()
+        .unwrap_or(14);
     let _ = writeln!(
         s,
         "{:<lw$} {:>9} {:>7} | nonocc bad%: {:>5} {:>5} {:>5} {:>5} | all bad%: {:>5} {:>5} {:>5} {:>5} | {:>6} {:>6} {:>8}",
