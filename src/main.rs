@@ -9,8 +9,11 @@ mod cmd_demo;
 mod cmd_disparity;
 mod cmd_eval;
 mod cmd_motor;
+mod cmd_run;
 mod method;
 mod output;
+mod pilot;
+mod preview;
 
 use std::process::ExitCode;
 
@@ -36,6 +39,8 @@ enum Command {
     Decide(cmd_decide::Args),
     /// Send one motor command (for wiring checks); dry-run prints the byte.
     Motor(cmd_motor::Args),
+    /// Drive: two cameras (or a video, or a recording) in, motor bytes out.
+    Run(Box<cmd_run::Args>),
     /// List video devices with their formats and controls.
     Cameras,
     /// Run on the Tsukuba scene bundled in the binary and write pictures to demo-out/.
@@ -80,6 +85,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => cmd_bench::run(a),
         Command::Decide(a) => cmd_decide::run(a),
         Command::Motor(a) => cmd_motor::run(a),
+        Command::Run(a) => cmd_run::run(*a),
         Command::Cameras => cameras(),
         Command::Demo(a) => cmd_demo::run(a),
     };

@@ -205,6 +205,14 @@ pub trait FrameSource {
     fn stats(&self) -> SourceStats {
         SourceStats::default()
     }
+
+    /// When `pair` (one this source delivered) was captured, on this machine's monotonic
+    /// clock, for the end-to-end latency. `None` where the source cannot say (replays,
+    /// simulations): the loop then measures from delivery.
+    fn captured_at(&self, pair: &StereoPair) -> Option<Instant> {
+        let _ = pair;
+        None
+    }
 }
 
 impl<S: FrameSource + ?Sized> FrameSource for Box<S> {
@@ -219,6 +227,9 @@ impl<S: FrameSource + ?Sized> FrameSource for Box<S> {
     }
     fn stats(&self) -> SourceStats {
         (**self).stats()
+    }
+    fn captured_at(&self, pair: &StereoPair) -> Option<Instant> {
+        (**self).captured_at(pair)
     }
 }
 

@@ -946,6 +946,11 @@ impl FrameSource for V4l2Source {
         }
     }
 
+    fn captured_at(&self, pair: &StereoPair) -> Option<Instant> {
+        // Frames are stamped at dequeue against `epoch`, on the monotonic clock.
+        self.epoch.checked_add(pair.timestamp())
+    }
+
     fn info(&self) -> SourceInfo {
         let (w, h, fps, fmt) = match &self.reports[0] {
             Some(r) => (

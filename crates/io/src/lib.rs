@@ -9,6 +9,7 @@
 #![deny(missing_docs)]
 
 mod atomic;
+pub mod draw;
 mod error;
 mod image_file;
 mod metrics;

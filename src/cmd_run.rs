@@ -1,0 +1,283 @@
+//! `stereopilot run`: cameras (or a video, or a recording) in, motor bytes out.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use camera::calib::StereoCalibration;
+use camera::replay::Recorder;
+use camera::video::{VideoInput, VideoOptions, VideoSource};
+use camera::{FrameSource, Pacing};
+use motor::{MotorSink, SerialConfig, SerialSink};
+
+use crate::cmd_decide::DecisionArgs;
+use crate::method::{MethodArgs, describe};
+use crate::pilot::{EchoSink, End, Label, Matching, Motors, OpenSink, Options, run_loop};
+
+#[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["left", "replay"])))]
+pub struct Args {
+    /// Left camera: /dev/videoN, video:FILE (ffmpeg) or replay:DIR (same as --replay DIR).
+    #[arg(long, value_name = "SRC")]
+    pub left: Option<String>,
+    /// Right camera: /dev/videoN or video:FILE; not needed with replay:DIR.
+    #[arg(long, value_name = "SRC")]
+    pub right: Option<String>,
+    /// Replay a recording (from --record) or a folder with left/ and right/ PNGs.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["left", "right"])]
+    pub replay: Option<PathBuf>,
+    /// Where the bytes go: a serial port (/dev/ttyUSB0) or dry-run (print one line per byte).
+    #[arg(long, value_name = "SINK")]
+    pub motor: String,
+    /// Serial baud rate.
+    #[arg(long, default_value_t = 9600)]
+    pub baud: u32,
+    /// Stereo calibration: one OpenCV YAML (or intrinsics.yml + extrinsics.yml), or two ROS
+    /// camera_info YAMLs (left, right). Frames are rectified before matching.
+    #[arg(long, value_name = "FILE", num_args = 1..=2)]
+    pub calib: Vec<PathBuf>,
+    /// Record pairs, timestamps, decisions and bytes to this new folder.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
+    /// Rewrite this PNG once a second: left, right, disparity, regions and decision.
+    #[arg(long, value_name = "FILE.png")]
+    pub preview: Option<PathBuf>,
+    /// Replay and video speed: recorded, fastest or a frame rate.
+    #[arg(long, default_value = "recorded")]
+    pub pace: Pacing,
+    /// Camera capture size WxH.
+    #[arg(long, default_value = "320x240", value_name = "WxH")]
+    pub size: String,
+    /// Camera frame rate.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Camera pixel format: auto, yuyv or mjpeg.
+    #[arg(long, default_value = "auto")]
+    pub format: String,
+    /// Largest time between the left and right frame of a pair, in milliseconds.
+    #[arg(long, default_value_t = 20)]
+    pub max_skew: u64,
+    /// A camera control, e.g. left:brightness=120 or both:white_balance_automatic=0; repeat.
+    #[arg(long, value_name = "[SIDE:]NAME=VALUE")]
+    pub control: Vec<String>,
+    /// Stop the motors when no pair came for this many milliseconds.
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(10..=5000))]
+    pub stall_ms: u64,
+    /// No status line.
+    #[arg(long)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub decision: DecisionArgs,
+    #[command(flatten)]
+    pub method: MethodArgs,
+}
+
+impl Args {
+    fn source(&self) -> Result<Box<dyn FrameSource + Send>> {
+        if let Some(dir) = &self.replay {
+            return Ok(camera::replay::open_replay(dir, self.pace)?);
+        }
+        let left = self
+            .left
+            .as_deref()
+            .expect("clap requires --left or --replay");
+        if let Some(dir) = left.strip_prefix("replay:") {
+            if self.right.is_some() {
+                bail!("--left replay:DIR replays both cameras; drop --right");
+            }
+            return Ok(camera::replay::open_replay(dir, self.pace)?);
+        }
+        let right = self
+            .right
+            .as_deref()
+            .context("--left needs --right (or use --left replay:DIR)")?;
+        match (left.strip_prefix("video:"), right.strip_prefix("video:")) {
+            (Some(l), Some(r)) => {
+                let input = VideoInput::Pair {
+                    left: l.into(),
+                    right: r.into(),
+                };
+                let options = VideoOptions {
+                    pacing: self.pace,
+                    ..Default::default()
+                };
+                Ok(Box::new(VideoSource::open(input, &options)?))
+            }
+            (None, None) => self.cameras(left, right),
+            _ => bail!("--left and --right must both be cameras or both be video:FILE"),
+        }
+    }
+
+    #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+    fn cameras(&self, left: &str, right: &str) -> Result<Box<dyn FrameSource + Send>> {
+        use camera::negotiate::FormatChoice;
+        use camera::v4l2::{V4l2Config, V4l2Source};
+        let (w, h) = parse_size(&self.size)?;
+        let format = match self.format.as_str() {
+            "auto" => FormatChoice::Auto,
+            other => FormatChoice::Only(
+                camera::convert::PixelFormat::parse(other)
+                    .with_context(|| format!("--format {other}: expected auto, yuyv or mjpeg"))?,
+            ),
+        };
+        let mut b = V4l2Config::builder(left, right)
+            .size(w, h)
+            .fps(self.fps)
+            .format(format)
+            .max_skew(Duration::from_millis(self.max_skew));
+        for c in &self.control {
+            b = b.control(c.parse().with_context(|| format!("--control {c}"))?);
+        }
+        Ok(Box::new(V4l2Source::open(b.build()?)?))
+    }
+
+    #[cfg(not(all(target_os = "linux", target_pointer_width = "64")))]
+    fn cameras(&self, _left: &str, _right: &str) -> Result<Box<dyn FrameSource + Send>> {
+        bail!("camera capture needs Video4Linux on 64-bit Linux; use video:FILE or --replay")
+    }
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let bad = || anyhow::anyhow!("--size {s}: expected WxH, e.g. 320x240");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    Ok((
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    ))
+}
+
+/// The motor sink factory for `--motor`: dry-run echoes to stdout with the decision.
+pub fn sink_factory(port: &str, baud: u32, label: Label) -> OpenSink {
+    let port = port.to_string();
+    Box::new(move || -> Result<Box<dyn MotorSink + Send>, motor::Error> {
+        if port == motor::DRY_RUN_PORT {
+            Ok(Box::new(EchoSink::new(std::io::stdout(), label.clone())))
+        } else {
+            Ok(Box::new(SerialSink::open(
+                &port,
+                &SerialConfig::with_baud(baud),
+            )?))
+        }
+    })
+}
+
+/// The settings a recording keeps, so a replay can be compared with the same flags.
+pub fn settings_json(
+    source: &str,
+    method: &stereo::MatchParams,
+    decision: &DecisionArgs,
+    extra: serde_json::Value,
+) -> String {
+    let v = serde_json::json!({
+        "stereopilot": env!("CARGO_PKG_VERSION"),
+        "source": source,
+        "method": describe(method),
+        "max_disp": method.range.max(),
+        "policy": decision.policy.to_string(),
+        "close": decision.close,
+        "order": decision.order.to_string(),
+        "extra": extra,
+    });
+    serde_json::to_string_pretty(&v).expect("JSON of plain values")
+}
+
+fn check_output_dir(p: &Path) -> Result<()> {
+    if let Some(parent) = p.parent()
+        && !parent.as_os_str().is_empty()
+        && !parent.is_dir()
+    {
+        bail!(
+            "{}: folder {} does not exist",
+            p.display(),
+            parent.display()
+        );
+    }
+    Ok(())
+}
+
+pub fn run(a: Args) -> Result<()> {
+    // Everything that can be refused is refused before a port opens or a camera starts.
+    let params = a.method.params(64)?;
+    let decision_params = a.decision.params();
+    let mut decider = decision_params.build()?;
+    let calib = if a.calib.is_empty() {
+        None
+    } else {
+        Some(StereoCalibration::load(&a.calib)?)
+    };
+    if let Some(p) = &a.preview {
+        check_output_dir(p)?;
+    }
+    let mut source = a.source()?;
+    let info = source.info();
+    let mut perception = Matching::new(params, a.method.threads as usize, calib);
+    perception
+        .prepare(info.width, info.height)
+        .with_context(|| format!("frames of {}x{}", info.width, info.height))?;
+    let record = match &a.record {
+        Some(dir) => Some(Recorder::create_with_columns(
+            dir,
+            &settings_json(
+                &info.description,
+                &params,
+                &a.decision,
+                serde_json::json!({}),
+            ),
+            &["match_ms"],
+        )?),
+        None => None,
+    };
+    let label = Label::new(a.decision.order);
+    let mut motors = Motors::open(sink_factory(&a.motor, a.baud, label.clone()), label)?;
+    let mut opts = Options::new(a.decision.order);
+    opts.stall = Duration::from_millis(a.stall_ms);
+    opts.status_every = (!a.quiet).then_some(Duration::from_secs(1));
+    opts.preview = a.preview.clone();
+    opts.record = record;
+    let stop = motors.stopper();
+    let flag = opts.interrupted.clone();
+    ctrlc::set_handler(move || {
+        stop();
+        flag.store(true, Ordering::SeqCst);
+    })
+    .context("installing the Ctrl-C handler")?;
+
+    let quiet = a.quiet;
+    let mut log = |line: &str| {
+        if !quiet || !line.contains(" fps |") {
+            eprintln!("{line}");
+        }
+    };
+    log(&format!("source: {}", info.description));
+    for d in &info.details {
+        log(&format!("  {d}"));
+    }
+    log(&format!("method: {}", describe(&params)));
+    let result = run_loop(
+        &mut *source,
+        &mut perception,
+        &mut decider,
+        None,
+        &mut motors,
+        &mut opts,
+        &mut log,
+    );
+    let shutdown = motors.shutdown();
+    if let Some(rec) = opts.record.take() {
+        let dir = rec.finish()?;
+        eprintln!("recorded to {}", dir.display());
+    }
+    let (end, summary) = result?;
+    shutdown?;
+    eprintln!(
+        "{}: {}",
+        if end == End::Interrupted {
+            "interrupted"
+        } else {
+            "finished"
+        },
+        summary.line()
+    );
+    Ok(())
+}

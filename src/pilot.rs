@@ -1,0 +1,948 @@
+//! The loop shared by `run` and `sim`: pairs in, one motor byte per pair out.
+//!
+//! It knows a [`FrameSource`], a [`Perception`] (matching, or the simulator's ground truth),
+//! a [`Decider`], optionally an obstacle [`Memory`], and [`Motors`] (a keepalive over a sink
+//! that can be reopened). Nothing in it knows whether the pairs come from cameras, a
+//! recording or the simulator.
+//!
+//! Safety rules, in order of precedence:
+//! * no new pair for [`Options::stall`] (200 ms): stop byte, keep trying;
+//! * a lost camera: stop byte, reopen with backoff while the motors stay stopped;
+//! * a motor port error: reopen it with backoff (the firmware's own failsafe stops the
+//!   motors meanwhile); a decision is only ever sent on a fresh pair;
+//! * the end of a replay, a fatal source error and Ctrl-C: stop byte, then return.
+//!
+//! Each fault is logged once when it starts and once when it ends, never per frame.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow};
+use avoid::{Decider, DisparityView, Outcome, Speeds};
+use camera::calib::{Rectifier, StereoCalibration};
+use camera::replay::{Annotation, Recorder};
+use camera::{FrameSource, GrayFrame, Recovery, StereoPair};
+use motor::{Command, Keepalive, MotorSink, NibbleOrder, STOP_BYTE, StopHandle};
+use stereo::{DisparityMap, ImageView, MatchParams, Matcher};
+
+/// What turns a pair into the disparity map the decision looks at.
+pub trait Perception {
+    /// Computes the map for `pair` (left-image disparities); returns the milliseconds spent.
+    fn perceive(&mut self, pair: &StereoPair) -> Result<f64>;
+    /// The map of the last pair perceived.
+    fn map(&self) -> &DisparityMap;
+    /// One past the largest disparity the maps can hold.
+    fn max_disp(&self) -> f32;
+    /// The images the last map was computed from (rectified, if rectification is on).
+    fn images<'a>(&'a self, pair: &'a StereoPair) -> (&'a GrayFrame, &'a GrayFrame);
+}
+
+/// Perception by stereo matching, with optional rectification. The matcher and the
+/// rectification maps are built for the first pair's size and reused.
+pub struct Matching {
+    params: MatchParams,
+    threads: usize,
+    calib: Option<StereoCalibration>,
+    built: Option<Built>,
+    map: DisparityMap,
+}
+
+struct Built {
+    size: (usize, usize),
+    matcher: Matcher,
+    rectify: Option<(Rectifier, GrayFrame, GrayFrame)>,
+}
+
+impl Matching {
+    /// Matching with `params` on `threads` threads, rectifying with `calib` when given.
+    pub fn new(params: MatchParams, threads: usize, calib: Option<StereoCalibration>) -> Self {
+        Self {
+            params,
+            threads,
+            calib,
+            built: None,
+            map: DisparityMap::new(0, 0),
+        }
+    }
+
+    /// Builds the matcher (and rectification maps) for pairs of this size, so that the
+    /// first pair does not pay for it and configuration errors show before any motion.
+    pub fn prepare(&mut self, width: usize, height: usize) -> Result<()> {
+        if self
+            .built
+            .as_ref()
+            .is_some_and(|b| b.size == (width, height))
+        {
+            return Ok(());
+        }
+        let matcher = Matcher::new(self.params, width, height)?.with_threads(self.threads);
+        let rectify = match &self.calib {
+            Some(c) => {
+                let scaled = c.scaled_to(width, height)?;
+                let r = Rectifier::new(&scaled, width, height)?;
+                let blank = GrayFrame::filled(width, height, 0)?;
+                Some((r, blank.clone(), blank))
+            }
+            None => None,
+        };
+        self.built = Some(Built {
+            size: (width, height),
+            matcher,
+            rectify,
+        });
+        self.map = DisparityMap::new(width, height);
+        Ok(())
+    }
+}
+
+fn view(f: &GrayFrame) -> ImageView<'_> {
+    ImageView::new(f.data(), f.width(), f.height(), f.stride())
+        .expect("a GrayFrame is always a valid image")
+}
+
+impl Perception for Matching {
+    fn perceive(&mut self, pair: &StereoPair) -> Result<f64> {
+        let size = (pair.width(), pair.height());
+        if let Some(b) = &self.built
+            && b.size != size
+        {
+            anyhow::bail!(
+                "pair {} is {}x{} but earlier pairs were {}x{}",
+                pair.sequence(),
+                size.0,
+                size.1,
+                b.size.0,
+                b.size.1
+            );
+        }
+        self.prepare(size.0, size.1)?;
+        let b = self.built.as_mut().expect("prepared above");
+        let t = Instant::now();
+        let (l, r) = match &mut b.rectify {
+            Some((rect, l, r)) => {
+                rect.rectify_into(pair, l, r)?;
+                (&*l, &*r)
+            }
+            None => (pair.left(), pair.right()),
+        };
+        b.matcher
+            .compute(&view(l), &view(r), &mut self.map)
+            .map_err(|e| crate::Internal(e.to_string()))?;
+        Ok(t.elapsed().as_secs_f64() * 1e3)
+    }
+
+    fn map(&self) -> &DisparityMap {
+        &self.map
+    }
+
+    fn max_disp(&self) -> f32 {
+        self.params.range.max() as f32
+    }
+
+    fn images<'a>(&'a self, pair: &'a StereoPair) -> (&'a GrayFrame, &'a GrayFrame) {
+        match self.built.as_ref().and_then(|b| b.rectify.as_ref()) {
+            Some((_, l, r)) => (l, r),
+            None => (pair.left(), pair.right()),
+        }
+    }
+}
+
+/// An obstacle memory as the loop uses it: fed every map and the commanded motion since the
+/// previous one, it answers a remembered nearest disparity per region (negative: none).
+pub trait Memory {
+    /// `speeds` were commanded for the `dt_s` seconds before this map.
+    fn update(&mut self, map: &DisparityView<'_>, speeds: Speeds, dt_s: f32) -> &[f32];
+}
+
+/// The decision carried by the byte being sent, for sinks that print it (dry run).
+#[derive(Debug, Clone)]
+pub struct Label {
+    text: Arc<Mutex<String>>,
+    order: NibbleOrder,
+}
+
+impl Label {
+    pub fn new(order: NibbleOrder) -> Self {
+        Self {
+            text: Arc::new(Mutex::new("stop".into())),
+            order,
+        }
+    }
+
+    fn set(&self, label: &str) {
+        let mut l = self.text.lock().unwrap_or_else(PoisonError::into_inner);
+        l.clear();
+        l.push_str(label);
+    }
+
+    fn get(&self) -> String {
+        self.text
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+}
+
+/// A sink factory: opens (or reopens) the motor port.
+pub type OpenSink = Box<dyn FnMut() -> Result<Box<dyn MotorSink + Send>, motor::Error>>;
+
+/// The motors: a [`Keepalive`] over a sink that is reopened with backoff when it fails.
+pub struct Motors {
+    open: OpenSink,
+    keepalive: Option<Keepalive>,
+    retry_at: Instant,
+    backoff: Duration,
+    label: Label,
+    stop_slot: Arc<Mutex<Option<StopHandle>>>,
+    reopens: u64,
+}
+
+const BACKOFF_MIN: Duration = Duration::from_millis(100);
+const BACKOFF_MAX: Duration = Duration::from_secs(2);
+
+impl Motors {
+    /// Opens the sink once (an error here is a configuration error) and starts the
+    /// keepalive, which sends stop first.
+    pub fn open(mut open: OpenSink, label: Label) -> Result<Self> {
+        let sink = open()?;
+        let keepalive = Keepalive::start(sink)?;
+        let stop_slot = Arc::new(Mutex::new(Some(keepalive.stop_handle())));
+        Ok(Self {
+            open,
+            keepalive: Some(keepalive),
+            retry_at: Instant::now(),
+            backoff: BACKOFF_MIN,
+            label,
+            stop_slot,
+            reopens: 0,
+        })
+    }
+
+    /// Something a Ctrl-C handler can call to stop the motors at once, whichever port is
+    /// open by then.
+    pub fn stopper(&self) -> impl Fn() + Send + 'static {
+        let slot = self.stop_slot.clone();
+        move || {
+            if let Some(h) = slot.lock().unwrap_or_else(PoisonError::into_inner).as_ref() {
+                let _ = h.stop();
+            }
+        }
+    }
+
+    /// Sends `byte` (labelled for display). Port errors are logged and lead to a reopen;
+    /// they do not end the run.
+    pub fn send(&mut self, byte: u8, label: &str, log: &mut dyn FnMut(&str)) {
+        self.label.set(label);
+        if self.keepalive.is_none() {
+            if Instant::now() < self.retry_at {
+                return;
+            }
+            match (self.open)()
+                .map_err(anyhow::Error::from)
+                .and_then(|s| Keepalive::start(s).map_err(anyhow::Error::from))
+            {
+                Ok(k) => {
+                    *self
+                        .stop_slot
+                        .lock()
+                        .unwrap_or_else(PoisonError::into_inner) = Some(k.stop_handle());
+                    self.keepalive = Some(k);
+                    self.backoff = BACKOFF_MIN;
+                    self.reopens += 1;
+                    log("motor port reopened");
+                }
+                Err(_) => {
+                    self.retry_at = Instant::now() + self.backoff;
+                    self.backoff = (self.backoff * 2).min(BACKOFF_MAX);
+                    return;
+                }
+            }
+        }
+        let k = self.keepalive.as_ref().expect("opened above");
+        match k.set(byte) {
+            Ok(()) => {}
+            // Ctrl-C got there first; the loop is about to end.
+            Err(motor::Error::Halted { .. }) => {}
+            Err(e) => {
+                log(&format!(
+                    "motor port failed: {}; reopening (the firmware failsafe stops the motors)",
+                    crate::one_line(&anyhow!(e))
+                ));
+                self.keepalive = None;
+                *self
+                    .stop_slot
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner) = None;
+                self.retry_at = Instant::now() + self.backoff;
+            }
+        }
+    }
+
+    /// Sends the stop byte.
+    pub fn stop(&mut self, why: &str, log: &mut dyn FnMut(&str)) {
+        self.send(STOP_BYTE, why, log);
+    }
+
+    /// How often the port was reopened.
+    pub fn reopens(&self) -> u64 {
+        self.reopens
+    }
+
+    /// Stops the keepalive; it sends a final stop byte.
+    pub fn shutdown(mut self) -> Result<()> {
+        *self
+            .stop_slot
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner) = None;
+        self.label.set("stop");
+        match self.keepalive.take() {
+            Some(k) => k.shutdown().context("sending the final stop byte"),
+            None => Ok(()),
+        }
+    }
+}
+
+/// A dry-run sink: one line per byte on stdout, the byte in hex, the decision it carries
+/// and the speeds.
+pub struct EchoSink<W> {
+    out: W,
+    label: Label,
+}
+
+impl<W: std::io::Write> EchoSink<W> {
+    pub fn new(out: W, label: Label) -> Self {
+        Self { out, label }
+    }
+}
+
+impl<W: std::io::Write> MotorSink for EchoSink<W> {
+    fn send(&mut self, byte: u8) -> Result<(), motor::Error> {
+        let c = Command::decode(byte, self.label.order);
+        let label = self.label.get();
+        writeln!(self.out, "{byte:#04x} {label:<8} {c}").map_err(motor::Error::Output)?;
+        self.out.flush().map_err(motor::Error::Output)
+    }
+}
+
+/// What the loop does besides deciding.
+pub struct Options {
+    /// Stop the motors when no pair came for this long (200 ms).
+    pub stall: Duration,
+    /// Print a status line this often on stderr (`None`: never).
+    pub status_every: Option<Duration>,
+    /// Rewrite this preview picture once a second.
+    pub preview: Option<PathBuf>,
+    /// Record every pair with its decision.
+    pub record: Option<Recorder>,
+    /// Motor byte nibble order.
+    pub order: NibbleOrder,
+    /// Set by a Ctrl-C handler.
+    pub interrupted: Arc<AtomicBool>,
+}
+
+impl Options {
+    pub fn new(order: NibbleOrder) -> Self {
+        Self {
+            stall: Duration::from_millis(200),
+            status_every: None,
+            preview: None,
+            record: None,
+            order,
+            interrupted: Arc::new(AtomicBool::new(false)),
+        }
+    }
+}
+
+/// How the loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum End {
+    /// The source ran out (a replay or a simulation).
+    Finished,
+    /// Ctrl-C.
+    Interrupted,
+}
+
+/// Figures of one run.
+#[derive(Debug, Clone, Default)]
+pub struct Summary {
+    pub pairs: u64,
+    pub match_ms: Vec<f64>,
+    /// Per pair: time from delivery to the byte written, minus matching.
+    pub overhead_ms: Vec<f64>,
+    /// Per pair: capture (or delivery) to the byte written.
+    pub latency_ms: Vec<f64>,
+    pub stalls: u64,
+    pub source_reopens: u64,
+    pub motor_reopens: u64,
+    pub corrupt: u64,
+    pub decisions: [u64; 4],
+    pub seconds: f64,
+}
+
+fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
+}
+
+impl Summary {
+    pub fn median_match_ms(&self) -> f64 {
+        median(&self.match_ms)
+    }
+    pub fn median_overhead_ms(&self) -> f64 {
+        median(&self.overhead_ms)
+    }
+    pub fn median_latency_ms(&self) -> f64 {
+        median(&self.latency_ms)
+    }
+
+    /// The closing line printed after a run.
+    pub fn line(&self) -> String {
+        format!(
+            "{} pairs in {:.1} s; median matching {:.2} ms, loop overhead {:.2} ms, latency {:.2} ms; \
+             forward/left/right/stop {}/{}/{}/{}; stalls {}, camera reopens {}, motor reopens {}, corrupt frames {}",
+            self.pairs,
+            self.seconds,
+            self.median_match_ms(),
+            self.median_overhead_ms(),
+            self.median_latency_ms(),
+            self.decisions[0],
+            self.decisions[1],
+            self.decisions[2],
+            self.decisions[3],
+            self.stalls,
+            self.source_reopens,
+            self.motor_reopens,
+            self.corrupt
+        )
+    }
+}
+
+/// Per-second figures for the status line.
+struct Window {
+    start: Instant,
+    pairs: u64,
+    match_ms: f64,
+    latency_ms: f64,
+}
+
+impl Window {
+    fn new() -> Self {
+        Self {
+            start: Instant::now(),
+            pairs: 0,
+            match_ms: 0.0,
+            latency_ms: 0.0,
+        }
+    }
+}
+
+fn decision_index(o: &Outcome) -> usize {
+    match o.decision {
+        avoid::Decision::Forward => 0,
+        avoid::Decision::Left => 1,
+        avoid::Decision::Right => 2,
+        avoid::Decision::Stop => 3,
+    }
+}
+
+/// The loop. Returns how it ended and its figures; errors are fatal source or
+/// configuration errors (the motors are stopped before returning either way).
+#[allow(clippy::too_many_arguments)]
+pub fn run_loop(
+    source: &mut dyn FrameSource,
+    perception: &mut dyn Perception,
+    decider: &mut Decider,
+    mut memory: Option<&mut dyn Memory>,
+    motors: &mut Motors,
+    opts: &mut Options,
+    log: &mut dyn FnMut(&str),
+) -> Result<(End, Summary)> {
+    let started = Instant::now();
+    let mut summary = Summary::default();
+    let mut last_pair_at = Instant::now();
+    let mut stalled = false;
+    let mut lost: Option<(Instant, Duration, u64)> = None; // next try, backoff, attempts
+    let mut corrupt_logged = false;
+    let mut window = Window::new();
+    let mut last_status = Instant::now();
+    let mut last_preview: Option<Instant> = None;
+    let mut last_decision = "stop".to_string();
+    let mut last_motion: Option<(Duration, Speeds)> = None;
+    let tick = Duration::from_millis(100);
+
+    let result = loop {
+        if opts.interrupted.load(Ordering::SeqCst) {
+            break Ok(End::Interrupted);
+        }
+        if let Some(every) = opts.status_every
+            && last_status.elapsed() >= every
+        {
+            let secs = window.start.elapsed().as_secs_f64().max(1e-9);
+            let n = window.pairs.max(1) as f64;
+            let stats = source.stats();
+            let state = if lost.is_some() {
+                "camera lost".to_string()
+            } else if stalled {
+                "stalled".to_string()
+            } else {
+                last_decision.clone()
+            };
+            log(&format!(
+                "{:5.1} fps | match {:6.2} ms | latency {:6.2} ms | {state} | skew {} ms | dropped {} corrupt {}",
+                window.pairs as f64 / secs,
+                window.match_ms / n,
+                window.latency_ms / n,
+                stats
+                    .last_skew
+                    .map_or("-".into(), |s| format!("{:.1}", s.as_secs_f64() * 1e3)),
+                stats.dropped_frames,
+                stats.corrupt_frames,
+            ));
+            window = Window::new();
+            last_status = Instant::now();
+        }
+
+        if let Some((next_try, backoff, attempts)) = lost.as_mut() {
+            let now = Instant::now();
+            if now < *next_try {
+                std::thread::sleep((*next_try - now).min(tick));
+                continue;
+            }
+            *attempts += 1;
+            match source.reopen() {
+                Ok(()) => {
+                    log(&format!("camera back after {} reopen attempt(s)", attempts));
+                    summary.source_reopens += 1;
+                    lost = None;
+                    last_pair_at = Instant::now();
+                }
+                Err(e) if e.recovery() == Recovery::Reopen => {
+                    *next_try = Instant::now() + *backoff;
+                    *backoff = (*backoff * 2).min(BACKOFF_MAX);
+                }
+                Err(e) => break Err(anyhow!(e).context("reopening the cameras")),
+            }
+            continue;
+        }
+
+        let wait = if stalled {
+            tick
+        } else {
+            opts.stall
+                .saturating_sub(last_pair_at.elapsed())
+                .clamp(Duration::from_millis(1), tick)
+        };
+        match source.next_pair(wait) {
+            Ok(Some(pair)) => {
+                if stalled {
+                    log(&format!(
+                        "pairs again after {:.0} ms",
+                        last_pair_at.elapsed().as_secs_f64() * 1e3
+                    ));
+                    stalled = false;
+                }
+                last_pair_at = Instant::now();
+                corrupt_logged = false;
+                let received = last_pair_at;
+                let captured = source.captured_at(&pair).unwrap_or(received);
+                let max_disp = perception.max_disp();
+                let match_ms = match perception.perceive(&pair) {
+                    Ok(m) => m,
+                    Err(e) => break Err(e),
+                };
+                let map = perception.map();
+                let view = DisparityView::new(map.as_slice(), map.width(), map.height(), max_disp)?;
+                let outcome = match memory.as_deref_mut() {
+                    Some(m) => {
+                        let (speeds, dt) = match last_motion {
+                            Some((t, s)) => (s, pair.timestamp().saturating_sub(t).as_secs_f32()),
+                            None => (Speeds::STOP, 0.0),
+                        };
+                        let remembered = m.update(&view, speeds, dt);
+                        decider.decide_with_memory(&view, remembered)?
+                    }
+                    None => decider.decide(&view)?,
+                };
+                let byte = Command::new(outcome.speeds.left.into(), outcome.speeds.right.into())
+                    .map_err(|e| crate::Internal(format!("policy gave an invalid speed: {e}")))?
+                    .encode(opts.order);
+                let label = outcome.decision.as_str();
+                motors.send(byte, label, log);
+                let written = Instant::now();
+                last_motion = Some((pair.timestamp(), outcome.speeds));
+                let total_ms = (written - received).as_secs_f64() * 1e3;
+                let latency_ms = written.saturating_duration_since(captured).as_secs_f64() * 1e3;
+                summary.pairs += 1;
+                summary.match_ms.push(match_ms);
+                summary.overhead_ms.push((total_ms - match_ms).max(0.0));
+                summary.latency_ms.push(latency_ms);
+                summary.decisions[decision_index(&outcome)] += 1;
+                window.pairs += 1;
+                window.match_ms += match_ms;
+                window.latency_ms += latency_ms;
+                last_decision.clear();
+                last_decision.push_str(label);
+
+                if let Some(rec) = opts.record.as_mut() {
+                    let ms = format!("{match_ms:.3}");
+                    let extra = [ms.as_str()];
+                    rec.record(
+                        &pair,
+                        &Annotation {
+                            decision: Some(label),
+                            byte: Some(byte),
+                            extra: &extra,
+                        },
+                    )
+                    .context("recording")?;
+                }
+                if let Some(path) = &opts.preview
+                    && last_preview.is_none_or(|t| t.elapsed() >= Duration::from_secs(1))
+                {
+                    let (l, r) = perception.images(&pair);
+                    let pic = crate::preview::compose(l, r, map, max_disp, decider, &outcome);
+                    stereopilot_io::write_png_rgb(path, &pic)?;
+                    last_preview = Some(Instant::now());
+                }
+            }
+            Ok(None) => break Ok(End::Finished),
+            Err(e) => match e.recovery() {
+                Recovery::Retry => {
+                    if matches!(e, camera::SourceError::Corrupt { .. }) {
+                        summary.corrupt += 1;
+                        if !corrupt_logged {
+                            log(&format!("{e} (counted in the status line from now on)"));
+                            corrupt_logged = true;
+                        }
+                    }
+                }
+                Recovery::Reopen => {
+                    motors.stop("lost", log);
+                    log(&format!("{e}; motors stopped, reopening"));
+                    lost = Some((Instant::now(), BACKOFF_MIN, 0));
+                    continue;
+                }
+                Recovery::Fatal => break Err(anyhow!(e)),
+            },
+        }
+        if !stalled && last_pair_at.elapsed() >= opts.stall {
+            motors.stop("stalled", log);
+            stalled = true;
+            summary.stalls += 1;
+            log(&format!(
+                "no new pair for {} ms: motors stopped, still trying",
+                opts.stall.as_millis()
+            ));
+        }
+    };
+    motors.stop("stop", log);
+    summary.motor_reopens = motors.reopens();
+    summary.seconds = started.elapsed().as_secs_f64();
+    result.map(|end| (end, summary))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use camera::replay::MemorySource;
+    use camera::testing::{Fault, FaultySource};
+    use stereo::synthetic::{Layer, Scene};
+
+    /// Pairs of a box that drifts across the view and comes nearer: forward, turns, stops.
+    fn pairs(n: usize) -> Vec<StereoPair> {
+        (0..n)
+            .map(|i| {
+                let x0 = (10 + i * 7) % 90;
+                let p = Scene {
+                    width: 120,
+                    height: 60,
+                    background: 2,
+                    layers: vec![Layer {
+                        x0,
+                        y0: 5,
+                        x1: x0 + 30,
+                        y1: 55,
+                        disparity: 4 + (i as u32 * 3) % 12,
+                    }],
+                    seed: i as u32,
+                }
+                .render();
+                let f = |g: &stereo::GrayImage| {
+                    GrayFrame::new(g.width(), g.height(), g.as_bytes().to_vec()).unwrap()
+                };
+                StereoPair::new(
+                    f(&p.left),
+                    f(&p.right),
+                    Duration::from_millis(i as u64 * 33),
+                    Duration::ZERO,
+                    i as u64,
+                )
+                .unwrap()
+            })
+            .collect()
+    }
+
+    fn params() -> MatchParams {
+        MatchParams {
+            window: stereo::Window::new(5).unwrap(),
+            range: stereo::DisparityRange::new(0, 16).unwrap(),
+            ..Default::default()
+        }
+    }
+
+    /// A sink that keeps every byte with the time it arrived, and can be told to fail.
+    #[derive(Clone, Default)]
+    struct Timed {
+        bytes: Arc<Mutex<Vec<(Instant, u8)>>>,
+        fail_after: Option<usize>,
+    }
+
+    impl MotorSink for Timed {
+        fn send(&mut self, byte: u8) -> Result<(), motor::Error> {
+            let mut b = self.bytes.lock().unwrap();
+            if self.fail_after.is_some_and(|n| b.len() >= n) {
+                return Err(motor::Error::Output(std::io::Error::other("unplugged")));
+            }
+            b.push((Instant::now(), byte));
+            Ok(())
+        }
+    }
+
+    impl Timed {
+        fn bytes(&self) -> Vec<u8> {
+            self.bytes.lock().unwrap().iter().map(|&(_, b)| b).collect()
+        }
+    }
+
+    fn motors(sink: Timed) -> Motors {
+        let mut first = Some(sink.clone());
+        Motors::open(
+            Box::new(move || {
+                // The first open may fail later; reopening gives a healthy sink on the same log.
+                let s = first.take().unwrap_or_else(|| Timed {
+                    bytes: sink.bytes.clone(),
+                    fail_after: None,
+                });
+                Ok(Box::new(s) as Box<dyn MotorSink + Send>)
+            }),
+            Label::new(NibbleOrder::LeftRight),
+        )
+        .unwrap()
+    }
+
+    /// What `decide` says on each pair in turn, with one decider (the policies keep state).
+    fn expected(pairs: &[StereoPair]) -> Vec<u8> {
+        let mut decider = avoid::DecisionParams::default().build().unwrap();
+        let mut m = Matching::new(params(), 1, None);
+        pairs
+            .iter()
+            .map(|p| {
+                m.perceive(p).unwrap();
+                let map = m.map();
+                let v =
+                    DisparityView::new(map.as_slice(), map.width(), map.height(), 16.0).unwrap();
+                let o = decider.decide(&v).unwrap();
+                Command::new(o.speeds.left.into(), o.speeds.right.into())
+                    .unwrap()
+                    .encode(NibbleOrder::LeftRight)
+            })
+            .collect()
+    }
+
+    fn run(source: &mut dyn FrameSource, sink: &Timed) -> (Result<(End, Summary)>, Vec<String>) {
+        let mut m = motors(sink.clone());
+        let mut decider = avoid::DecisionParams::default().build().unwrap();
+        let mut perception = Matching::new(params(), 1, None);
+        let mut opts = Options::new(NibbleOrder::LeftRight);
+        let mut lines = Vec::new();
+        let r = run_loop(
+            source,
+            &mut perception,
+            &mut decider,
+            None,
+            &mut m,
+            &mut opts,
+            &mut |l: &str| lines.push(l.to_string()),
+        );
+        m.shutdown().unwrap();
+        (r, lines)
+    }
+
+    /// Consecutive repeats removed: the keepalive may resend a byte while matching runs.
+    fn runs(v: &[u8]) -> Vec<u8> {
+        let mut out: Vec<u8> = v.to_vec();
+        out.dedup();
+        out
+    }
+
+    #[test]
+    fn a_replay_sends_what_decide_says_then_stops() {
+        let ps = pairs(12);
+        let want = expected(&ps);
+        assert!(
+            runs(&want).len() >= 3,
+            "the sequence should change decisions: {want:02x?}"
+        );
+        let sink = Timed::default();
+        let (r, lines) = run(&mut MemorySource::new(ps), &sink);
+        let (end, summary) = r.unwrap();
+        assert_eq!(end, End::Finished);
+        assert_eq!(summary.pairs, 12);
+        assert!(lines.is_empty(), "{lines:?}");
+        let got = sink.bytes();
+        assert_eq!(got[0], STOP_BYTE, "the keepalive starts with stop");
+        assert_eq!(*got.last().unwrap(), STOP_BYTE, "the run ends with stop");
+        let mut body = runs(&got[1..]);
+        while body.last() == Some(&STOP_BYTE) && runs(&want).last() != Some(&STOP_BYTE) {
+            body.pop();
+        }
+        assert_eq!(body, runs(&want));
+    }
+
+    #[test]
+    fn a_stall_stops_the_motors_in_time_and_the_run_goes_on() {
+        // Only a far box: every decision is forward, so every stop byte is the loop's.
+        let ps: Vec<StereoPair> = pairs(6)
+            .into_iter()
+            .map(|p| {
+                let (l, _, ts, skew, seq) = p.into_parts();
+                StereoPair::new(l.clone(), l, ts, skew, seq).unwrap()
+            })
+            .collect();
+        assert!(expected(&ps).iter().all(|&b| b == 0x77));
+        let mut src = FaultySource::new(MemorySource::new(ps))
+            .at(3, Fault::Stall(Duration::from_millis(700)));
+        let sink = Timed::default();
+        let (r, lines) = run(&mut src, &sink);
+        let (_, summary) = r.unwrap();
+        assert_eq!(summary.pairs, 6, "every pair after the stall is still used");
+        assert_eq!(summary.stalls, 1);
+        assert_eq!(
+            lines.len(),
+            2,
+            "one line when the stall starts, one when it ends: {lines:?}"
+        );
+        assert!(lines[0].contains("no new pair for 200 ms"), "{lines:?}");
+        let log = sink.bytes.lock().unwrap().clone();
+        let bytes: Vec<u8> = log.iter().map(|&(_, b)| b).collect();
+        assert_eq!(runs(&bytes), [0x00, 0x77, 0x00, 0x77, 0x00], "{bytes:02x?}");
+        // Pairs 0..=2 come at once; the stall starts after pair 2's byte.
+        let first = log.iter().position(|&(_, b)| b == 0x77).unwrap();
+        let stop = first
+            + log[first..]
+                .iter()
+                .position(|&(_, b)| b == STOP_BYTE)
+                .unwrap();
+        let delay = log[stop].0 - log[first].0;
+        assert!(
+            delay >= Duration::from_millis(150),
+            "not before the stall: {delay:?}"
+        );
+        assert!(
+            delay < Duration::from_millis(600),
+            "stop well inside the stall: {delay:?}"
+        );
+    }
+
+    #[test]
+    fn a_lost_camera_stops_then_reopens_and_goes_on() {
+        let ps = pairs(6);
+        let mut src =
+            FaultySource::new(MemorySource::new(ps)).at(2, Fault::Disconnect { failed_reopens: 2 });
+        let sink = Timed::default();
+        let (r, lines) = run(&mut src, &sink);
+        let (end, summary) = r.unwrap();
+        assert_eq!(end, End::Finished);
+        assert_eq!(summary.pairs, 6);
+        assert_eq!(summary.source_reopens, 1);
+        assert_eq!(src.reopen_attempts(), 3);
+        assert!(lines[0].contains("motors stopped, reopening"), "{lines:?}");
+        assert!(
+            lines.iter().any(|l| l.contains("camera back after 3")),
+            "{lines:?}"
+        );
+        // No line per failed attempt.
+        assert!(lines.len() <= 3, "{lines:?}");
+        assert!(sink.bytes().contains(&STOP_BYTE));
+    }
+
+    #[test]
+    fn corrupt_frames_are_logged_once_and_skipped() {
+        let ps = pairs(5);
+        let mut src = FaultySource::new(MemorySource::new(ps))
+            .at(1, Fault::Corrupt)
+            .at(1, Fault::Corrupt)
+            .at(3, Fault::Corrupt);
+        let sink = Timed::default();
+        let (r, lines) = run(&mut src, &sink);
+        let (_, summary) = r.unwrap();
+        assert_eq!(summary.pairs, 5);
+        assert_eq!(summary.corrupt, 3);
+        assert_eq!(lines.len(), 2, "once per burst: {lines:?}");
+    }
+
+    #[test]
+    fn a_fatal_source_error_stops_and_fails() {
+        let ps = pairs(4);
+        let mut src = FaultySource::new(MemorySource::new(ps)).at(2, Fault::Fatal);
+        let sink = Timed::default();
+        let (r, _) = run(&mut src, &sink);
+        assert!(r.is_err());
+        assert_eq!(*sink.bytes().last().unwrap(), STOP_BYTE);
+    }
+
+    #[test]
+    fn a_failing_motor_port_is_reopened() {
+        let ps = pairs(8);
+        let sink = Timed {
+            fail_after: Some(3),
+            ..Default::default()
+        };
+        let mut src = camera::replay::MemorySource::with_pacing(ps, camera::Pacing::Fps(20.0));
+        let (r, lines) = run(&mut src, &sink);
+        let (_, summary) = r.unwrap();
+        assert_eq!(summary.pairs, 8);
+        assert_eq!(summary.motor_reopens, 1, "{lines:?}");
+        assert!(lines[0].contains("motor port failed"), "{lines:?}");
+        assert!(lines[1].contains("reopened"), "{lines:?}");
+        assert_eq!(*sink.bytes().last().unwrap(), STOP_BYTE);
+    }
+
+    #[test]
+    fn ctrl_c_ends_the_run_with_stop() {
+        let ps = pairs(40);
+        let mut src = camera::replay::MemorySource::with_pacing(ps, camera::Pacing::Fps(50.0));
+        let sink = Timed::default();
+        let mut m = motors(sink.clone());
+        let stopper = m.stopper();
+        let mut opts = Options::new(NibbleOrder::LeftRight);
+        let flag = opts.interrupted.clone();
+        let t = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(150));
+            stopper();
+            flag.store(true, Ordering::SeqCst);
+        });
+        let mut decider = avoid::DecisionParams::default().build().unwrap();
+        let (end, summary) = run_loop(
+            &mut src,
+            &mut Matching::new(params(), 1, None),
+            &mut decider,
+            None,
+            &mut m,
+            &mut opts,
+            &mut |_| {},
+        )
+        .unwrap();
+        t.join().unwrap();
+        m.shutdown().unwrap();
+        assert_eq!(end, End::Interrupted);
+        assert!(summary.pairs < 40);
+        assert_eq!(*sink.bytes().last().unwrap(), STOP_BYTE);
+    }
+}
