@@ -14,8 +14,8 @@ use crate::output::match_files;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Left image (PNG, PGM or PPM); omit with --disparity.
-    #[arg(required_unless_present = "disparity", requires = "right")]
+    /// Left image (PNG, PGM or PPM); omit with --disparity or --replay.
+    #[arg(required_unless_present_any = ["disparity", "replay"], requires = "right")]
     pub left: Option<PathBuf>,
     /// Right image, the same size as the left.
     #[arg(conflicts_with = "disparity")]
@@ -24,6 +24,10 @@ pub struct Args {
     /// needs --max-disp.
     #[arg(long, value_name = "DISP.pfm", requires = "max_disp")]
     pub disparity: Option<PathBuf>,
+    /// Decide on every pair of a recording (or a folder with left/ and right/) in turn, with
+    /// one decider as `run` does: one line per pair, `sequence byte decision`.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["left", "disparity"])]
+    pub replay: Option<PathBuf>,
     #[command(flatten)]
     pub decision: DecisionArgs,
     /// Print JSON: decision, byte, left, right, regions.
@@ -111,8 +115,42 @@ pub fn json(outcome: &Outcome, byte: u8) -> serde_json::Value {
     })
 }
 
+/// `--replay`: every pair in turn through one matcher and one decider.
+fn replay(dir: &std::path::Path, a: &Args) -> Result<()> {
+    use crate::pilot::Perception as _;
+    let params = a.method.params(64)?;
+    let mut decider = a.decision.params().build()?;
+    let mut source = camera::replay::open_replay(dir, camera::Pacing::Fastest)?;
+    let mut matching = crate::pilot::Matching::new(params, a.method.threads as usize, None);
+    let max = params.range.max() as f32;
+    while let Some(pair) = source.next_pair(std::time::Duration::from_secs(5))? {
+        matching.perceive(&pair)?;
+        let map = matching.map();
+        let view = DisparityView::new(map.as_slice(), map.width(), map.height(), max)?;
+        let outcome = decider.decide(&view)?;
+        let byte = Command::new(outcome.speeds.left.into(), outcome.speeds.right.into())
+            .map_err(|e| crate::Internal(format!("policy gave an invalid speed: {e}")))?
+            .encode(a.decision.order);
+        if a.json {
+            let mut j = json(&outcome, byte);
+            j["sequence"] = pair.sequence().into();
+            println!("{j}");
+        } else {
+            println!(
+                "{} 0x{byte:02x} {}",
+                pair.sequence(),
+                outcome.decision.as_str()
+            );
+        }
+    }
+    Ok(())
+}
+
 pub fn run(a: Args) -> Result<()> {
     a.decision.params().validate()?;
+    if let Some(dir) = &a.replay {
+        return replay(dir, &a);
+    }
     let (map, max_disp) = match (&a.disparity, &a.left, &a.right) {
         (Some(path), _, _) => {
             let map = sio::read_pfm_disparity(path)?;

@@ -1,0 +1,319 @@
+//! `run` through the built binary: replays in, bytes out (dry run and a real pty), the
+//! recording it writes, and its refusals.
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::mpsc::Receiver;
+use std::time::Duration;
+
+use stereo::synthetic::{Layer, Scene};
+use stereopilot_io as sio;
+
+const METHOD: [&str; 4] = ["--max-disp", "16", "--window", "5"];
+
+fn run(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stereopilot"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("binary runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// A folder with left/ and right/ PNGs of a box drifting across the view and coming nearer:
+/// the decisions change along the way.
+fn sequence(dir: &Path, n: usize) {
+    std::fs::create_dir_all(dir.join("left")).unwrap();
+    std::fs::create_dir_all(dir.join("right")).unwrap();
+    for i in 0..n {
+        let x0 = (10 + i * 7) % 90;
+        let p = Scene {
+            width: 120,
+            height: 60,
+            background: 2,
+            layers: vec![Layer {
+                x0,
+                y0: 5,
+                x1: x0 + 30,
+                y1: 55,
+                disparity: 4 + (i as u32 * 3) % 12,
+            }],
+            seed: i as u32,
+        }
+        .render();
+        sio::write_png_gray(&dir.join(format!("left/{i:03}.png")), &p.left).unwrap();
+        sio::write_png_gray(&dir.join(format!("right/{i:03}.png")), &p.right).unwrap();
+    }
+}
+
+/// `decide --replay`: the byte of each pair, in order.
+fn decide_bytes(dir: &Path, replay: &str) -> Vec<u8> {
+    let mut args = vec!["decide", "--replay", replay];
+    args.extend(METHOD);
+    let o = run(&args, dir);
+    assert!(o.status.success(), "{o:?}");
+    text(&o.stdout)
+        .lines()
+        .map(|l| {
+            let hex = l.split_whitespace().nth(1).unwrap();
+            u8::from_str_radix(hex.trim_start_matches("0x"), 16).unwrap()
+        })
+        .collect()
+}
+
+fn dedup(v: &[u8]) -> Vec<u8> {
+    let mut v = v.to_vec();
+    v.dedup();
+    v
+}
+
+/// The bytes between the keepalive's first stop and the final stop.
+fn body(sent: &[u8]) -> Vec<u8> {
+    let mut d = dedup(sent);
+    assert_eq!(d.first(), Some(&0), "starts with stop: {sent:02x?}");
+    assert_eq!(d.last(), Some(&0), "ends with stop: {sent:02x?}");
+    d.remove(0);
+    d.pop();
+    d
+}
+
+#[test]
+fn dry_run_prints_each_byte_with_its_decision_and_records_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    sequence(&dir.path().join("seq"), 10);
+    let want = decide_bytes(dir.path(), "seq");
+    assert!(
+        dedup(&want).len() >= 3,
+        "decisions should change: {want:02x?}"
+    );
+    let mut args = vec![
+        "run",
+        "--replay",
+        "seq",
+        "--motor",
+        "dry-run",
+        "--pace",
+        "fastest",
+        "--record",
+        "rec",
+        "--preview",
+        "preview.png",
+    ];
+    args.extend(METHOD);
+    let o = run(&args, dir.path());
+    assert!(o.status.success(), "{o:?}");
+    let out = text(&o.stdout);
+    let mut sent = Vec::new();
+    for line in out.lines() {
+        // e.g. `0x2d right    left +2 right -3`
+        let mut w = line.split_whitespace();
+        let hex = w.next().unwrap();
+        let decision = w.next().unwrap();
+        assert!(
+            ["forward", "left", "right", "stop", "stalled"].contains(&decision),
+            "{line}"
+        );
+        let b = u8::from_str_radix(hex.trim_start_matches("0x"), 16).unwrap();
+        let c = motor::Command::decode(b, motor::NibbleOrder::LeftRight);
+        assert!(line.ends_with(&c.to_string()), "{line}");
+        sent.push(b);
+    }
+    let mut want_body = dedup(&want);
+    while want_body.last() == Some(&0) {
+        want_body.pop();
+    }
+    assert_eq!(body(&sent), want_body);
+    let err = text(&o.stderr);
+    assert!(err.contains("finished: 10 pairs"), "{err}");
+    // The recording: one row per pair with the byte sent, and settings.
+    let csv = std::fs::read_to_string(dir.path().join("rec/frames.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 10);
+    for (row, b) in rows.iter().zip(&want) {
+        assert!(row.contains(&format!(",0x{b:02x},")), "{row}");
+    }
+    let settings = std::fs::read_to_string(dir.path().join("rec/settings.json")).unwrap();
+    assert!(settings.contains("\"method\""), "{settings}");
+    // Replaying the recording decides the same.
+    assert_eq!(decide_bytes(dir.path(), "rec"), want);
+    let preview = sio::read_gray(&dir.path().join("preview.png")).unwrap();
+    assert_eq!(preview.width(), 3 * 120 + 2 * 4);
+}
+
+struct Pty {
+    socat: Child,
+    write: String,
+    bytes: Receiver<u8>,
+}
+
+impl Drop for Pty {
+    fn drop(&mut self) {
+        let _ = self.socat.kill();
+        let _ = self.socat.wait();
+    }
+}
+
+fn pty() -> Option<Pty> {
+    let spawned = Command::new("socat")
+        .args(["-d", "-d", "pty,raw,echo=0", "pty,raw,echo=0"])
+        .stderr(Stdio::piped())
+        .spawn();
+    let Ok(mut socat) = spawned else {
+        eprintln!("SKIPPED: socat is not installed (scripts/install-deps.sh installs it)");
+        return None;
+    };
+    let mut lines = BufReader::new(socat.stderr.take().unwrap()).lines();
+    let mut ptys = Vec::new();
+    while ptys.len() < 2 {
+        let line = lines.next().expect("socat reports its ptys").unwrap();
+        if let Some((_, p)) = line.split_once("PTY is ") {
+            ptys.push(p.trim().to_string());
+        }
+    }
+    std::thread::spawn(move || for _ in lines {});
+    let mut reader = std::fs::File::open(&ptys[1]).unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut b = [0u8; 1];
+        while reader.read_exact(&mut b).is_ok() {
+            if tx.send(b[0]).is_err() {
+                break;
+            }
+        }
+    });
+    Some(Pty {
+        socat,
+        write: ptys[0].clone(),
+        bytes: rx,
+    })
+}
+
+#[test]
+fn a_replay_through_a_pty_sends_the_bytes_decide_gives() {
+    let Some(pty) = pty() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    sequence(&dir.path().join("seq"), 12);
+    let want = decide_bytes(dir.path(), "seq");
+    let mut args = vec![
+        "run", "--replay", "seq", "--motor", &pty.write, "--pace", "fastest", "--quiet",
+    ];
+    args.extend(METHOD);
+    let o = run(&args, dir.path());
+    assert!(o.status.success(), "{o:?}");
+    std::thread::sleep(Duration::from_millis(300));
+    let sent: Vec<u8> = pty.bytes.try_iter().collect();
+    let mut want_body = dedup(&want);
+    while want_body.last() == Some(&0) {
+        want_body.pop();
+    }
+    assert_eq!(body(&sent), want_body, "sent {sent:02x?}");
+}
+
+#[test]
+fn a_pty_that_closes_is_reported_once_and_the_run_finishes() {
+    let Some(mut pty) = pty() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    sequence(&dir.path().join("seq"), 30);
+    let mut args = vec![
+        "run", "--replay", "seq", "--motor", &pty.write, "--pace", "10", "--quiet",
+    ];
+    args.extend(METHOD);
+    let child = Command::new(env!("CARGO_BIN_EXE_stereopilot"))
+        .args(&args)
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Let a few bytes through, then pull the plug.
+    pty.bytes.recv_timeout(Duration::from_secs(10)).unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    pty.socat.kill().unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = text(&o.stderr);
+    assert!(o.status.success(), "{o:?}");
+    assert_eq!(err.matches("motor port failed").count(), 1, "{err}");
+    assert!(err.contains("finished: 30 pairs"), "{err}");
+}
+
+#[test]
+fn bad_run_arguments_are_refused_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    sequence(&dir.path().join("seq"), 2);
+    std::fs::create_dir_all(dir.path().join("full")).unwrap();
+    std::fs::write(dir.path().join("full/x"), "x").unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["--replay", "missing", "--motor", "dry-run"],
+            "neither a recording",
+        ),
+        (
+            vec!["--left", "/dev/video0", "--motor", "dry-run"],
+            "--right",
+        ),
+        (
+            vec![
+                "--left",
+                "video:a.mp4",
+                "--right",
+                "/dev/video0",
+                "--motor",
+                "dry-run",
+            ],
+            "both be cameras or both be video",
+        ),
+        (
+            vec!["--replay", "seq", "--motor", "/dev/no-such-tty"],
+            "cannot open serial port",
+        ),
+        (
+            vec!["--replay", "seq", "--motor", "dry-run", "--record", "full"],
+            "not empty",
+        ),
+        (
+            vec!["--replay", "seq", "--motor", "dry-run", "--pace", "zero"],
+            "pacing",
+        ),
+        (
+            vec![
+                "--replay", "seq", "--motor", "dry-run", "--calib", "nope.yml",
+            ],
+            "nope.yml",
+        ),
+        (
+            vec![
+                "--replay",
+                "seq",
+                "--motor",
+                "dry-run",
+                "--preview",
+                "no/dir/p.png",
+            ],
+            "does not exist",
+        ),
+        (
+            vec!["--replay", "seq", "--motor", "dry-run", "--max-disp", "200"],
+            "",
+        ),
+    ];
+    for (extra, needle) in cases {
+        let mut args = vec!["run"];
+        args.extend(extra.iter().copied());
+        let o = run(&args, dir.path());
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {o:?}");
+        // clap adds its "For more information, try '--help'." hint to usage errors.
+        let lines: Vec<&str> = err
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with("For more information"))
+            .collect();
+        assert_eq!(lines.len(), 1, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(text(&o.stdout).is_empty(), "nothing sent: {args:?}: {o:?}");
+    }
+    assert!(!dir.path().join("full/pairs").exists());
+}
