@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# What the run loop adds beyond matching, at QVGA: replays N copies of a scene scaled to
+# 320x240 through `stereopilot run` as fast as possible, once to the dry-run sink and once
+# to a real pty (socat), and prints run's closing line (median matching ms, loop overhead ms
+# = delivery to byte written minus matching, latency ms).
+#   bash scripts/loop-bench.sh [SCENE_DIR] [PAIRS] [method flags...]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scene=${1:-../shared/data/middlebury/Teddy}
+n=${2:-200}
+shift $(( $# > 2 ? 2 : $# )) || true
+flags=("$@")
+[ ${#flags[@]} -gt 0 ] || flags=(--preset balanced)
+command -v ffmpeg >/dev/null || { echo "ffmpeg is not installed" >&2; exit 2; }
+cargo build --release --quiet
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"; [ -n "${socat_pid:-}" ] && kill "$socat_pid" 2>/dev/null || true' EXIT
+mkdir -p "$tmp/seq/left" "$tmp/seq/right"
+ffmpeg -loglevel error -i "$scene/im0.png" -vf scale=320:240 -pix_fmt gray "$tmp/l.png"
+ffmpeg -loglevel error -i "$scene/im1.png" -vf scale=320:240 -pix_fmt gray "$tmp/r.png"
+for i in $(seq -w 1 "$n"); do
+  ln "$tmp/l.png" "$tmp/seq/left/$i.png"
+  ln "$tmp/r.png" "$tmp/seq/right/$i.png"
+done
+echo "dry-run sink, ${flags[*]}:"
+./target/release/stereopilot run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
+  --max-disp 64 "${flags[@]}" 2>&1 >/dev/null | grep finished
+if command -v socat >/dev/null; then
+  socat -d -d pty,raw,echo=0,link="$tmp/a" pty,raw,echo=0,link="$tmp/b" 2>/dev/null &
+  socat_pid=$!
+  for _ in $(seq 50); do [ -e "$tmp/b" ] && break; sleep 0.1; done
+  cat "$tmp/b" >/dev/null 2>&1 &
+  echo "pty sink (socat), ${flags[*]}:"
+  ./target/release/stereopilot run --replay "$tmp/seq" --motor "$tmp/a" --pace fastest --quiet \
+    --max-disp 64 "${flags[@]}" 2>&1 | grep finished
+fi
