@@ -317,3 +317,50 @@ fn bad_run_arguments_are_refused_in_one_line() {
     }
     assert!(!dir.path().join("full/pairs").exists());
 }
+
+#[test]
+fn run_rectifies_with_a_calibration_scaled_to_the_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    std::fs::create_dir_all(seq.join("left")).unwrap();
+    std::fs::create_dir_all(seq.join("right")).unwrap();
+    // 160x120: the fixture's 640x480 calibration scales to it.
+    for i in 0..3 {
+        let p = Scene {
+            width: 160,
+            height: 120,
+            background: 3,
+            layers: vec![],
+            seed: i,
+        }
+        .render();
+        sio::write_png_gray(&seq.join(format!("left/{i}.png")), &p.left).unwrap();
+        sio::write_png_gray(&seq.join(format!("right/{i}.png")), &p.right).unwrap();
+    }
+    let calib = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/crates/camera/tests/fixtures/calibrate_py_output.yaml"
+    );
+    let mut args = vec![
+        "run", "--replay", "seq", "--motor", "dry-run", "--pace", "fastest",
+    ];
+    args.extend(["--calib", calib, "--preview", "p.png"]);
+    args.extend(METHOD);
+    let o = run(&args, dir.path());
+    assert!(o.status.success(), "{o:?}");
+    assert!(text(&o.stderr).contains("finished: 3 pairs"), "{o:?}");
+    // The preview shows the rectified views: the lens model bends the border in.
+    let p = sio::read_gray(&dir.path().join("p.png")).unwrap();
+    assert_eq!(p.width(), 3 * 160 + 8);
+
+    // A calibration of another aspect ratio is refused before anything is sent.
+    sequence(&dir.path().join("wide"), 2);
+    let mut args = vec![
+        "run", "--replay", "wide", "--motor", "dry-run", "--calib", calib,
+    ];
+    args.extend(METHOD);
+    let o = run(&args, dir.path());
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    assert!(text(&o.stdout).is_empty());
+    assert!(text(&o.stderr).contains("640"), "{o:?}");
+}
