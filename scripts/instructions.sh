@@ -7,11 +7,16 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 left=$1 right=$2
 command -v valgrind >/dev/null || { echo "valgrind is not installed" >&2; exit 2; }
-cargo build --release --quiet
-methods=("--cost sad --window 9" "--cost census --census 5x5" "--mode grid --cost sad" "--preset fast" "--preset balanced" "--mode sgm --window 1 --paths 4" "--preset quality")
+# The binary: $STEREOPILOT if set, else a fresh release build in $CARGO_TARGET_DIR (or target).
+bin=${STEREOPILOT:-}
+if [ -z "$bin" ]; then
+  cargo build --release --quiet
+  bin="${CARGO_TARGET_DIR:-target}/release/stereopilot"
+fi
+methods=("--cost sad --window 5" "--cost sad --window 21" "--cost sad --window 9" "--cost census --census 5x5" "--mode grid --cost sad" "--preset fast" "--preset balanced" "--mode sgm --window 1 --paths 4" "--preset quality")
 count() {
   # shellcheck disable=SC2086
-  valgrind --tool=callgrind --callgrind-out-file=/dev/null ./target/release/stereopilot bench "$left" "$right" \
+  valgrind --tool=callgrind --callgrind-out-file=/dev/null "$bin" bench "$left" "$right" \
     --max-disp 64 --repeat "$1" $2 2>&1 | sed -n 's/.*Collected : \([0-9]*\).*/\1/p'
 }
 echo "| method | instructions per frame |"

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use avoid::{DecisionParams, DisparityView, Outcome, Policy};
+use avoid::{DecisionParams, DisparityView, Outcome, Policy, RowBand};
 use motor::{Command, NibbleOrder};
 use stereo::DisparityMap;
 use stereopilot_io as sio;
@@ -50,13 +50,51 @@ pub struct DecisionArgs {
     /// Which nibble drives which motor: left-right (upper = left) or right-left.
     #[arg(long, default_value = "left-right")]
     pub order: NibbleOrder,
+    /// The rows the decision looks at, as fractions of the height from the top, e.g.
+    /// 0..0.7 to leave out the floor in front of a low camera.
+    #[arg(long, value_name = "TOP..BOTTOM", default_value = "0..1", value_parser = parse_rows)]
+    pub rows: RowBand,
+    /// What the default policy does when it sees nothing valid: turn (in place) or stop.
+    #[arg(long, value_enum, default_value = "turn")]
+    pub when_blind: Blind,
+}
+
+/// The default policy's reaction to a blind view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Blind {
+    Turn,
+    Stop,
+}
+
+fn parse_rows(s: &str) -> Result<RowBand, String> {
+    let bad = || format!("expected TOP..BOTTOM fractions such as 0..0.7, got `{s}`");
+    let (a, b) = s.split_once("..").ok_or_else(bad)?;
+    let top: f32 = a.trim().parse().map_err(|_| bad())?;
+    let bottom: f32 = b.trim().parse().map_err(|_| bad())?;
+    if !(0.0 <= top && top < bottom && bottom <= 1.0) {
+        return Err(format!("rows {s}: need 0 <= TOP < BOTTOM <= 1"));
+    }
+    Ok(RowBand { top, bottom })
 }
 
 impl DecisionArgs {
+    /// The defaults of every steering command.
+    pub fn new(policy: Policy) -> Self {
+        Self {
+            policy,
+            close: 0.8,
+            order: NibbleOrder::LeftRight,
+            rows: RowBand::ALL,
+            when_blind: Blind::Turn,
+        }
+    }
+
     pub fn params(&self) -> DecisionParams {
         DecisionParams {
             policy: self.policy,
             close_fraction: self.close,
+            rows: self.rows,
+            turn_when_blind: self.when_blind == Blind::Turn,
             ..Default::default()
         }
     }

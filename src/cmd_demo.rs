@@ -8,7 +8,6 @@ use stereo::{Cost, DisparityRange, MatchParams, Mode, Window};
 use stereopilot_io::{self as sio, Scene};
 
 use avoid::Policy;
-use motor::NibbleOrder;
 
 use crate::cmd_decide::{DecisionArgs, decide_map, report};
 use crate::cmd_eval::{SceneResult, score, table};
@@ -39,11 +38,7 @@ pub fn run(a: Args) -> Result<()> {
     let scene = tsukuba()?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let range = DisparityRange::new(0, scene.calib.ndisp)?;
-    let steer = DecisionArgs {
-        policy: Policy::Default,
-        close: 0.8,
-        order: NibbleOrder::LeftRight,
-    };
+    let steer = DecisionArgs::new(Policy::Default);
     let sad = |mode, win| -> Result<MatchParams> {
         Ok(MatchParams {
             cost: Cost::Sad,
@@ -90,5 +85,41 @@ pub fn run(a: Args) -> Result<()> {
     }
     let rows: Vec<(&str, &SceneResult)> = results.iter().map(|(m, r)| (m.as_str(), r)).collect();
     print!("{}", table("Tsukuba", &rows, false));
+    simulation(&a.out)
+}
+
+/// A short closed-loop run in a bundled world: the plot of the path and a preview frame.
+fn simulation(out: &std::path::Path) -> Result<()> {
+    use crate::cmd_sim::{Setup, SimPolicy, simulate, write_plot};
+    let world = crate::cmd_sim::load_world(DEMO_WORLD)?;
+    let setup = Setup {
+        seconds: DEMO_SECONDS,
+        fps: 15.0,
+        seed: 0,
+        method: Preset::Steer.params(),
+    };
+    let preview = out.join("sim-preview.png");
+    println!(
+        "\nsimulating {DEMO_SECONDS} s in the `{}` world ({}), policy default with memory:",
+        world.name, world.description
+    );
+    let o = simulate(
+        &world,
+        SimPolicy::Default,
+        &setup,
+        None,
+        Some(preview.clone()),
+    )?;
+    let plot = out.join("sim-plot.png");
+    write_plot(&plot, &world, &[&o])?;
+    println!(
+        "{} frames, {} collisions, {:.2} m driven, closest {:.3} m, matching {:.2} ms per frame",
+        o.frames, o.collisions, o.distance_m, o.min_clearance_m, o.match_ms
+    );
+    println!("wrote {} and {}", plot.display(), preview.display());
     Ok(())
 }
+
+/// The world and length of the demo's simulation.
+const DEMO_WORLD: &str = "room";
+const DEMO_SECONDS: f64 = 20.0;

@@ -177,6 +177,8 @@ pub fn settings_json(
         "policy": decision.policy.to_string(),
         "close": decision.close,
         "order": decision.order.to_string(),
+        "rows": [decision.rows.top, decision.rows.bottom],
+        "when_blind": format!("{:?}", decision.when_blind).to_lowercase(),
         "extra": extra,
     });
     serde_json::to_string_pretty(&v).expect("JSON of plain values")
@@ -224,7 +226,7 @@ pub fn run(a: Args) -> Result<()> {
                 &a.decision,
                 serde_json::json!({}),
             ),
-            &["match_ms"],
+            &crate::pilot::RECORD_COLUMNS,
         )?),
         None => None,
     };

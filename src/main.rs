@@ -10,6 +10,7 @@ mod cmd_disparity;
 mod cmd_eval;
 mod cmd_motor;
 mod cmd_run;
+mod cmd_sim;
 mod method;
 mod output;
 mod pilot;
@@ -41,6 +42,8 @@ enum Command {
     Motor(cmd_motor::Args),
     /// Drive: two cameras (or a video, or a recording) in, motor bytes out.
     Run(Box<cmd_run::Args>),
+    /// Drive a simulated robot through a rendered world with the same loop as run.
+    Sim(Box<cmd_sim::Args>),
     /// List video devices with their formats and controls.
     Cameras,
     /// Run on the Tsukuba scene bundled in the binary and write pictures to demo-out/.
@@ -86,6 +89,7 @@ fn main() -> ExitCode {
         Command::Decide(a) => cmd_decide::run(a),
         Command::Motor(a) => cmd_motor::run(a),
         Command::Run(a) => cmd_run::run(*a),
+        Command::Sim(a) => cmd_sim::run(*a),
         Command::Cameras => cameras(),
         Command::Demo(a) => cmd_demo::run(a),
     };

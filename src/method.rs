@@ -56,6 +56,10 @@ pub enum Preset {
     /// SGM on census 5x5 (window 1, P1 6, P2 60, 8 paths), LR check 1, parabola sub-pixel,
     /// speckles (100 px, range 1), holes filled.
     Quality,
+    /// For steering: balanced without hole filling and with a texture threshold of 2, so
+    /// that what the matcher is unsure of stays invalid (the decision and the obstacle
+    /// memory treat invalid as unknown, never as far). The default of `sim`.
+    Steer,
 }
 
 impl Preset {
@@ -84,6 +88,15 @@ impl Preset {
             Preset::Balanced => MatchParams {
                 mode: Mode::Dense,
                 post,
+                ..base
+            },
+            Preset::Steer => MatchParams {
+                mode: Mode::Dense,
+                post: PostParams {
+                    fill_holes: false,
+                    texture_threshold: 2.0,
+                    ..post
+                },
                 ..base
             },
             Preset::Quality => MatchParams {

@@ -326,6 +326,11 @@ impl<W: std::io::Write> MotorSink for EchoSink<W> {
     }
 }
 
+/// The extra columns `run` and `sim` recordings carry after the fixed ones: matching
+/// milliseconds, each region's robust nearness as measured, and what the obstacle memory
+/// remembered per region (empty without a memory); `-` for nothing.
+pub const RECORD_COLUMNS: [&str; 3] = ["match_ms", "nearness", "remembered"];
+
 /// What the loop does besides deciding.
 pub struct Options {
     /// Stop the motors when no pair came for this long (200 ms).
@@ -474,6 +479,7 @@ pub fn run_loop(
     let mut last_preview: Option<Instant> = None;
     let mut last_decision = "stop".to_string();
     let mut last_motion: Option<(Duration, Speeds)> = None;
+    let mut remembered_text = String::new();
     let tick = Duration::from_millis(100);
 
     let result = loop {
@@ -558,6 +564,7 @@ pub fn run_loop(
                 };
                 let map = perception.map();
                 let view = DisparityView::new(map.as_slice(), map.width(), map.height(), max_disp)?;
+                remembered_text.clear();
                 let outcome = match memory.as_deref_mut() {
                     Some(m) => {
                         let (speeds, dt) = match last_motion {
@@ -565,6 +572,18 @@ pub fn run_loop(
                             None => (Speeds::STOP, 0.0),
                         };
                         let remembered = m.update(&view, speeds, dt);
+                        if opts.record.is_some() {
+                            for (i, d) in remembered.iter().enumerate() {
+                                if i > 0 {
+                                    remembered_text.push(' ');
+                                }
+                                if avoid::is_valid(*d) {
+                                    remembered_text.push_str(&format!("{d:.1}"));
+                                } else {
+                                    remembered_text.push('-');
+                                }
+                            }
+                        }
                         decider.decide_with_memory(&view, remembered)?
                     }
                     None => decider.decide(&view)?,
@@ -591,7 +610,13 @@ pub fn run_loop(
 
                 if let Some(rec) = opts.record.as_mut() {
                     let ms = format!("{match_ms:.3}");
-                    let extra = [ms.as_str()];
+                    let near: Vec<String> = outcome
+                        .regions
+                        .iter()
+                        .map(|r| r.near.map_or("-".into(), |d| format!("{d:.1}")))
+                        .collect();
+                    let near = near.join(" ");
+                    let extra = [ms.as_str(), near.as_str(), remembered_text.as_str()];
                     rec.record(
                         &pair,
                         &Annotation {

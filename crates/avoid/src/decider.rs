@@ -3,6 +3,7 @@
 use core::fmt;
 
 use crate::map::{DisparityView, MapError, is_valid};
+use crate::memory::ObstacleMemory;
 use crate::params::{DecisionParams, Policy, Turn};
 use crate::regions::{RegionStats, measure};
 
@@ -121,6 +122,8 @@ pub struct Decider {
     params: DecisionParams,
     state: State,
     scratch: Vec<f32>,
+    /// The remembered nearness of [`Decider::decide_remembering`], reused.
+    remembered: Vec<f32>,
 }
 
 impl Decider {
@@ -130,6 +133,7 @@ impl Decider {
             params,
             state,
             scratch: Vec::new(),
+            remembered: Vec::new(),
         }
     }
 
@@ -179,6 +183,27 @@ impl Decider {
             });
         }
         self.decide_inner(map, Some(remembered))
+    }
+
+    /// Feeds `map` to `memory` ([`ObstacleMemory::observe`]), then decides on the map plus
+    /// the memory's remembered nearness ([`ObstacleMemory::remembered`], one value per
+    /// region) with [`decide_with_memory`](Self::decide_with_memory).
+    ///
+    /// Call [`ObstacleMemory::advance`] with the returned speeds afterwards, for the time
+    /// until the next frame. Fails like [`decide`](Self::decide).
+    pub fn decide_remembering(
+        &mut self,
+        map: &DisparityView<'_>,
+        memory: &mut ObstacleMemory,
+    ) -> Result<Outcome, MapError> {
+        memory.observe(map);
+        let mut remembered = core::mem::take(&mut self.remembered);
+        remembered.clear();
+        remembered.resize(self.params.regions, -1.0);
+        memory.remembered_for(map, &mut remembered);
+        let out = self.decide_with_memory(map, &remembered);
+        self.remembered = remembered;
+        out
     }
 
     fn decide_inner(
@@ -301,8 +326,13 @@ fn default(
     [l, c, r]: [Sector; 3],
 ) -> (Decision, Speeds) {
     if blind {
-        *turning = None;
-        return (Decision::Stop, Speeds::STOP);
+        if !p.turn_when_blind {
+            *turning = None;
+            return (Decision::Stop, Speeds::STOP);
+        }
+        let t = turning.unwrap_or_else(|| freer(p, *last, l, r));
+        *turning = Some(t);
+        return turn(p, last, t);
     }
     if !(l.close || c.close || r.close) {
         *turning = None;
@@ -315,13 +345,22 @@ fn default(
         None => match (l.close, r.close) {
             (true, false) => Turn::Right,
             (false, true) => Turn::Left,
-            _ if r.nearness < l.nearness - p.turn_margin => Turn::Right,
-            _ if l.nearness < r.nearness - p.turn_margin => Turn::Left,
-            _ => *last,
+            _ => freer(p, *last, l, r),
         },
     };
     *turning = Some(t);
     turn(p, last, t)
+}
+
+/// The side whose nearness is lower by more than the margin, else `last`.
+fn freer(p: &DecisionParams, last: Turn, l: Sector, r: Sector) -> Turn {
+    if r.nearness < l.nearness - p.turn_margin {
+        Turn::Right
+    } else if l.nearness < r.nearness - p.turn_margin {
+        Turn::Left
+    } else {
+        last
+    }
 }
 
 /// Full speed up to `slow_from`, falling linearly to `min_forward_speed` at the threshold.

@@ -19,7 +19,9 @@
 //! toward the freer side, slows down as obstacles get nearer, commits to a turn until the way
 //! ahead is clear (so it does not flicker left/right in a corner), and stops when it cannot
 //! see enough to judge. It also takes an optional per-region *remembered* nearness
-//! ([`Decider::decide_with_memory`]), the hook for a later obstacle memory.
+//! ([`Decider::decide_with_memory`]), which the obstacle memory in [`memory`] fills
+//! ([`Decider::decide_remembering`]): obstacle points of earlier maps on a floor grid moved
+//! by dead reckoning, so a textureless wall whose edges were seen stays an obstacle.
 //!
 //! # Why the API looks like this
 //!
@@ -67,6 +69,7 @@
 
 mod decider;
 mod map;
+pub mod memory;
 mod params;
 mod regions;
 

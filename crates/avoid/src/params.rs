@@ -41,7 +41,9 @@ pub enum Policy {
     /// Ours: the seed's inputs plus per-region nearness.
     ///
     /// * **Blind**: when fewer than [`DecisionParams::blind_share`] of the pixels in the rows
-    ///   used are valid, it cannot judge and **stops**.
+    ///   used are valid, it cannot judge what is ahead: it rotates in place (away from the
+    ///   side remembered nearer, else the way it is or was last turning) until it sees
+    ///   texture, or stops when [`DecisionParams::turn_when_blind`] is off.
     /// * **Nothing close**: forward, at [`DecisionParams::forward_speed`] while the nearest
     ///   region's robust nearness is at most [`DecisionParams::slow_from`] of the close
     ///   threshold, falling linearly to [`DecisionParams::min_forward_speed`] at the close
@@ -206,9 +208,13 @@ pub struct DecisionParams {
     /// Default policy: how much lower (as a fraction of the maximum disparity) one side's
     /// robust nearness must be to call it the freer side; in `[0, 1]`. Default: 0.05.
     pub turn_margin: f32,
-    /// Default policy: the robot stops when fewer than this share of the pixels in the rows
-    /// used are valid; in `[0, 1)`, 0 never stops. Default: 0.05.
+    /// Default policy: the view is blind when fewer than this share of the pixels in the
+    /// rows used are valid; in `[0, 1)`, 0 is never blind. Default: 0.05.
     pub blind_share: f32,
+    /// Default policy: what to do when blind. `true` (the default): rotate in place, which a
+    /// round robot can do without touching anything, until the view has texture again (a
+    /// plain wall fills the view: look away from it). `false`: stop and wait.
+    pub turn_when_blind: bool,
 }
 
 impl Default for DecisionParams {
@@ -226,6 +232,7 @@ impl Default for DecisionParams {
             min_forward_speed: 3,
             turn_margin: 0.05,
             blind_share: 0.05,
+            turn_when_blind: true,
         }
     }
 }

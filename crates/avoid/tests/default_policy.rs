@@ -167,10 +167,27 @@ fn a_noisy_speck_does_not_slow_the_robot() {
 }
 
 #[test]
-fn stops_when_blind() {
-    // Nothing valid (a textureless wall up close): the seed drives on, the default stops.
+fn blind_turns_in_place_or_stops() {
+    // Nothing valid (a textureless wall up close): the seed drives on, the default rotates
+    // in place (the way it last turned) until it sees texture.
     let m = thirds(INVALID, INVALID, INVALID);
     let mut d = decider(Policy::Default);
+    let out = decide(&mut d, &m);
+    assert_eq!(out.decision, Decision::Left);
+    assert_eq!(out.speeds, Speeds { left: -5, right: 5 });
+    // A remembered obstacle on the left turns it right instead, and it keeps that turn.
+    let map = DisparityView::new(&m, W, H, MAX).unwrap();
+    let mut d2 = decider(Policy::Default);
+    let out = d2.decide_with_memory(&map, &[40.0, -1.0, -1.0]).unwrap();
+    assert_eq!(out.decision, Decision::Right);
+    assert_eq!(decide(&mut d2, &m).decision, Decision::Right);
+    // With turn_when_blind off it stops.
+    let mut d = DecisionParams {
+        turn_when_blind: false,
+        ..Default::default()
+    }
+    .build()
+    .unwrap();
     let out = decide(&mut d, &m);
     assert_eq!(out.decision, Decision::Stop);
     assert_eq!(out.speeds, Speeds::STOP);
@@ -190,7 +207,7 @@ fn stops_when_blind() {
     }
     assert_eq!(decide(&mut d, &m).decision, Decision::Forward);
 
-    // blind_share 0 never stops.
+    // blind_share 0 is never blind.
     let mut d = DecisionParams {
         blind_share: 0.0,
         ..Default::default()

@@ -82,10 +82,13 @@ proptest! {
                 prop_assert_eq!(r.close, r.near.is_some_and(|n| n > threshold));
                 prop_assert!(r.near.is_none_or(|n| is_valid(n) && Some(n) <= r.nearest));
                 prop_assert!(r.close_share <= r.valid_share);
-                // Nothing close anywhere means forward (or stop when blind).
             }
             prop_assert_eq!(next_col, w);
-            if out.regions.iter().all(|r| !r.close) && out.decision != Decision::Stop {
+            // Nothing close anywhere means forward, unless blind (turn or stop).
+            let pixels: usize = out.regions.iter().map(|r| r.pixels).sum();
+            let valid: f32 = out.regions.iter().map(|r| r.valid_share * r.pixels as f32).sum();
+            let blind = p.policy == Policy::Default && valid < p.blind_share * pixels as f32;
+            if out.regions.iter().all(|r| !r.close) && !blind {
                 prop_assert_eq!(out.decision, Decision::Forward);
             }
         }

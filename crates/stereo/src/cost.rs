@@ -5,6 +5,43 @@
 pub(crate) trait PixelCost {
     type Px: Copy;
     fn cost(a: Self::Px, b: Self::Px) -> u32;
+    /// Whether [`PixelCost::cost16_avx2`] has a kernel for this cost.
+    #[cfg(target_arch = "x86_64")]
+    const HAS_COST16: bool = false;
+    /// The 16 costs `cost(a, b[i])` as the `u16` lanes of an AVX2 vector, for costs of at
+    /// most `u16::MAX` (only called where [`PixelCost::HAS_COST16`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn cost16_avx2(a: Self::Px, b: &[Self::Px; 16]) -> std::arch::x86_64::__m256i {
+        let _ = (a, b);
+        std::arch::x86_64::_mm256_setzero_si256()
+    }
+    /// `cost(a, b[i]) - cost(a0, b0[i])` for 32 lanes as two vectors of 16 `u16` lanes
+    /// (wrapping), where [`PixelCost::HAS_COST16`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn delta32_avx2(
+        a: Self::Px,
+        b: &[Self::Px; 32],
+        a0: Self::Px,
+        b0: &[Self::Px; 32],
+    ) -> [std::arch::x86_64::__m256i; 2] {
+        use std::arch::x86_64::*;
+        let (b, b0) = (b.as_chunks::<16>().0, b0.as_chunks::<16>().0);
+        // SAFETY: AVX2 is enabled for this function.
+        let d = |i: usize| unsafe {
+            _mm256_sub_epi16(Self::cost16_avx2(a, &b[i]), Self::cost16_avx2(a0, &b0[i]))
+        };
+        [d(0), d(1)]
+    }
 }
 
 pub(crate) struct Sad;
@@ -20,6 +57,45 @@ impl PixelCost for Sad {
     fn cost(a: u8, b: u8) -> u32 {
         // max - min rather than abs_diff: the form that vectorises (vpmaxub/vpminub).
         (a.max(b) - a.min(b)) as u32
+    }
+    #[cfg(target_arch = "x86_64")]
+    const HAS_COST16: bool = true;
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn cost16_avx2(a: u8, b: &[u8; 16]) -> std::arch::x86_64::__m256i {
+        use std::arch::x86_64::*;
+        let av = _mm_set1_epi8(a as i8);
+        // SAFETY: `b` is 16 readable bytes; the load is unaligned.
+        let bv = unsafe { _mm_loadu_si128(b.as_ptr().cast()) };
+        _mm256_cvtepu8_epi16(_mm_sub_epi8(_mm_max_epu8(av, bv), _mm_min_epu8(av, bv)))
+    }
+    /// Both rows' 32 absolute differences as bytes, interleaved pairwise and subtracted by
+    /// `vpmaddubsw` with weights `(1, -1)`: two `u16` vectors of deltas in two instructions.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn delta32_avx2(
+        a: u8,
+        b: &[u8; 32],
+        a0: u8,
+        b0: &[u8; 32],
+    ) -> [std::arch::x86_64::__m256i; 2] {
+        use std::arch::x86_64::*;
+        let absdiff = |a: u8, b: &[u8; 32]| {
+            let av = _mm256_set1_epi8(a as i8);
+            // SAFETY: `b` is 32 readable bytes; the load is unaligned.
+            let bv = unsafe { _mm256_loadu_si256(b.as_ptr().cast()) };
+            let d = _mm256_sub_epi8(_mm256_max_epu8(av, bv), _mm256_min_epu8(av, bv));
+            // Quadwords 0, 2, 1, 3: the unpacks below then give lanes 0..16 and 16..32.
+            _mm256_permute4x64_epi64::<0b11_01_10_00>(d)
+        };
+        let (d, d0) = (absdiff(a, b), absdiff(a0, b0));
+        let w = _mm256_set1_epi16(0xff01u16 as i16); // bytes 1, -1
+        [
+            _mm256_maddubs_epi16(_mm256_unpacklo_epi8(d, d0), w),
+            _mm256_maddubs_epi16(_mm256_unpackhi_epi8(d, d0), w),
+        ]
     }
 }
 
@@ -46,4 +122,140 @@ impl PixelCost for Product {
     fn cost(a: u8, b: u8) -> u32 {
         a as u32 * b as u32
     }
+}
+
+/// Hamming distance between census codes of at most 32 bits (windows up to 5x5, 3x9...):
+/// half the work of [`Hamming`] per lane.
+pub(crate) struct Hamming32;
+
+impl PixelCost for Hamming32 {
+    type Px = u32;
+    #[inline(always)]
+    fn cost(a: u32, b: u32) -> u32 {
+        (a ^ b).count_ones()
+    }
+    #[cfg(target_arch = "x86_64")]
+    const HAS_COST16: bool = true;
+    /// Vector popcount: a nibble lookup (`vpshufb`) counts each byte, `vpmaddubsw` and
+    /// `vpmaddwd` add a code's four bytes, `vpackusdw` and `vpermq` put the 16 counts in order.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn cost16_avx2(a: u32, b: &[u32; 16]) -> std::arch::x86_64::__m256i {
+        use std::arch::x86_64::*;
+        let av = _mm256_set1_epi32(a as i32);
+        let lut = _mm256_setr_epi8(
+            0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2,
+            3, 3, 4,
+        );
+        let low = _mm256_set1_epi8(0x0f);
+        let count = |p: *const u32| {
+            // SAFETY: `p` points at 8 of `b`'s 16 codes, 32 readable bytes.
+            let x = _mm256_xor_si256(av, unsafe { _mm256_loadu_si256(p.cast()) });
+            let lo = _mm256_shuffle_epi8(lut, _mm256_and_si256(x, low));
+            let hi = _mm256_shuffle_epi8(lut, _mm256_and_si256(_mm256_srli_epi16::<4>(x), low));
+            let bytes = _mm256_add_epi8(lo, hi);
+            let pairs = _mm256_maddubs_epi16(bytes, _mm256_set1_epi8(1));
+            _mm256_madd_epi16(pairs, _mm256_set1_epi16(1))
+        };
+        let (x0, x1) = (count(b.as_ptr()), count(b[8..].as_ptr()));
+        _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packus_epi32(x0, x1))
+    }
+}
+
+/// An accumulator lane of the window-cost kernels: `u16` where the window's largest cost
+/// fits (16 lanes per AVX2 operation), else `u32`. Sums wrap, so that an exact result is
+/// exact whatever the order of the additions and subtractions that lead to it: a running
+/// sum only needs its final value to fit.
+pub(crate) trait Lane:
+    Copy + Ord + Default + Send + Sync + std::fmt::Debug + 'static
+{
+    /// The largest value (an argmin's starting point).
+    const MAX: Self;
+    /// `c` truncated to the lane (exact where the caller's bound holds).
+    fn of(c: u32) -> Self;
+    /// A column-sum lane widened.
+    fn of16(c: u16) -> Self;
+    /// The value as `u32`.
+    fn get(self) -> u32;
+    fn wadd(self, o: Self) -> Self;
+    fn wsub(self, o: Self) -> Self;
+    /// The slice as `u16` lanes, if these are.
+    #[cfg(target_arch = "x86_64")]
+    fn as_u16(s: &mut [Self]) -> Option<&mut [u16]>;
+    /// [`crate::select::argmin`] with AVX2 where this lane has a kernel for it.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn argmin_avx2(curve: &[Self]) -> Option<(Self, usize)> {
+        crate::select::argmin(curve)
+    }
+}
+
+impl Lane for u16 {
+    const MAX: Self = u16::MAX;
+    #[cfg(target_arch = "x86_64")]
+    fn as_u16(s: &mut [Self]) -> Option<&mut [u16]> {
+        Some(s)
+    }
+    #[inline(always)]
+    fn of(c: u32) -> Self {
+        c as u16
+    }
+    #[inline(always)]
+    fn of16(c: u16) -> Self {
+        c
+    }
+    #[inline(always)]
+    fn get(self) -> u32 {
+        self as u32
+    }
+    #[inline(always)]
+    fn wadd(self, o: Self) -> Self {
+        self.wrapping_add(o)
+    }
+    #[inline(always)]
+    fn wsub(self, o: Self) -> Self {
+        self.wrapping_sub(o)
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn argmin_avx2(curve: &[u16]) -> Option<(u16, usize)> {
+        crate::select::argmin_u16_avx2(curve)
+    }
+}
+
+impl Lane for u32 {
+    const MAX: Self = u32::MAX;
+    #[cfg(target_arch = "x86_64")]
+    fn as_u16(_: &mut [Self]) -> Option<&mut [u16]> {
+        None
+    }
+    #[inline(always)]
+    fn of(c: u32) -> Self {
+        c
+    }
+    #[inline(always)]
+    fn of16(c: u16) -> Self {
+        c as u32
+    }
+    #[inline(always)]
+    fn get(self) -> u32 {
+        self
+    }
+    #[inline(always)]
+    fn wadd(self, o: Self) -> Self {
+        self.wrapping_add(o)
+    }
+    #[inline(always)]
+    fn wsub(self, o: Self) -> Self {
+        self.wrapping_sub(o)
+    }
+}
+
+/// Whether window sums of `area` pixels, each costing at most `pixel_max`, fit a `u16` lane.
+pub(crate) fn fits_u16(pixel_max: u64, area: u64) -> bool {
+    pixel_max * area <= u16::MAX as u64
 }

@@ -25,7 +25,9 @@
 //!   `d <= x - radius`, so that the right window stays inside the right image. A pixel where
 //!   not even `min` fits (`x < min + radius`) is invalid: the right camera never saw it.
 
-use crate::cost::PixelCost;
+use crate::cost::{Lane, PixelCost};
+use crate::disparity::INVALID;
+use crate::params::PostParams;
 use crate::prepare::Plane;
 use crate::select::UNSEARCHED;
 
@@ -35,6 +37,11 @@ pub(crate) struct DenseScratch {
     pub(crate) width: usize,
     pub(crate) nd: usize,
     colsum: Vec<u32>,
+    /// `u16` column sums `[x][k]`, for the fused kernel ([`select_row`]).
+    colsum16: Vec<u16>,
+    /// The fused kernel's running window sums of one pixel, in `u16` or `u32` lanes.
+    cur16: Vec<u16>,
+    cur32: Vec<u32>,
     /// The current row's window costs, `[x][k]`, [`UNSEARCHED`] where not searched.
     pub(crate) rowcost: Vec<u32>,
     /// Prefix sums of `colsum` along x, `[x][k]`, built only for rows that widen.
@@ -45,15 +52,25 @@ pub(crate) struct DenseScratch {
 }
 
 impl DenseScratch {
-    pub(crate) fn new(width: usize, nd: usize) -> Self {
+    /// Scratch for the `u32` kernels ([`for_each_row`] with [`horizontal_row`]) or, with
+    /// `fused`, for the `u16` column sums of [`select_row`] (no cost row is kept).
+    pub(crate) fn new(width: usize, nd: usize, fused: bool) -> Self {
         let avx2 = crate::prepare::detect_avx2();
+        let (wide, narrow) = if fused {
+            (0, nd * width)
+        } else {
+            (nd * width, 0)
+        };
         Self {
             avx2,
             width,
             nd,
-            colsum: vec![0; nd * width],
-            rowcost: vec![0; nd * width],
-            prefix: vec![0; nd * (width + 1)],
+            colsum: vec![0; wide],
+            colsum16: vec![0; narrow],
+            cur16: vec![0; nd],
+            cur32: vec![0; nd],
+            rowcost: vec![0; wide],
+            prefix: vec![0; if fused { 0 } else { nd * (width + 1) }],
             prefix_row: None,
         }
     }
@@ -81,7 +98,7 @@ impl DenseScratch {
 /// A right-image row reversed and padded: `rev[(w - 1 - x + dmin) + k] = R[x - dmin - k]`,
 /// with pad values where `x - dmin - k < 0` (their costs are never searched).
 #[inline]
-fn reversed<T: Copy>(row: &[T], pad: T, out: &mut [T]) {
+pub(crate) fn reversed<T: Copy>(row: &[T], pad: T, out: &mut [T]) {
     let w = row.len();
     for (o, &v) in out[..w].iter_mut().zip(row.iter().rev()) {
         *o = v;
@@ -90,16 +107,57 @@ fn reversed<T: Copy>(row: &[T], pad: T, out: &mut [T]) {
 }
 
 /// A left row and the matching reversed right row.
-type RowPair<'a, T> = Option<(&'a [T], &'a [T])>;
+pub(crate) type RowPair<'a, T> = Option<(&'a [T], &'a [T])>;
 
-/// Moves the column sums down: adds the costs of row `add` and subtracts those of row `sub`.
+/// The lane type of the column sums, and where the scratch keeps them.
+pub(crate) trait ColLane: Lane {
+    fn colsum(s: &mut DenseScratch) -> &mut [Self];
+}
+
+impl ColLane for u32 {
+    fn colsum(s: &mut DenseScratch) -> &mut [u32] {
+        &mut s.colsum
+    }
+}
+
+impl ColLane for u16 {
+    fn colsum(s: &mut DenseScratch) -> &mut [u16] {
+        &mut s.colsum16
+    }
+}
+
+/// Moves the column sums down: adds the costs of row `add` and subtracts those of row `sub`;
+/// with `SET` (and no `sub`), replaces them with row `add`'s costs.
 ///
 /// Each pixel's `nd` lanes are updated in fixed chunks of 16 so the compiler emits full
-/// vectors, with a scalar tail.
+/// vectors, with a scalar tail. Sums wrap ([`Lane`]): a column's final sum is exact.
 #[inline(always)]
-fn slide_rows<C: PixelCost>(colsum: &mut [u32], nd: usize, dmin: usize, rows: [RowPair<C::Px>; 2]) {
+fn slide_rows<C: PixelCost, A: Lane, const SET: bool>(
+    colsum: &mut [A],
+    nd: usize,
+    dmin: usize,
+    rows: [RowPair<C::Px>; 2],
+) {
     const L: usize = 16;
     let w = colsum.len() / nd;
+    let cost = |l, r| A::of(C::cost(l, r));
+    if let (true, [Some((la, ra)), None]) = (SET, rows) {
+        for x in 0..w {
+            let base = w - 1 - x + dmin;
+            let (l, r) = (la[x], &ra[base..base + nd]);
+            let (cv, ct) = colsum[x * nd..(x + 1) * nd].as_chunks_mut::<L>();
+            let (rv, rt) = r.as_chunks::<L>();
+            for (c, r) in cv.iter_mut().zip(rv) {
+                for i in 0..L {
+                    c[i] = cost(l, r[i]);
+                }
+            }
+            for (c, &r) in ct.iter_mut().zip(rt) {
+                *c = cost(l, r);
+            }
+        }
+        return;
+    }
     match rows {
         [Some((la, ra)), None] => {
             for x in 0..w {
@@ -109,11 +167,11 @@ fn slide_rows<C: PixelCost>(colsum: &mut [u32], nd: usize, dmin: usize, rows: [R
                 let (rv, rt) = r.as_chunks::<L>();
                 for (c, r) in cv.iter_mut().zip(rv) {
                     for i in 0..L {
-                        c[i] += C::cost(l, r[i]);
+                        c[i] = c[i].wadd(cost(l, r[i]));
                     }
                 }
                 for (c, &r) in ct.iter_mut().zip(rt) {
-                    *c += C::cost(l, r);
+                    *c = c.wadd(cost(l, r));
                 }
             }
         }
@@ -122,7 +180,7 @@ fn slide_rows<C: PixelCost>(colsum: &mut [u32], nd: usize, dmin: usize, rows: [R
                 let base = w - 1 - x + dmin;
                 let (l, r) = (ls[x], &rs[base..base + nd]);
                 for (c, &r) in colsum[x * nd..(x + 1) * nd].iter_mut().zip(r) {
-                    *c -= C::cost(l, r);
+                    *c = c.wsub(cost(l, r));
                 }
             }
         }
@@ -134,11 +192,11 @@ fn slide_rows<C: PixelCost>(colsum: &mut [u32], nd: usize, dmin: usize, rows: [R
                 let ((rv, rt), (rv0, rt0)) = (r.as_chunks::<L>(), r0.as_chunks::<L>());
                 for ((c, r), r0) in cv.iter_mut().zip(rv).zip(rv0) {
                     for i in 0..L {
-                        c[i] = c[i] + C::cost(l, r[i]) - C::cost(l0, r0[i]);
+                        c[i] = c[i].wadd(cost(l, r[i])).wsub(cost(l0, r0[i]));
                     }
                 }
                 for ((c, &rv), &rv0) in ct.iter_mut().zip(rt).zip(rt0) {
-                    *c = *c + C::cost(l, rv) - C::cost(l0, rv0);
+                    *c = c.wadd(cost(l, rv)).wsub(cost(l0, rv0));
                 }
             }
         }
@@ -149,13 +207,19 @@ fn slide_rows<C: PixelCost>(colsum: &mut [u32], nd: usize, dmin: usize, rows: [R
 /// [`slide_rows`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn slide_rows_avx2<C: PixelCost>(
-    colsum: &mut [u32],
+unsafe fn slide_rows_avx2<C: PixelCost, A: Lane, const SET: bool>(
+    colsum: &mut [A],
     nd: usize,
     dmin: usize,
     rows: [RowPair<C::Px>; 2],
 ) {
-    slide_rows::<C>(colsum, nd, dmin, rows)
+    if let (false, true, true, [add, sub]) = (SET, C::HAS_COST16, nd.is_multiple_of(16), rows)
+        && let Some(cs) = A::as_u16(colsum)
+    {
+        // SAFETY: this function runs only on AVX2 CPUs.
+        return unsafe { crate::dense_avx2::slide_u16::<C>(cs, nd, dmin, add, sub) };
+    }
+    slide_rows::<C, A, SET>(colsum, nd, dmin, rows)
 }
 
 /// [`horizontal`] compiled for AVX2.
@@ -172,13 +236,54 @@ pub(crate) struct RowBuffers<T> {
     sub: Vec<T>,
 }
 
-/// The pixel types the dense kernels read, and where a strip keeps their row buffers.
+/// Which pixels the kernels read: grey values, census codes of up to 32 or of 64 bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum PxKind {
+    Bytes,
+    Codes32,
+    Codes,
+}
+
+/// Row buffers for each pixel type; only the one in use has its full size.
+#[derive(Debug)]
+pub(crate) struct PxBuffers {
+    bytes: RowBuffers<u8>,
+    codes32: RowBuffers<u32>,
+    codes: RowBuffers<u64>,
+}
+
+impl PxBuffers {
+    pub(crate) fn new(kind: PxKind, width: usize, nd: usize, dmin: usize) -> Self {
+        let w = |k: PxKind| if k == kind { width } else { 0 };
+        Self {
+            bytes: RowBuffers::new(w(PxKind::Bytes), nd, dmin, 0),
+            codes32: RowBuffers::new(w(PxKind::Codes32), nd, dmin, 0),
+            codes: RowBuffers::new(w(PxKind::Codes), nd, dmin, 0),
+        }
+    }
+}
+
+/// The pixel types the kernels read, and where [`PxBuffers`] keeps their row buffers.
 pub(crate) trait StripPx: Copy + Default + Send + Sync {
-    /// This type's row buffers, out of a strip's two.
-    fn pick<'a>(
-        bytes: &'a mut RowBuffers<u8>,
-        codes: &'a mut RowBuffers<u64>,
-    ) -> &'a mut RowBuffers<Self>;
+    fn pick(b: &mut PxBuffers) -> &mut RowBuffers<Self>;
+}
+
+impl StripPx for u8 {
+    fn pick(b: &mut PxBuffers) -> &mut RowBuffers<u8> {
+        &mut b.bytes
+    }
+}
+
+impl StripPx for u32 {
+    fn pick(b: &mut PxBuffers) -> &mut RowBuffers<u32> {
+        &mut b.codes32
+    }
+}
+
+impl StripPx for u64 {
+    fn pick(b: &mut PxBuffers) -> &mut RowBuffers<u64> {
+        &mut b.codes
+    }
 }
 
 /// One horizontal strip of the image and the scratch its thread owns.
@@ -186,48 +291,28 @@ pub(crate) trait StripPx: Copy + Default + Send + Sync {
 pub(crate) struct Strip {
     pub(crate) rows: std::ops::Range<usize>,
     pub(crate) scratch: DenseScratch,
-    pub(crate) bytes: RowBuffers<u8>,
-    pub(crate) codes: RowBuffers<u64>,
-}
-
-impl StripPx for u8 {
-    fn pick<'a>(
-        bytes: &'a mut RowBuffers<u8>,
-        _: &'a mut RowBuffers<u64>,
-    ) -> &'a mut RowBuffers<u8> {
-        bytes
-    }
-}
-
-impl StripPx for u64 {
-    fn pick<'a>(
-        _: &'a mut RowBuffers<u8>,
-        codes: &'a mut RowBuffers<u64>,
-    ) -> &'a mut RowBuffers<u64> {
-        codes
-    }
+    pub(crate) bufs: PxBuffers,
 }
 
 impl Strip {
-    /// Strips for `threads` threads over `height` rows; only the row buffers of the pixel
-    /// type in use (`codes` for census) get their full size.
+    /// Strips for `threads` threads over `height` rows, with scratch for the fused kernel
+    /// or the `u32` one.
     pub(crate) fn split(
         width: usize,
         height: usize,
         nd: usize,
         dmin: usize,
         threads: usize,
-        census: bool,
+        px: PxKind,
+        fused: bool,
     ) -> Vec<Strip> {
         let n = threads.clamp(1, height.max(1));
         let per = height.div_ceil(n);
-        let (bw, cw) = if census { (0, width) } else { (width, 0) };
         (0..n)
             .map(|i| Strip {
                 rows: (i * per).min(height)..((i + 1) * per).min(height),
-                scratch: DenseScratch::new(width, nd),
-                bytes: RowBuffers::new(bw, nd, dmin, 0),
-                codes: RowBuffers::new(cw, nd, dmin, 0),
+                scratch: DenseScratch::new(width, nd, fused),
+                bufs: PxBuffers::new(px, width, nd, dmin),
             })
             .filter(|s| !s.rows.is_empty())
             .collect()
@@ -241,12 +326,19 @@ impl<T: Copy> RowBuffers<T> {
             sub: vec![pad; width + nd + dmin],
         }
     }
+
+    /// The first buffer, for kernels that need one reversed row at a time.
+    pub(crate) fn one(&mut self) -> &mut [T] {
+        &mut self.add
+    }
 }
 
-/// Computes every row's window costs in turn and hands each to `row_done(y, scratch)`.
+/// Slides the column sums (`u32` or `u16` lanes) down the strip `rows` and hands each row's
+/// to `row_done(y, scratch)`: the `u32` path then runs [`horizontal_row`], the fused one
+/// [`select_row`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn for_each_row<C: PixelCost>(
+pub(crate) fn for_each_row<C: PixelCost, A: ColLane>(
     s: &mut DenseScratch,
     buf: &mut RowBuffers<C::Px>,
     pad: C::Px,
@@ -263,12 +355,13 @@ pub(crate) fn for_each_row<C: PixelCost>(
     // the strip it holds rows first-rad-1 .. first+rad-1, so that the first step adds row
     // first+rad and removes row first-rad-1 like every other step. Sums are exact integers,
     // so any split into strips gives the same costs.
-    s.colsum.fill(0);
+    A::colsum(s).fill(A::default());
     s.prefix_row = None;
     let slide = |s: &mut DenseScratch,
                  buf: &mut RowBuffers<C::Px>,
                  add: Option<usize>,
-                 sub: Option<usize>| {
+                 sub: Option<usize>,
+                 set: bool| {
         if let Some(y) = add {
             reversed(right.row(y), pad, &mut buf.add);
         }
@@ -279,34 +372,192 @@ pub(crate) fn for_each_row<C: PixelCost>(
             add.map(|y| (left.row(y), &buf.add[..])),
             sub.map(|y| (left.row(y), &buf.sub[..])),
         ];
-        if s.avx2 {
+        let avx2 = s.avx2;
+        let colsum = A::colsum(s);
+        if avx2 {
             // SAFETY: `avx2` is only set when the CPU supports AVX2.
             #[cfg(target_arch = "x86_64")]
             unsafe {
-                slide_rows_avx2::<C>(&mut s.colsum, nd, dmin, rows)
+                if set {
+                    slide_rows_avx2::<C, A, true>(colsum, nd, dmin, rows)
+                } else {
+                    slide_rows_avx2::<C, A, false>(colsum, nd, dmin, rows)
+                }
             };
+        } else if set {
+            slide_rows::<C, A, true>(colsum, nd, dmin, rows);
         } else {
-            slide_rows::<C>(&mut s.colsum, nd, dmin, rows);
+            slide_rows::<C, A, false>(colsum, nd, dmin, rows);
         }
     };
     let first = rows.start;
-    for y in first.saturating_sub(rad + 1)..(first + rad).min(h) {
-        slide(s, buf, Some(y), None);
+    // A one-row window (radius 0) instead sets the column sums to each row's costs: no
+    // warm-up and no row to subtract.
+    let direct = rad == 0;
+    if !direct {
+        for y in first.saturating_sub(rad + 1)..(first + rad).min(h) {
+            slide(s, buf, Some(y), None, false);
+        }
     }
     for y in rows {
         let add = (y + rad < h).then_some(y + rad);
-        let sub = y.checked_sub(rad + 1);
-        slide(s, buf, add, sub);
-        if s.avx2 {
-            // SAFETY: `avx2` is only set when the CPU supports AVX2.
-            #[cfg(target_arch = "x86_64")]
-            unsafe {
-                horizontal_avx2(s, rad, dmin)
-            };
-        } else {
-            horizontal(s, rad, dmin);
-        }
+        let sub = y.checked_sub(rad + 1).filter(|_| !direct);
+        slide(s, buf, add, sub, direct);
         row_done(y, s);
+    }
+}
+
+/// [`horizontal`] for the current row, AVX2 where the CPU has it: `rowcost` from the `u32`
+/// column sums.
+pub(crate) fn horizontal_row(s: &mut DenseScratch, rad: usize, dmin: usize) {
+    if s.avx2 {
+        // SAFETY: `avx2` is only set when the CPU supports AVX2.
+        #[cfg(target_arch = "x86_64")]
+        unsafe {
+            horizontal_avx2(s, rad, dmin)
+        };
+    } else {
+        horizontal(s, rad, dmin);
+    }
+}
+
+/// The fused kernel's second half, for one row: the window sums slide along the row over the
+/// `u16` column sums in `H` lanes (`u16` where [`crate::cost::fits_u16`] proves the window's
+/// bound, else `u32`), and each pixel selects from its own sums at once, so no cost row is
+/// written. A pixel's curve is cut to the disparities it searches (a prefix), which selects
+/// exactly what the `UNSEARCHED`-marked row does. Writes the row's disparities.
+pub(crate) fn select_row<H: Lane>(
+    s: &mut DenseScratch,
+    rad: usize,
+    dmin: usize,
+    post: &PostParams,
+    row: &mut [f32],
+) where
+    DenseScratch: CurLane<H>,
+{
+    if s.avx2 {
+        // SAFETY: `avx2` is only set when the CPU supports AVX2.
+        #[cfg(target_arch = "x86_64")]
+        unsafe {
+            let narrow = size_of::<H>() == 2;
+            let shape = (s.width, s.nd);
+            if !crate::dense_avx2::select_row(&s.colsum16, shape, (rad, dmin), post, narrow, row) {
+                select_row_avx2::<H>(s, rad, dmin, post, row)
+            }
+        };
+    } else {
+        select_row_kernel::<H, false>(s, rad, dmin, post, row);
+    }
+}
+
+/// Where the scratch keeps the fused kernel's running sums of lane type `H`.
+pub(crate) trait CurLane<H> {
+    fn parts(&mut self) -> (&[u16], &mut [H]);
+}
+
+impl CurLane<u16> for DenseScratch {
+    fn parts(&mut self) -> (&[u16], &mut [u16]) {
+        (&self.colsum16, &mut self.cur16)
+    }
+}
+
+impl CurLane<u32> for DenseScratch {
+    fn parts(&mut self) -> (&[u16], &mut [u32]) {
+        (&self.colsum16, &mut self.cur32)
+    }
+}
+
+/// [`select_row_kernel`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn select_row_avx2<H: Lane>(
+    s: &mut DenseScratch,
+    rad: usize,
+    dmin: usize,
+    post: &PostParams,
+    row: &mut [f32],
+) where
+    DenseScratch: CurLane<H>,
+{
+    select_row_kernel::<H, true>(s, rad, dmin, post, row)
+}
+
+/// The curve's minimum and first index: with `AVX` (only inside AVX2 code) the lane's AVX2
+/// kernel, else the portable one.
+#[inline(always)]
+fn argmin<H: Lane, const AVX: bool>(curve: &[H]) -> Option<(H, usize)> {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: `AVX` is true only in `select_row_avx2`, which runs only on AVX2 CPUs.
+        return unsafe { H::argmin_avx2(curve) };
+    }
+    crate::select::argmin(curve)
+}
+
+#[inline(always)]
+fn select_row_kernel<H: Lane, const AVX: bool>(
+    s: &mut DenseScratch,
+    rad: usize,
+    dmin: usize,
+    post: &PostParams,
+    row: &mut [f32],
+) where
+    DenseScratch: CurLane<H>,
+{
+    const L: usize = 16;
+    let (w, nd) = (s.width, s.nd);
+    let (cs, cur) = s.parts();
+    let first = (dmin + rad).min(w);
+    row[..first].fill(INVALID);
+    if rad >= w {
+        return;
+    }
+    cur.fill(H::default());
+    for x in 0..=(2 * rad).min(w - 1) {
+        for (a, &c) in cur.iter_mut().zip(&cs[x * nd..(x + 1) * nd]) {
+            *a = a.wadd(H::of16(c));
+        }
+    }
+    for x in rad..w {
+        if x > rad {
+            let gone = &cs[(x - rad - 1) * nd..(x - rad) * nd];
+            let (cv, ct) = cur.as_chunks_mut::<L>();
+            let (gv, gt) = gone.as_chunks::<L>();
+            if x + rad < w {
+                let new = &cs[(x + rad) * nd..(x + rad + 1) * nd];
+                let (nv, nt) = new.as_chunks::<L>();
+                for ((c, n), g) in cv.iter_mut().zip(nv).zip(gv) {
+                    // Whole chunks through locals: the compiler cannot see that `cur` and
+                    // `cs` never overlap.
+                    let (mut v, n, g) = (*c, *n, *g);
+                    for i in 0..L {
+                        v[i] = v[i].wadd(H::of16(n[i])).wsub(H::of16(g[i]));
+                    }
+                    *c = v;
+                }
+                for ((c, &n), &g) in ct.iter_mut().zip(nt).zip(gt) {
+                    *c = c.wadd(H::of16(n)).wsub(H::of16(g));
+                }
+            } else {
+                for (c, g) in cv.iter_mut().zip(gv) {
+                    let (mut v, g) = (*c, *g);
+                    for i in 0..L {
+                        v[i] = v[i].wsub(H::of16(g[i]));
+                    }
+                    *c = v;
+                }
+                for (c, &g) in ct.iter_mut().zip(gt) {
+                    *c = c.wsub(H::of16(g));
+                }
+            }
+        }
+        if x >= first {
+            // Pixel x searches k <= x - rad - dmin only.
+            let curve = &cur[..(x + 1 - rad - dmin).min(nd)];
+            let m = argmin::<H, AVX>(curve);
+            row[x] = crate::select::select_with(curve, post, m)
+                .map_or(INVALID, |(_, pos)| dmin as f32 + pos);
+        }
     }
 }
 

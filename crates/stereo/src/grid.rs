@@ -8,7 +8,8 @@
 //! `d <= x0` (the right block must stay inside the right image); a block with `x0 < min`
 //! is invalid.
 
-use crate::cost::PixelCost;
+use crate::cost::{Lane, PixelCost};
+use crate::dense::reversed;
 use crate::disparity::DisparityMap;
 use crate::prepare::Plane;
 use crate::select::UNSEARCHED;
@@ -16,13 +17,13 @@ use crate::select::UNSEARCHED;
 /// Scratch and the block map, allocated once.
 #[derive(Debug)]
 pub(crate) struct GridScratch {
-    /// The current block row's costs, `[k][bx]`, [`UNSEARCHED`] where not searched.
-    pub(crate) acc: Vec<u32>,
+    /// The current block row's costs, `[bx][k]`, in `u16` lanes where the block's bound fits
+    /// ([`crate::cost::fits_u16`]; the other vector is then empty), else `u32`.
+    acc16: Vec<u16>,
+    acc32: Vec<u32>,
     pub(crate) blocks: DisparityMap,
-    /// One block's cost curve, gathered for selection.
+    /// One block's cost curve, [`UNSEARCHED`] where not searched, for selection.
     pub(crate) curve: Vec<u32>,
-    /// Column sums of the current block row, `[k][x]`.
-    colacc: Vec<u32>,
     avx2: bool,
 }
 
@@ -32,102 +33,148 @@ pub(crate) fn blocks_along(len: usize, block: usize) -> usize {
 }
 
 impl GridScratch {
-    pub(crate) fn new(n: usize, nd: usize, width: usize, height: usize) -> Self {
+    /// Scratch for `n x n` blocks, with `u16` sums where `narrow`.
+    pub(crate) fn new(n: usize, nd: usize, width: usize, height: usize, narrow: bool) -> Self {
         let (bw, bh) = (blocks_along(width, n), blocks_along(height, n));
+        let (a16, a32) = if narrow { (nd * bw, 0) } else { (0, nd * bw) };
         Self {
-            acc: vec![0; nd * bw],
+            acc16: vec![0; a16],
+            acc32: vec![0; a32],
             blocks: DisparityMap::new(bw, bh),
             curve: vec![0; nd],
-            colacc: vec![0; nd * width],
             avx2: crate::prepare::detect_avx2(),
         }
     }
-}
 
-impl GridScratch {
     /// Runs the portable kernel even where AVX2 is available (results are identical).
     pub(crate) fn use_portable_kernels(&mut self) {
         self.avx2 = false;
     }
 }
 
-/// Sums the costs of rows `y0..y1` down each column into `colacc[k][x]` (for `x >= d`).
+/// Adds one row's costs into the block row's sums: `acc[bx][k] += cost(L[x], R[x - d])` over
+/// the block's columns `x`, from the reversed right row `rev`. Each chunk of 16 disparities
+/// stays in registers across the block's columns. Blocks left of `min` are skipped (their
+/// lanes are never read), as are lanes past what a block searches.
 #[inline(always)]
-fn column_sums<C: PixelCost>(
-    colacc: &mut [u32],
-    w: usize,
-    dmin: usize,
-    (y0, y1): (usize, usize),
-    left: &Plane<C::Px>,
-    right: &Plane<C::Px>,
+fn accumulate<C: PixelCost, H: Lane>(
+    acc: &mut [H],
+    (n, nd, dmin, w): (usize, usize, usize, usize),
+    l: &[C::Px],
+    rev: &[C::Px],
 ) {
-    colacc.fill(0);
-    for y in y0..y1 {
-        let (lr, rr) = (left.row(y), right.row(y));
-        for (k, ca) in colacc.chunks_exact_mut(w).enumerate() {
-            let d = dmin + k;
-            if d >= w {
-                break;
+    const L: usize = 16;
+    for (bx, a) in acc.chunks_exact_mut(nd).enumerate() {
+        let (x0, x1) = (bx * n, ((bx + 1) * n).min(w));
+        if x0 < dmin {
+            continue;
+        }
+        let (av, at) = a.as_chunks_mut::<L>();
+        for (j, ac) in av.iter_mut().enumerate() {
+            let mut v = *ac;
+            for (x, &lx) in l.iter().enumerate().take(x1).skip(x0) {
+                let base = w - 1 - x + dmin + j * L;
+                let r: &[C::Px; L] = rev[base..base + L].try_into().expect("16 lanes");
+                for i in 0..L {
+                    v[i] = v[i].wadd(H::of(C::cost(lx, r[i])));
+                }
             }
-            for ((c, &l), &r) in ca[d..].iter_mut().zip(&lr[d..]).zip(&rr[..w - d]) {
-                *c += C::cost(l, r);
+            *ac = v;
+        }
+        let t0 = av.len() * L;
+        for (k, c) in at.iter_mut().enumerate() {
+            for (x, &lx) in l.iter().enumerate().take(x1).skip(x0) {
+                *c = c.wadd(H::of(C::cost(lx, rev[w - 1 - x + dmin + t0 + k])));
             }
         }
     }
 }
 
-/// [`column_sums`] compiled for AVX2.
+/// [`accumulate`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn column_sums_avx2<C: PixelCost>(
-    colacc: &mut [u32],
-    w: usize,
-    dmin: usize,
-    ys: (usize, usize),
-    left: &Plane<C::Px>,
-    right: &Plane<C::Px>,
+unsafe fn accumulate_avx2<C: PixelCost, H: Lane>(
+    acc: &mut [H],
+    shape: (usize, usize, usize, usize),
+    l: &[C::Px],
+    rev: &[C::Px],
 ) {
-    column_sums::<C>(colacc, w, dmin, ys, left, right)
+    if let Some(a16) = H::as_u16(acc) {
+        // SAFETY: this function runs only on AVX2 CPUs.
+        if unsafe { crate::dense_avx2::grid_row::<C>(a16, shape, l, rev) } {
+            return;
+        }
+    }
+    accumulate::<C, H>(acc, shape, l, rev)
 }
 
-/// Computes every block row's costs in turn and hands each to `row_done(by, scratch)`.
-pub(crate) fn for_each_block_row<C: PixelCost>(
+/// One block row's sums, `acc` zeroed first, from the rows `y0..y1`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn block_row<C: PixelCost, H: Lane>(
+    acc: &mut [H],
+    avx2: bool,
+    shape: (usize, usize, usize, usize),
+    (y0, y1): (usize, usize),
+    left: &Plane<C::Px>,
+    right: &Plane<C::Px>,
+    pad: C::Px,
+    rev: &mut [C::Px],
+) {
+    acc.fill(H::default());
+    for y in y0..y1 {
+        reversed(right.row(y), pad, rev);
+        let l = left.row(y);
+        if avx2 {
+            // SAFETY: `avx2` is only set when the CPU supports AVX2.
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                accumulate_avx2::<C, H>(acc, shape, l, rev)
+            };
+        } else {
+            accumulate::<C, H>(acc, shape, l, rev);
+        }
+    }
+}
+
+/// Computes every block's cost curve in turn and stores `block_done(by, bx, curve)`, its
+/// disparity, in the block map. `rev` is a reversed-row buffer of `width + nd + min` pixels.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn for_each_block<C: PixelCost>(
     s: &mut GridScratch,
     n: usize,
     dmin: usize,
     (w, h): (usize, usize),
     left: &Plane<C::Px>,
     right: &Plane<C::Px>,
-    mut row_done: impl FnMut(usize, &mut GridScratch),
+    pad: C::Px,
+    rev: &mut [C::Px],
+    mut block_done: impl FnMut(usize, usize, &mut [u32]) -> f32,
 ) {
-    let bw = s.blocks.width();
+    let (bw, nd) = (s.blocks.width(), s.curve.len());
+    let shape = (n, nd, dmin, w);
+    let narrow = !s.acc16.is_empty();
     for by in 0..s.blocks.height() {
         let ys = (by * n, ((by + 1) * n).min(h));
-        if s.avx2 {
-            // SAFETY: `avx2` is only set when the CPU supports AVX2.
-            #[cfg(target_arch = "x86_64")]
-            unsafe {
-                column_sums_avx2::<C>(&mut s.colacc, w, dmin, ys, left, right)
-            };
+        if narrow {
+            block_row::<C, u16>(&mut s.acc16, s.avx2, shape, ys, left, right, pad, rev);
         } else {
-            column_sums::<C>(&mut s.colacc, w, dmin, ys, left, right);
+            block_row::<C, u32>(&mut s.acc32, s.avx2, shape, ys, left, right, pad, rev);
         }
-        for (k, (acc, ca)) in s
-            .acc
-            .chunks_exact_mut(bw)
-            .zip(s.colacc.chunks_exact(w))
-            .enumerate()
-        {
-            // Blocks whose left column x0 satisfies x0 >= d are searched.
-            let first = (dmin + k).div_ceil(n).min(bw);
-            acc[..first].fill(UNSEARCHED);
-            for (a, cols) in acc[first..]
-                .iter_mut()
-                .zip(ca[(first * n).min(w)..].chunks(n))
-            {
-                *a = cols.iter().sum();
+        for bx in 0..bw {
+            // A block whose left column is x0 searches k <= x0 - min.
+            let searched = (bx * n + 1).saturating_sub(dmin).min(nd);
+            let (c, rest) = s.curve.split_at_mut(searched);
+            if narrow {
+                for (c, &a) in c.iter_mut().zip(&s.acc16[bx * nd..]) {
+                    *c = a as u32;
+                }
+            } else {
+                c.copy_from_slice(&s.acc32[bx * nd..bx * nd + searched]);
             }
+            rest.fill(UNSEARCHED);
+            let d = block_done(by, bx, &mut s.curve);
+            s.blocks.as_mut_slice()[by * bw + bx] = d;
         }
-        row_done(by, s);
     }
 }

@@ -22,6 +22,8 @@
 
 mod cost;
 mod dense;
+#[cfg(target_arch = "x86_64")]
+mod dense_avx2;
 mod disparity;
 mod grid;
 mod image;
@@ -32,6 +34,7 @@ mod prepare;
 pub mod reference;
 mod select;
 pub mod sgm;
+mod sgm_rows;
 pub mod synthetic;
 
 pub use disparity::{DisparityMap, INVALID, is_valid};

@@ -13,8 +13,8 @@
 
 use thiserror::Error;
 
-use crate::cost::{Hamming, PixelCost, Product, Sad, Ssd};
-use crate::dense::{self, DenseScratch, RowBuffers, Strip, StripPx};
+use crate::cost::{Hamming, Hamming32, PixelCost, Product, Sad, Ssd, fits_u16};
+use crate::dense::{self, DenseScratch, PxBuffers, PxKind, Strip, StripPx};
 use crate::disparity::{DisparityMap, INVALID, is_valid};
 use crate::grid::{self, GridScratch};
 use crate::image::ImageView;
@@ -22,7 +22,7 @@ use crate::params::{ConfigError, Cost, MatchParams, Mode, Prefilter};
 use crate::post::{self, SpeckleScratch};
 use crate::prepare::{self, Integral, Plane};
 use crate::select::{self, UNSEARCHED};
-use crate::sgm::Aggregator;
+use crate::sgm_rows::{self, Pass, RowSgm};
 
 /// Why a frame could not be matched.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
@@ -54,9 +54,11 @@ enum Engine {
 #[derive(Debug)]
 struct SgmScratch {
     rows: DenseScratch,
-    volume: Vec<u16>,
+    /// The normalised cost volume, `[y][x][k]` with `k` padded to [`sgm_rows::padded`].
+    volume: Vec<u8>,
+    /// The aggregated volume, the same layout: the forward paths' sum, then the total.
     aggregated: Vec<u16>,
-    aggregator: Aggregator,
+    aggregator: RowSgm,
 }
 
 /// Transformed images (prefilter or census), owned so a frame allocates nothing.
@@ -66,13 +68,15 @@ struct Prepared {
     right: Vec<u8>,
     left_code: Vec<u64>,
     right_code: Vec<u64>,
+    /// Census codes of at most 32 bits.
+    left_code32: Vec<u32>,
+    right_code32: Vec<u32>,
     /// Integral images of L, L^2, R, R^2 (ZNCC).
     zncc: Option<[Integral; 4]>,
     /// Integral image of the left image's horizontal gradient (texture threshold).
     texture: Option<Integral>,
-    /// Reversed right rows for the dense kernels, of grey values or census codes.
-    rev_bytes: Option<RowBuffers<u8>>,
-    rev_codes: Option<RowBuffers<u64>>,
+    /// Reversed right rows for the SGM kernels, of grey values or census codes.
+    rev: Option<PxBuffers>,
 }
 
 /// Per-row scratch of the selection stage.
@@ -191,12 +195,50 @@ impl Ctx<'_> {
     }
 }
 
+/// The pixels the kernels read for these parameters.
+fn px_kind(p: &MatchParams) -> PxKind {
+    match p.cost {
+        Cost::Census if p.census.bits() <= 32 => PxKind::Codes32,
+        Cost::Census => PxKind::Codes,
+        _ => PxKind::Bytes,
+    }
+}
+
+/// The largest per-pixel cost: the bound that picks `u16` or `u32` lanes.
+fn pixel_max(p: &MatchParams) -> u64 {
+    let v: u64 = if p.prefilter == Prefilter::XSobel {
+        62
+    } else {
+        255
+    };
+    match p.cost {
+        Cost::Sad => v,
+        Cost::Ssd | Cost::Zncc => v * v,
+        Cost::Census => p.census.bits() as u64,
+    }
+}
+
+/// The dense lanes of the fused kernel ([`dense::select_row`]), where it applies: SAD or
+/// census with no stage that needs a whole cost row (texture threshold and widening, ZNCC,
+/// the left-right check). Its column sums are `u16`, which needs `pixel_max * window <=
+/// 65535` (at most `255 * 63`); its row sums are `u16` where the whole window's bound fits
+/// too (`Some(true)`), else `u32` (`Some(false)`).
+fn fused_lanes(p: &MatchParams) -> Option<bool> {
+    let n = p.window.size() as u64;
+    let usable = p.mode == Mode::Dense
+        && matches!(p.cost, Cost::Sad | Cost::Census)
+        && p.post.lr_check.is_none()
+        && p.post.texture_threshold == 0.0
+        && fits_u16(pixel_max(p), n);
+    usable.then(|| fits_u16(pixel_max(p), n * n))
+}
+
 impl Matcher {
     /// Validates `params` for `width x height` images and allocates all scratch memory.
     ///
-    /// Memory: dense keeps `3 x width x disparities` `u32`s; SGM adds two `u16` volumes of
-    /// `width x height x disparities` (the cost volume and its aggregate) plus the
-    /// aggregator's row state; census adds two `u64` code images; ZNCC four and the texture
+    /// Memory: dense keeps `3 x width x disparities` `u32`s; SGM adds a `u8` and a `u16`
+    /// volume of `width x height x disparities` (rounded up to 16; the cost volume and its
+    /// aggregate) plus the aggregator's row state; census adds two `u64` code images; ZNCC four and the texture
     /// threshold one `u64` integral image of `(width + 1) x (height + 1)`.
     pub fn new(params: MatchParams, width: usize, height: usize) -> Result<Self, ConfigError> {
         params.validate_for(width, height)?;
@@ -210,18 +252,23 @@ impl Matcher {
                     nd,
                     params.range.min() as usize,
                     1,
-                    params.cost == Cost::Census,
+                    px_kind(&params),
+                    fused_lanes(&params).is_some(),
                 )
                 .into_iter()
                 .map(|s| (s, RowScratch::new(width)))
                 .collect(),
             ),
-            Mode::Grid => Engine::Grid(GridScratch::new(params.window.size(), nd, width, height)),
+            Mode::Grid => {
+                let n = params.window.size();
+                let narrow = fits_u16(pixel_max(&params), (n * n) as u64);
+                Engine::Grid(GridScratch::new(n, nd, width, height, narrow))
+            }
             Mode::Sgm => Engine::Sgm(Box::new(SgmScratch {
-                rows: DenseScratch::new(width, nd),
-                volume: vec![0; pixels * nd],
-                aggregated: vec![0; pixels * nd],
-                aggregator: Aggregator::new(width, height, nd),
+                rows: DenseScratch::new(width, nd, false),
+                volume: vec![0; pixels * sgm_rows::padded(nd)],
+                aggregated: vec![0; pixels * sgm_rows::padded(nd)],
+                aggregator: RowSgm::new(width, nd),
             })),
         };
         let mut prepared = Prepared::default();
@@ -229,6 +276,10 @@ impl Matcher {
             _ if params.prefilter == Prefilter::XSobel => {
                 prepared.left = vec![0; pixels];
                 prepared.right = vec![0; pixels];
+            }
+            Cost::Census if px_kind(&params) == PxKind::Codes32 => {
+                prepared.left_code32 = vec![0; pixels];
+                prepared.right_code32 = vec![0; pixels];
             }
             Cost::Census => {
                 prepared.left_code = vec![0; pixels];
@@ -240,12 +291,8 @@ impl Matcher {
             prepared.zncc = Some(std::array::from_fn(|_| Integral::new(width, height)));
         }
         let dmin = params.range.min() as usize;
-        if params.mode == Mode::Sgm {
-            if params.cost == Cost::Census {
-                prepared.rev_codes = Some(RowBuffers::new(width, nd, dmin, 0));
-            } else {
-                prepared.rev_bytes = Some(RowBuffers::new(width, nd, dmin, 0));
-            }
+        if matches!(params.mode, Mode::Sgm | Mode::Grid) {
+            prepared.rev = Some(PxBuffers::new(px_kind(&params), width, nd, dmin));
         }
         if params.post.texture_threshold > 0.0 {
             prepared.texture = Some(Integral::new(width, height));
@@ -304,15 +351,19 @@ impl Matcher {
             r.build(h, rv);
             rr.build(h, |x, y| rv(x, y).pow(2));
         }
-        if p.cost == Cost::Census {
-            prepare::census(left, p.census, &mut pr.left_code, self.avx2);
-            prepare::census(right, p.census, &mut pr.right_code, self.avx2);
+        match px_kind(&p) {
+            PxKind::Codes32 => {
+                prepare::census(left, p.census, &mut pr.left_code32, self.avx2);
+                prepare::census(right, p.census, &mut pr.right_code32, self.avx2);
+            }
+            PxKind::Codes => {
+                prepare::census(left, p.census, &mut pr.left_code, self.avx2);
+                prepare::census(right, p.census, &mut pr.right_code, self.avx2);
+            }
+            PxKind::Bytes => {}
         }
         // The reversed-row buffers are the one mutable part of the preparation.
-        let (mut rev_bytes, mut rev_codes) = (
-            self.prepared.rev_bytes.take(),
-            self.prepared.rev_codes.take(),
-        );
+        let mut rev = self.prepared.rev.take();
         let pr = &self.prepared;
         let ctx = Ctx {
             p: &p,
@@ -334,14 +385,21 @@ impl Matcher {
             Plane::new(&pr.left_code[..], w, w),
             Plane::new(&pr.right_code[..], w, w),
         );
+        let (lc32, rc32) = (
+            Plane::new(&pr.left_code32[..], w, w),
+            Plane::new(&pr.right_code32[..], w, w),
+        );
+        let rv = rev.as_mut();
         match p.cost {
-            Cost::Sad => run::<Sad>(&ctx, e, rs, pool, rev_bytes.as_mut(), lb, rb, map),
-            Cost::Ssd => run::<Ssd>(&ctx, e, rs, pool, rev_bytes.as_mut(), lb, rb, map),
-            Cost::Zncc => run::<Product>(&ctx, e, rs, pool, rev_bytes.as_mut(), lb, rb, map),
-            Cost::Census => run::<Hamming>(&ctx, e, rs, pool, rev_codes.as_mut(), lc, rc, map),
+            Cost::Sad => run::<Sad>(&ctx, e, rs, pool, rv, lb, rb, map),
+            Cost::Ssd => run::<Ssd>(&ctx, e, rs, pool, rv, lb, rb, map),
+            Cost::Zncc => run::<Product>(&ctx, e, rs, pool, rv, lb, rb, map),
+            Cost::Census if px_kind(&p) == PxKind::Codes32 => {
+                run::<Hamming32>(&ctx, e, rs, pool, rv, lc32, rc32, map)
+            }
+            Cost::Census => run::<Hamming>(&ctx, e, rs, pool, rv, lc, rc, map),
         }
-        self.prepared.rev_bytes = rev_bytes;
-        self.prepared.rev_codes = rev_codes;
+        self.prepared.rev = rev;
         let map = out.as_mut_slice();
         if let (Some(sp), Some(s)) = (p.post.speckle, &mut self.speckle) {
             post::remove_speckles(map, w, h, sp, s);
@@ -368,7 +426,8 @@ impl Matcher {
                 p.range.count(),
                 p.range.min() as usize,
                 threads,
-                p.cost == Cost::Census,
+                px_kind(p),
+                fused_lanes(p).is_some(),
             );
             self.engine = Engine::Dense(
                 strips
@@ -441,7 +500,7 @@ fn run<C: PixelCost>(
     engine: &mut Engine,
     rs: &mut RowScratch,
     pool: Option<&rayon::ThreadPool>,
-    rev: Option<&mut RowBuffers<C::Px>>,
+    rev: Option<&mut PxBuffers>,
     left: Plane<C::Px>,
     right: Plane<C::Px>,
     map: &mut [f32],
@@ -452,38 +511,63 @@ fn run<C: PixelCost>(
     let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
     match engine {
         Engine::Dense(strips) => {
+            let fused = fused_lanes(p);
             let strip = |(strip, rs): &mut (Strip, RowScratch), out: &mut [f32]| {
                 let Strip {
                     rows,
                     scratch: s,
-                    bytes,
-                    codes,
+                    bufs,
                 } = strip;
                 let (first, range) = (rows.start, rows.clone());
-                let buf = C::Px::pick(bytes, codes);
-                dense::for_each_row::<C>(
-                    s,
-                    buf,
-                    C::Px::default(),
-                    rad,
-                    dmin,
-                    h,
-                    range,
-                    &left,
-                    &right,
-                    |y, s| {
-                        let row = &mut out[(y - first) * w..(y - first + 1) * w];
-                        if s.avx2 {
-                            // SAFETY: `avx2` is only set when the CPU supports AVX2.
-                            #[cfg(target_arch = "x86_64")]
-                            unsafe {
-                                dense_row_avx2(ctx, y, s, rs, row)
-                            };
-                        } else {
-                            dense_row(ctx, y, s, rs, row);
-                        }
-                    },
-                );
+                let buf = C::Px::pick(bufs);
+                let pad = C::Px::default();
+                let (l, r) = (&left, &right);
+                let out_row = |y: usize| (y - first) * w..(y - first + 1) * w;
+                match fused {
+                    Some(narrow) => dense::for_each_row::<C, u16>(
+                        s,
+                        buf,
+                        pad,
+                        rad,
+                        dmin,
+                        h,
+                        range,
+                        l,
+                        r,
+                        |y, s| {
+                            let row = &mut out[out_row(y)];
+                            if narrow {
+                                dense::select_row::<u16>(s, rad, dmin, &p.post, row);
+                            } else {
+                                dense::select_row::<u32>(s, rad, dmin, &p.post, row);
+                            }
+                        },
+                    ),
+                    None => dense::for_each_row::<C, u32>(
+                        s,
+                        buf,
+                        pad,
+                        rad,
+                        dmin,
+                        h,
+                        range,
+                        l,
+                        r,
+                        |y, s| {
+                            dense::horizontal_row(s, rad, dmin);
+                            let row = &mut out[out_row(y)];
+                            if s.avx2 {
+                                // SAFETY: `avx2` is only set when the CPU supports AVX2.
+                                #[cfg(target_arch = "x86_64")]
+                                unsafe {
+                                    dense_row_avx2(ctx, y, s, rs, row)
+                                };
+                            } else {
+                                dense_row(ctx, y, s, rs, row);
+                            }
+                        },
+                    ),
+                }
             };
             match pool {
                 Some(pool) => {
@@ -511,9 +595,10 @@ fn run<C: PixelCost>(
                 aggregated,
                 aggregator,
             } = &mut **sgm;
-            let unit = ctx.unit();
-            let rev = rev.expect("allocated for SGM mode");
-            dense::for_each_row::<C>(
+            let rev = C::Px::pick(rev.expect("allocated for SGM mode"));
+            let row_len = w * sgm_rows::padded(nd);
+            // Forward: each row's costs, normalised into the volume, then the forward paths.
+            dense::for_each_row::<C, u32>(
                 rows,
                 rev,
                 C::Px::default(),
@@ -524,65 +609,172 @@ fn run<C: PixelCost>(
                 &left,
                 &right,
                 |y, s| {
-                    let ys = ctx.rows_of(y);
-                    for x in 0..w {
-                        let xs = ctx.cols_of(x.max(rad), rad);
-                        let area = ((xs.1 - xs.0) * (ys.1 - ys.0)) as u64;
-                        let v = &mut volume[(y * w + x) * nd..(y * w + x + 1) * nd];
-                        for (k, v) in v.iter_mut().enumerate() {
-                            let mut c = s.rowcost[x * nd + k];
-                            if c != UNSEARCHED && p.cost == Cost::Zncc {
-                                c = ctx.zncc(c, dmin + k, xs, ys);
-                            }
-                            *v = select::sgm_normalise(c, area, unit);
-                        }
+                    dense::horizontal_row(s, rad, dmin);
+                    let (c, a) = (
+                        &mut volume[y * row_len..(y + 1) * row_len],
+                        &mut aggregated[y * row_len..(y + 1) * row_len],
+                    );
+                    if s.avx2 {
+                        // SAFETY: `avx2` is only set when the CPU supports AVX2.
+                        #[cfg(target_arch = "x86_64")]
+                        unsafe {
+                            sgm_forward_avx2(ctx, y, s, aggregator, c, a)
+                        };
+                    } else {
+                        sgm_forward(ctx, y, s, aggregator, c, a);
                     }
                 },
             );
-            aggregator
-                .aggregate(&p.sgm, volume, select::SGM_MAX_COST, aggregated)
-                .expect("sizes and bounds validated when the matcher was built");
-            for y in 0..h {
+            // Backward: the other paths complete each row's aggregate, then its selection.
+            for y in (0..h).rev() {
+                let (c, a) = (
+                    &volume[y * row_len..(y + 1) * row_len],
+                    &mut aggregated[y * row_len..(y + 1) * row_len],
+                );
                 let row = &mut map[y * w..(y + 1) * w];
-                // The aggregate as u32 costs with unsearched entries marked, one row at a time.
-                let curve = &mut rows.rowcost;
-                for x in 0..w {
-                    let agg = &aggregated[(y * w + x) * nd..(y * w + x + 1) * nd];
-                    let searched = (x + 1).saturating_sub(rad + dmin).min(nd);
-                    for (k, (c, &a)) in curve[x * nd..(x + 1) * nd].iter_mut().zip(agg).enumerate()
-                    {
-                        *c = if k < searched { a as u32 } else { UNSEARCHED };
-                    }
-                }
-                let cost = |x: usize, k: usize| curve[x * nd + k];
-                for x in 0..w {
-                    row[x] = INVALID;
-                    if x < dmin + rad || !ctx.textured(ctx.cols_of(x, rad), ctx.rows_of(y)) {
-                        continue;
-                    }
-                    if let Some((k, pos)) = select::select(&curve[x * nd..(x + 1) * nd], &p.post) {
-                        rs.best_k[x] = k as u32;
-                        row[x] = dmin as f32 + pos;
-                    }
-                }
-                if let Some(tol) = p.post.lr_check {
-                    lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
+                if rows.avx2 {
+                    // SAFETY: `avx2` is only set when the CPU supports AVX2.
+                    #[cfg(target_arch = "x86_64")]
+                    unsafe {
+                        sgm_backward_avx2(ctx, y, rows, rs, aggregator, c, a, row)
+                    };
+                } else {
+                    sgm_backward(ctx, y, rows, rs, aggregator, c, a, row);
                 }
             }
         }
         Engine::Grid(s) => {
             let n = p.window.size();
-            grid::for_each_block_row::<C>(s, n, dmin, (w, h), &left, &right, |by, s| {
-                grid_row(ctx, by, s);
+            let rev = C::Px::pick(rev.expect("allocated for grid mode")).one();
+            let pad = C::Px::default();
+            grid::for_each_block::<C>(s, n, dmin, (w, h), &left, &right, pad, rev, |by, bx, c| {
+                grid_block(ctx, by, bx, c)
             });
-            let bw = s.blocks.width();
-            for y in 0..h {
-                let brow = s.blocks.row(y / n);
-                for x in 0..w {
-                    map[y * w + x] = brow[(x / n).min(bw - 1)];
+            // Each block's disparity over its pixels: one row per block row, then copies.
+            for (by, rows) in map.chunks_mut(n * w).enumerate() {
+                let (first, rest) = rows.split_at_mut(w);
+                for (o, &d) in first.chunks_mut(n).zip(s.blocks.row(by)) {
+                    o.fill(d);
+                }
+                for r in rest.chunks_mut(w) {
+                    r.copy_from_slice(first);
                 }
             }
         }
+    }
+}
+
+/// [`sgm_forward`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sgm_forward_avx2(
+    ctx: &Ctx,
+    y: usize,
+    s: &mut DenseScratch,
+    agg: &mut RowSgm,
+    cost: &mut [u8],
+    out: &mut [u16],
+) {
+    sgm_forward(ctx, y, s, agg, cost, out)
+}
+
+/// SGM, forward pass, row `y`: its window costs (ZNCC transformed) normalised into the cost
+/// volume's row, then aggregated along the forward paths into `out`.
+#[inline(always)]
+fn sgm_forward(
+    ctx: &Ctx,
+    y: usize,
+    s: &mut DenseScratch,
+    agg: &mut RowSgm,
+    cost: &mut [u8],
+    out: &mut [u16],
+) {
+    let (w, p) = (ctx.w, ctx.p);
+    let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
+    let np = sgm_rows::padded(nd);
+    let unit = ctx.unit();
+    let ys = ctx.rows_of(y);
+    for x in 0..w {
+        let xs = ctx.cols_of(x.max(rad), rad);
+        let area = ((xs.1 - xs.0) * (ys.1 - ys.0)) as u64;
+        let rc = &mut s.rowcost[x * nd..(x + 1) * nd];
+        if p.cost == Cost::Zncc {
+            for (k, c) in rc.iter_mut().enumerate() {
+                if *c != UNSEARCHED {
+                    *c = ctx.zncc(*c, dmin + k, xs, ys);
+                }
+            }
+        }
+        select::sgm_normalise_pixel(rc, area, unit, &mut cost[x * np..(x + 1) * np]);
+    }
+    agg.row(&p.sgm, Pass::Forward, y == 0, cost, out, s.avx2);
+}
+
+/// [`sgm_backward`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn sgm_backward_avx2(
+    ctx: &Ctx,
+    y: usize,
+    s: &mut DenseScratch,
+    rs: &mut RowScratch,
+    agg: &mut RowSgm,
+    cost: &[u8],
+    total: &mut [u16],
+    row: &mut [f32],
+) {
+    sgm_backward(ctx, y, s, rs, agg, cost, total, row)
+}
+
+/// SGM, backward pass, row `y`: the backward paths added into `total`, which then holds the
+/// row's aggregate, and selection (texture threshold, winner, LR check) from it.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[inline(always)]
+fn sgm_backward(
+    ctx: &Ctx,
+    y: usize,
+    s: &mut DenseScratch,
+    rs: &mut RowScratch,
+    agg: &mut RowSgm,
+    cost: &[u8],
+    total: &mut [u16],
+    row: &mut [f32],
+) {
+    let (w, h, p) = (ctx.w, ctx.h, ctx.p);
+    let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
+    let np = sgm_rows::padded(nd);
+    agg.row(&p.sgm, Pass::Backward, y + 1 == h, cost, total, s.avx2);
+    // The aggregate as u32 costs with unsearched entries marked.
+    let curve = &mut s.rowcost;
+    for x in 0..w {
+        let a = &total[x * np..x * np + nd];
+        let searched = (x + 1).saturating_sub(rad + dmin).min(nd);
+        let c = &mut curve[x * nd..(x + 1) * nd];
+        if searched == nd {
+            for (c, &a) in c.iter_mut().zip(a) {
+                *c = a as u32;
+            }
+        } else {
+            for (k, (c, &a)) in c.iter_mut().zip(a).enumerate() {
+                *c = if k < searched { a as u32 } else { UNSEARCHED };
+            }
+        }
+    }
+    let cost = |x: usize, k: usize| curve[x * nd + k];
+    let texture = ctx.prepared.texture.is_some();
+    for x in 0..w {
+        row[x] = INVALID;
+        if x < dmin + rad || (texture && !ctx.textured(ctx.cols_of(x, rad), ctx.rows_of(y))) {
+            continue;
+        }
+        if let Some((k, pos)) = select::select(&curve[x * nd..(x + 1) * nd], &p.post) {
+            rs.best_k[x] = k as u32;
+            row[x] = dmin as f32 + pos;
+        }
+    }
+    if let Some(tol) = p.post.lr_check {
+        lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
     }
 }
 
@@ -693,30 +885,22 @@ fn lr_check(
     }
 }
 
-/// ZNCC transform, texture threshold and selection of one row of blocks.
-fn grid_row(ctx: &Ctx, by: usize, s: &mut GridScratch) {
+/// ZNCC transform, texture threshold and selection of one block from its cost curve.
+fn grid_block(ctx: &Ctx, by: usize, bx: usize, curve: &mut [u32]) -> f32 {
     let (w, h, p) = (ctx.w, ctx.h, ctx.p);
-    let (n, dmin, nd) = (p.window.size(), ctx.dmin(), p.range.count());
-    let bw = s.blocks.width();
+    let (n, dmin) = (p.window.size(), ctx.dmin());
     let ys = (by * n, ((by + 1) * n).min(h));
-    for bx in 0..bw {
-        let xs = (bx * n, ((bx + 1) * n).min(w));
-        if p.cost == Cost::Zncc {
-            for k in 0..nd {
-                let c = &mut s.acc[k * bw + bx];
-                if *c != UNSEARCHED {
-                    *c = ctx.zncc(*c, dmin + k, xs, ys);
-                }
+    let xs = (bx * n, ((bx + 1) * n).min(w));
+    if p.cost == Cost::Zncc {
+        for (k, c) in curve.iter_mut().enumerate() {
+            if *c != UNSEARCHED {
+                *c = ctx.zncc(*c, dmin + k, xs, ys);
             }
         }
-        let v = if ctx.textured(xs, ys) {
-            for k in 0..nd {
-                s.curve[k] = s.acc[k * bw + bx];
-            }
-            select::select(&s.curve, &p.post).map_or(INVALID, |(_, pos)| dmin as f32 + pos)
-        } else {
-            INVALID
-        };
-        s.blocks.as_mut_slice()[by * bw + bx] = v;
+    }
+    if ctx.textured(xs, ys) {
+        select::select(curve, &p.post).map_or(INVALID, |(_, pos)| dmin as f32 + pos)
+    } else {
+        INVALID
     }
 }

@@ -59,12 +59,32 @@ pub(crate) fn xsobel(img: &ImageView, out: &mut [u8]) {
     }
 }
 
+/// A census code: `u64`, or `u32` for windows of at most 32 neighbours (half the work).
+pub(crate) trait Code: Copy + Default {
+    /// The code shifted left by one with `bit` appended.
+    fn push(self, bit: bool) -> Self;
+}
+
+impl Code for u64 {
+    #[inline(always)]
+    fn push(self, bit: bool) -> Self {
+        (self << 1) | bit as u64
+    }
+}
+
+impl Code for u32 {
+    #[inline(always)]
+    fn push(self, bit: bool) -> Self {
+        (self << 1) | bit as u32
+    }
+}
+
 /// The census code of every pixel: one bit per neighbour in the window (row-major, the
 /// centre skipped), set when the neighbour is darker than the centre.
 ///
 /// Interior columns take straight shifted slices (vectorisable); only the `rx` columns at
 /// each side clamp their neighbours' coordinates.
-pub(crate) fn census(img: &ImageView, win: CensusWindow, out: &mut [u64], avx2: bool) {
+pub(crate) fn census<T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T], avx2: bool) {
     #[cfg(target_arch = "x86_64")]
     if avx2 {
         // SAFETY: callers pass `avx2` only when the CPU supports AVX2.
@@ -77,18 +97,18 @@ pub(crate) fn census(img: &ImageView, win: CensusWindow, out: &mut [u64], avx2: 
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn census_avx2(img: &ImageView, win: CensusWindow, out: &mut [u64]) {
+unsafe fn census_avx2<T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T]) {
     census_rows(img, win, out)
 }
 
 #[inline(always)]
-fn census_rows(img: &ImageView, win: CensusWindow, out: &mut [u64]) {
+fn census_rows<T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T]) {
     let (w, h) = (img.width(), img.height());
     let (rx, ry) = (win.width() / 2, win.height() / 2);
     let inner = (rx.min(w), w.saturating_sub(rx).max(rx.min(w)));
     for y in 0..h {
         let o = &mut out[y * w..(y + 1) * w];
-        o.fill(0);
+        o.fill(T::default());
         let crow = img.row(y);
         for dy in 0..win.height() {
             let nrow = img.row((y + dy).saturating_sub(ry).min(h - 1));
@@ -103,12 +123,12 @@ fn census_rows(img: &ImageView, win: CensusWindow, out: &mut [u64]) {
                         .zip(&crow[a..b])
                         .zip(&nrow[a + dx - rx..b + dx - rx])
                     {
-                        *code = (*code << 1) | (n < c) as u64;
+                        *code = code.push(n < c);
                     }
                 }
                 for x in (0..a).chain(b..w) {
                     let xx = (x + dx).saturating_sub(rx).min(w - 1);
-                    o[x] = (o[x] << 1) | (nrow[xx] < crow[x]) as u64;
+                    o[x] = o[x].push(nrow[xx] < crow[x]);
                 }
             }
         }

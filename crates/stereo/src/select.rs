@@ -2,6 +2,7 @@
 //! fit; and the formulas the fast kernels and the references share, so that both give the
 //! same bits (ZNCC from window sums, SGM cost normalisation).
 
+use crate::cost::Lane;
 use crate::params::{PostParams, Subpixel};
 
 /// A cost-curve entry that was not searched (the right window would leave the image).
@@ -42,12 +43,101 @@ pub(crate) fn sgm_normalise(cost: u32, area: u64, unit: u64) -> u16 {
     if cost == UNSEARCHED {
         return SGM_MAX_COST;
     }
-    let full = if unit == 0 {
+    let full = sgm_full(area, unit);
+    ((cost as u64 * SGM_MAX_COST as u64) / full).min(SGM_MAX_COST as u64) as u16
+}
+
+/// The divisor of [`sgm_normalise`]: the largest window cost, `unit * area` (ZNCC: its
+/// full scale), at least 1.
+#[inline]
+fn sgm_full(area: u64, unit: u64) -> u64 {
+    if unit == 0 {
         2 * ZNCC_SCALE as u64
     } else {
         unit * area
-    };
-    ((cost as u64 * SGM_MAX_COST as u64) / full.max(1)).min(SGM_MAX_COST as u64) as u16
+    }
+    .max(1)
+}
+
+/// [`sgm_normalise`] for one divisor as a multiply and a shift, with no division per cost:
+/// `min(63, floor(c * m / 2^s))` with `m = ceil(63 * 2^s / d)` and `2^s >= d^2`.
+///
+/// It equals `min(63, floor(63 c / d))` for every `c`: write `m d = 63 * 2^s + e` with
+/// `0 <= e < d`; then `c m / 2^s = 63 c / d + c e / (d 2^s)`. For `c <= d` the second term is
+/// below `d^2 / (d 2^s) <= 1 / d`, and `63 c / d` is either an integer or at least `1 / d`
+/// below the next one, so the floor is unchanged. For `c > d` both sides are at least 63
+/// before the `min`. `m < 2^32` (so `c * m` fits in `u64`, and vectorises as a 32 x 32-bit
+/// multiply) needs `d <= 2^25`; larger divisors (SSD over windows wider than 31) get `None`
+/// and keep the division. `tests::sgm_scale_equals_division` checks it exhaustively for small
+/// divisors.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SgmScale {
+    m: u32,
+    shift: u32,
+}
+
+impl SgmScale {
+    pub(crate) fn new(area: u64, unit: u64) -> Option<Self> {
+        let d = sgm_full(area, unit);
+        if d > 1 << 25 {
+            return None;
+        }
+        let log = 64 - (d - 1).leading_zeros(); // ceil(log2 d)
+        let shift = 2 * log;
+        let m = ((SGM_MAX_COST as u64) << shift).div_ceil(d);
+        Some(Self {
+            m: u32::try_from(m).ok()?,
+            shift,
+        })
+    }
+
+    /// Whether [`SgmScale::apply_small`] applies: `d <= 4096`, so `shift <= 24` and
+    /// `min(c, d) * m <= 63 * 2^shift + d` fits in `u32`.
+    #[inline(always)]
+    pub(crate) fn small(self) -> bool {
+        self.shift <= 24
+    }
+
+    /// [`SgmScale::apply`] in `u32` arithmetic, for a [`small`](SgmScale::small) scale:
+    /// clamping `c` to `d` first changes nothing (both give 63 from `c = d` on).
+    #[inline(always)]
+    pub(crate) fn apply_small(self, c: u32, d: u32) -> u8 {
+        ((c.min(d) * self.m) >> self.shift).min(SGM_MAX_COST as u32) as u8
+    }
+
+    /// `sgm_normalise(c, area, unit)` for the `area` and `unit` of [`SgmScale::new`].
+    #[inline(always)]
+    pub(crate) fn apply(self, c: u32) -> u8 {
+        ((c as u64 * self.m as u64) >> self.shift).min(SGM_MAX_COST as u64) as u8
+    }
+}
+
+/// Normalises one pixel's window costs (`UNSEARCHED` included) into `out`: the costs of
+/// [`sgm_normalise`], as `u8`, then zeros for the padding lanes beyond `costs.len()`.
+#[inline(always)]
+pub(crate) fn sgm_normalise_pixel(costs: &[u32], area: u64, unit: u64, out: &mut [u8]) {
+    let (o, pad) = out.split_at_mut(costs.len());
+    match SgmScale::new(area, unit) {
+        Some(s) if s.small() => {
+            let d = sgm_full(area, unit) as u32;
+            for (o, &c) in o.iter_mut().zip(costs) {
+                *o = s.apply_small(c, d);
+            }
+        }
+        Some(s) => {
+            for (o, &c) in o.iter_mut().zip(costs) {
+                *o = s.apply(c);
+            }
+        }
+        None => {
+            for (o, &c) in o.iter_mut().zip(costs) {
+                *o = sgm_normalise(c, area, unit) as u8;
+            }
+        }
+    }
+    if !pad.is_empty() {
+        pad.fill(0);
+    }
 }
 
 /// The sub-pixel offset (within +-0.5) of a minimum `c1` between neighbours `c0` and `c2`.
@@ -75,42 +165,93 @@ pub(crate) fn subpixel_offset(kind: Subpixel, c0: u32, c1: u32, c2: u32) -> f32 
 /// The smallest value and its first index, in two vectorisable passes: a lane-wise minimum
 /// over fixed chunks, then a chunked search for the first lane equal to it.
 #[inline(always)]
-fn argmin(curve: &[u32]) -> Option<(u32, usize)> {
+pub(crate) fn argmin<T: Lane>(curve: &[T]) -> Option<(T, usize)> {
     const L: usize = 16;
     let (chunks, tail) = curve.as_chunks::<L>();
-    let mut lanes = [u32::MAX; L];
+    let mut lanes = [T::MAX; L];
     for c in chunks {
         for i in 0..L {
             lanes[i] = lanes[i].min(c[i]);
         }
     }
-    let m = tail
-        .iter()
-        .copied()
-        .fold(lanes.into_iter().min()?, u32::min);
+    let m = tail.iter().copied().fold(lanes.into_iter().min()?, T::min);
     if curve.is_empty() {
         return None;
     }
     for (j, c) in chunks.iter().enumerate() {
-        if c.contains(&m) {
-            return Some((m, j * L + c.iter().position(|&v| v == m)?));
+        // A bit mask of the lanes equal to the minimum (compare and move-mask).
+        let mut bits = 0u32;
+        for (i, &v) in c.iter().enumerate() {
+            bits |= ((v == m) as u32) << i;
+        }
+        if bits != 0 {
+            return Some((m, j * L + bits.trailing_zeros() as usize));
         }
     }
     Some((m, chunks.len() * L + tail.iter().position(|&v| v == m)?))
+}
+
+/// [`argmin`] of a `u16` curve with AVX2: a vertical minimum over whole vectors, the
+/// horizontal one with `phminposuw`, then the first equal lane by compare and move-mask.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) fn argmin_u16_avx2(curve: &[u16]) -> Option<(u16, usize)> {
+    use std::arch::x86_64::*;
+    let (chunks, tail) = curve.as_chunks::<16>();
+    if chunks.is_empty() {
+        return argmin(curve);
+    }
+    let load = |c: &[u16; 16]| {
+        // SAFETY: `c` is 16 `u16`s, 32 readable bytes; the load is unaligned.
+        unsafe { _mm256_loadu_si256(c.as_ptr().cast()) }
+    };
+    let mut mv = _mm256_set1_epi16(-1);
+    for c in chunks {
+        mv = _mm256_min_epu16(mv, load(c));
+    }
+    let half = _mm_min_epu16(
+        _mm256_castsi256_si128(mv),
+        _mm256_extracti128_si256::<1>(mv),
+    );
+    let m = tail.iter().fold(
+        _mm_extract_epi16::<0>(_mm_minpos_epu16(half)) as u16,
+        |a, &t| a.min(t),
+    );
+    let mb = _mm256_set1_epi16(m as i16);
+    for (j, c) in chunks.iter().enumerate() {
+        let bits = _mm256_movemask_epi8(_mm256_cmpeq_epi16(load(c), mb)) as u32;
+        if bits != 0 {
+            return Some((m, j * 16 + bits.trailing_zeros() as usize / 2));
+        }
+    }
+    Some((m, chunks.len() * 16 + tail.iter().position(|&v| v == m)?))
 }
 
 /// Selects from a cost curve ([`UNSEARCHED`] where not searched): the winner `k` (ties to
 /// the smallest) and its refined position, or `None` when nothing was searched or the
 /// uniqueness test fails.
 #[inline(always)]
-pub(crate) fn select(curve: &[u32], post: &PostParams) -> Option<(usize, f32)> {
-    let (c1, k1) = argmin(curve)?;
+pub(crate) fn select<T: Lane>(curve: &[T], post: &PostParams) -> Option<(usize, f32)> {
+    select_with(curve, post, argmin(curve))
+}
+
+/// [`select`] given the curve's [`argmin`] (computed by whichever kernel suits the caller).
+#[inline(always)]
+pub(crate) fn select_with<T: Lane>(
+    curve: &[T],
+    post: &PostParams,
+    min: Option<(T, usize)>,
+) -> Option<(usize, f32)> {
+    let (c1, k1) = min?;
+    let c1 = c1.get();
     if c1 == UNSEARCHED {
         return None;
     }
     if post.uniqueness > 0 {
         let margin = 100 - post.uniqueness as u64;
         let beaten = curve.iter().enumerate().any(|(k, &c)| {
+            let c = c.get();
             k.abs_diff(k1) > 1 && c != UNSEARCHED && (c as u64) * margin < (c1 as u64) * 100
         });
         if beaten {
@@ -119,7 +260,7 @@ pub(crate) fn select(curve: &[u32], post: &PostParams) -> Option<(usize, f32)> {
     }
     let mut pos = k1 as f32;
     if post.subpixel != Subpixel::None && k1 > 0 && k1 + 1 < curve.len() {
-        let (c0, c2) = (curve[k1 - 1], curve[k1 + 1]);
+        let (c0, c2) = (curve[k1 - 1].get(), curve[k1 + 1].get());
         if c0 != UNSEARCHED && c2 != UNSEARCHED {
             pos += subpixel_offset(post.subpixel, c0, c1, c2);
         }
@@ -152,6 +293,50 @@ mod tests {
         let e = subpixel_offset(Subpixel::Equiangular, 6, 2, 10);
         assert!((e + 0.25).abs() < 1e-6, "{e}");
         assert_eq!(subpixel_offset(Subpixel::Parabola, 5, 5, 5), 0.0);
+    }
+
+    #[test]
+    fn sgm_scale_equals_division() {
+        // Every divisor up to 4096 with every cost up to it (and beyond), then sampled larger
+        // divisors up to the 2^25 limit, their edges and multiples included.
+        let check = |area: u64, unit: u64| {
+            let d = sgm_full(area, unit);
+            let s = SgmScale::new(area, unit).expect("divisor within the limit");
+            let cs = (0..=d.min(5000))
+                .chain((0..64).flat_map(|j| {
+                    let t = j * d / 63;
+                    [t.saturating_sub(1), t, t + 1]
+                }))
+                .chain([d - 1, d, d + 1, 2 * d, u32::MAX as u64 - 1, u32::MAX as u64]);
+            for c in cs.filter(|&c| c <= u32::MAX as u64) {
+                assert_eq!(
+                    s.apply(c as u32) as u16,
+                    sgm_normalise(c as u32, area, unit),
+                    "c {c} d {d}"
+                );
+            }
+        };
+        for d in 1..=4200 {
+            check(d, 1);
+        }
+        let mut x = 12345u64;
+        for _ in 0..2000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            check(1 + (x >> 20) % (1 << 25), 1);
+        }
+        for (area, unit) in [
+            (1, 0),
+            (81, 255),
+            (441, 62 * 62),
+            (3969, 255),
+            (3969, 64),
+            (8, 1 << 22),
+        ] {
+            check(area, unit);
+        }
+        assert!(SgmScale::new(3969, 255 * 255).is_none());
     }
 
     #[test]

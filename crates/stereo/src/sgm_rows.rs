@@ -1,0 +1,404 @@
+//! The matcher's SGM aggregation, one image row at a time, fused with the stages around it.
+//!
+//! [`crate::sgm::Aggregator`] is the general, public stage: a whole `u16` volume in, a whole
+//! aggregated volume out. The matcher does not need either volume whole. It runs:
+//!
+//! * a **forward pass**, top to bottom, in step with the window costs: each row's costs are
+//!   normalised into a `u8` row of the cost volume and at once aggregated along the paths
+//!   arriving from the left, the top (and the two upper diagonals), their sum written to the
+//!   `u16` partial aggregate;
+//! * a **backward pass**, bottom to top: the paths from the right, the bottom (and the two
+//!   lower diagonals) are added into the partial aggregate's row, which is then final, so
+//!   the matcher selects that row's disparities while it is still in cache.
+//!
+//! The recurrence is the one of [`crate::sgm`] (and its reference), bit for bit. What differs
+//! is the layout, chosen so that every inner loop runs over whole chunks of 16 `u16` lanes
+//! with no scalar ends and no branches:
+//!
+//! * each pixel's disparities are padded to `np`, a multiple of 16; lanes `k >= ndisp` hold
+//!   cost 0 and are forced to [`PAD`] after each step, so they never win a minimum;
+//! * each path's per-pixel state `L` is stored as `[PAD, L_0 .. L_{np-1}, PAD]`, so the
+//!   neighbours `k - 1` and `k + 1` are plain shifted loads, and the missing neighbours at the
+//!   ends cost `PAD + p1`, more than the jump `min L + p2` (the bound checked at
+//!   construction keeps every real `L <= 63 + p2 <= 16383`, so `PAD + p1` does not wrap and
+//!   exceeds `min + p2 <= 32766`);
+//! * row-to-row paths double-buffer their row state, so a step never reads what it wrote.
+
+use crate::sgm::{Paths, SgmParams};
+
+/// Disparity lanes per chunk: one AVX2 vector of `u16` (two NEON vectors).
+pub(crate) const LANES: usize = 16;
+
+/// The value of padding lanes and of the missing neighbours beyond `0..ndisp`.
+const PAD: u16 = 0x7fff;
+
+/// `ndisp` rounded up to whole chunks.
+pub(crate) fn padded(nd: usize) -> usize {
+    nd.div_ceil(LANES) * LANES
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Pen {
+    p1: u16,
+    p2: u16,
+}
+
+/// The row state of one row-to-row path: two rows of `[PAD, L.., PAD]` pixels and their
+/// minima, the previous row's and the one being written.
+#[derive(Debug)]
+struct RowState {
+    l: [Vec<u16>; 2],
+    mins: [Vec<u16>; 2],
+}
+
+impl RowState {
+    fn new(w: usize, np: usize) -> Self {
+        Self {
+            l: std::array::from_fn(|_| vec![PAD; w * (np + 2)]),
+            mins: std::array::from_fn(|_| vec![0; w]),
+        }
+    }
+}
+
+/// Scratch of the fused aggregation, for one image size.
+#[derive(Debug)]
+pub(crate) struct RowSgm {
+    w: usize,
+    np: usize,
+    /// `0` for lanes `k < ndisp`, [`PAD`] for the padding lanes.
+    tail: Vec<u16>,
+    /// Vertical, then the two diagonal paths.
+    rows: [RowState; 3],
+    /// The horizontal path's previous and current pixel.
+    line: [Vec<u16>; 2],
+    /// Which buffer of each [`RowState`] holds the previous row.
+    prev: usize,
+}
+
+/// Which pass, and with it which paths.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Pass {
+    /// Top to bottom: from the left, the top, the top-left and the top-right.
+    Forward,
+    /// Bottom to top: from the right, the bottom, the bottom-right and the bottom-left.
+    Backward,
+}
+
+impl RowSgm {
+    pub(crate) fn new(w: usize, nd: usize) -> Self {
+        let np = padded(nd);
+        Self {
+            w,
+            np,
+            tail: (0..np).map(|k| if k < nd { 0 } else { PAD }).collect(),
+            rows: std::array::from_fn(|_| RowState::new(w, np)),
+            line: std::array::from_fn(|_| vec![PAD; np + 2]),
+            prev: 0,
+        }
+    }
+
+    /// Aggregates one row of costs (`[x][np]`, `u8`) along the pass's paths into `out`
+    /// (`[x][np]`, `u16`): the forward pass writes `out`, the backward pass adds to it.
+    /// `first` is the pass's first row, where the row-to-row paths start.
+    #[inline(always)]
+    pub(crate) fn row(
+        &mut self,
+        params: &SgmParams,
+        pass: Pass,
+        first: bool,
+        cost: &[u8],
+        out: &mut [u16],
+        avx2: bool,
+    ) {
+        if avx2 {
+            self.row_impl::<true>(params, pass, first, cost, out)
+        } else {
+            self.row_impl::<false>(params, pass, first, cost, out)
+        }
+    }
+
+    /// [`RowSgm::row`], with the kernels' choice resolved at compile time.
+    #[inline(always)]
+    fn row_impl<const AVX2: bool>(
+        &mut self,
+        params: &SgmParams,
+        pass: Pass,
+        first: bool,
+        cost: &[u8],
+        out: &mut [u16],
+    ) {
+        let (w, np) = (self.w, self.np);
+        let pen = Pen {
+            p1: params.p1,
+            p2: params.p2,
+        };
+        let diagonals = params.paths == Paths::Eight;
+        let (cur, prev) = (1 - self.prev, self.prev);
+        self.prev = cur;
+        let Self {
+            tail,
+            rows,
+            line: [la, lb],
+            ..
+        } = self;
+        let tail = &tail[..np];
+        let (mut hp, mut hc) = (&mut la[..], &mut lb[..]);
+        let mut hmin = 0;
+        let st = np + 2;
+        let [vert, da, db] = rows;
+        let (vl_prev, vl_cur) = split(&mut vert.l, prev);
+        let (vm_prev, vm_cur) = split(&mut vert.mins, prev);
+        let (al_prev, al_cur) = split(&mut da.l, prev);
+        let (am_prev, am_cur) = split(&mut da.mins, prev);
+        let (bl_prev, bl_cur) = split(&mut db.l, prev);
+        let (bm_prev, bm_cur) = split(&mut db.mins, prev);
+        let forward = pass == Pass::Forward;
+        for i in 0..w {
+            let x = if forward { i } else { w - 1 - i };
+            let c = &cost[x * np..(x + 1) * np];
+            let o = &mut out[x * np..(x + 1) * np];
+            // Along the row: the previous pixel of the scan.
+            let prev_h = (i > 0).then_some((&*hp, hmin));
+            hmin = if forward {
+                path::<true, AVX2>(c, prev_h, pen, tail, hc, o)
+            } else {
+                path::<false, AVX2>(c, prev_h, pen, tail, hc, o)
+            };
+            std::mem::swap(&mut hp, &mut hc);
+            // Down (up) the image: the same pixel of the previous row.
+            let px = |x: usize| x * st..(x + 1) * st;
+            let prev_v = (!first).then(|| (&vl_prev[px(x)], vm_prev[x]));
+            vm_cur[x] = path::<false, AVX2>(c, prev_v, pen, tail, &mut vl_cur[px(x)], o);
+            if diagonals {
+                // Path a comes from x - 1 forward (top-left) and x + 1 backward (bottom-right);
+                // path b the other way round.
+                let (from_a, from_b) = if forward {
+                    (x.checked_sub(1), (x + 1 < w).then_some(x + 1))
+                } else {
+                    ((x + 1 < w).then_some(x + 1), x.checked_sub(1))
+                };
+                for (q, l_prev, m_prev, l_cur, m_cur) in [
+                    (from_a, &*al_prev, &*am_prev, &mut *al_cur, &mut *am_cur),
+                    (from_b, &*bl_prev, &*bm_prev, &mut *bl_cur, &mut *bm_cur),
+                ] {
+                    let prev_d = q.filter(|_| !first).map(|q| (&l_prev[px(q)], m_prev[q]));
+                    m_cur[x] = path::<false, AVX2>(c, prev_d, pen, tail, &mut l_cur[px(x)], o);
+                }
+            }
+        }
+    }
+}
+
+/// The two buffers of a double-buffered pair: `(previous, current)`.
+fn split<T>(pair: &mut [Vec<T>; 2], prev: usize) -> (&[T], &mut [T]) {
+    let [a, b] = pair;
+    if prev == 0 { (a, b) } else { (b, a) }
+}
+
+/// One pixel of a path: [`start`] where the path enters the image (`prev` is `None`), else
+/// [`step`] from the previous pixel's padded `L` and its minimum; the AVX2 kernels with
+/// `AVX2` (only ever set when the CPU has it).
+#[inline(always)]
+fn path<const ASSIGN: bool, const AVX2: bool>(
+    cost: &[u8],
+    prev: Option<(&[u16], u16)>,
+    pen: Pen,
+    tail: &[u16],
+    l: &mut [u16],
+    out: &mut [u16],
+) -> u16 {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: `AVX2` is only set when the CPU supports AVX2.
+        return unsafe { x86::path::<ASSIGN>(cost, prev, pen, tail, l, out) };
+    }
+    match prev {
+        None => start::<ASSIGN>(cost, tail, l, out),
+        Some((prev, prev_min)) => step::<ASSIGN>(cost, prev, prev_min, pen, tail, l, out),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    //! [`super::start`] and [`super::step`] in AVX2 intrinsics: one `u16` vector per chunk,
+    //! the minimum by `phminposuw`.
+    use super::{LANES, Pen};
+    use std::arch::x86_64::*;
+
+    /// # Safety
+    ///
+    /// The CPU must support AVX2. Slice lengths are checked here (a panic, never an
+    /// out-of-bounds access): `cost.len()` a multiple of [`LANES`], `tail` and `out` at least
+    /// that long, `l` and `prev` at least two longer.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) unsafe fn path<const ASSIGN: bool>(
+        cost: &[u8],
+        prev: Option<(&[u16], u16)>,
+        pen: Pen,
+        tail: &[u16],
+        l: &mut [u16],
+        out: &mut [u16],
+    ) -> u16 {
+        let np = cost.len();
+        assert!(np % LANES == 0 && tail.len() >= np && out.len() >= np && l.len() >= np + 2);
+        if let Some((p, _)) = prev {
+            assert!(p.len() >= np + 2);
+        }
+        // SAFETY: every access below is at `o..o + LANES` with `o + LANES <= np` into `cost`,
+        // `tail` and `out`, and at `o..o + LANES + 2` into `prev` and `l`: inside the lengths
+        // asserted above. Unaligned loads and stores throughout.
+        unsafe {
+            let (c, t, lp, op) = (
+                cost.as_ptr(),
+                tail.as_ptr(),
+                l.as_mut_ptr(),
+                out.as_mut_ptr(),
+            );
+            let mut mins = _mm256_set1_epi16(-1);
+            match prev {
+                None => {
+                    for o in (0..np).step_by(LANES) {
+                        let cv = _mm256_cvtepu8_epi16(_mm_loadu_si128(c.add(o).cast()));
+                        let v = _mm256_max_epu16(cv, _mm256_loadu_si256(t.add(o).cast()));
+                        _mm256_storeu_si256(lp.add(o + 1).cast(), v);
+                        emit::<ASSIGN>(op.add(o), v);
+                        mins = _mm256_min_epu16(mins, v);
+                    }
+                }
+                Some((prev, prev_min)) => {
+                    let pp = prev.as_ptr();
+                    let p1 = _mm256_set1_epi16(pen.p1 as i16);
+                    let pm = _mm256_set1_epi16(prev_min as i16);
+                    let jump = _mm256_set1_epi16(prev_min.wrapping_add(pen.p2) as i16);
+                    for o in (0..np).step_by(LANES) {
+                        let below = _mm256_loadu_si256(pp.add(o).cast());
+                        let same = _mm256_loadu_si256(pp.add(o + 1).cast());
+                        let above = _mm256_loadu_si256(pp.add(o + 2).cast());
+                        let best = _mm256_min_epu16(
+                            _mm256_min_epu16(same, jump),
+                            _mm256_min_epu16(
+                                _mm256_add_epi16(below, p1),
+                                _mm256_add_epi16(above, p1),
+                            ),
+                        );
+                        let cv = _mm256_cvtepu8_epi16(_mm_loadu_si128(c.add(o).cast()));
+                        let v = _mm256_add_epi16(cv, _mm256_sub_epi16(best, pm));
+                        let v = _mm256_max_epu16(v, _mm256_loadu_si256(t.add(o).cast()));
+                        _mm256_storeu_si256(lp.add(o + 1).cast(), v);
+                        emit::<ASSIGN>(op.add(o), v);
+                        mins = _mm256_min_epu16(mins, v);
+                    }
+                }
+            }
+            let m = _mm_min_epu16(
+                _mm256_castsi256_si128(mins),
+                _mm256_extracti128_si256(mins, 1),
+            );
+            _mm_extract_epi16(_mm_minpos_epu16(m), 0) as u16
+        }
+    }
+
+    /// Writes (`ASSIGN`) or adds `v` to the 16 `u16`s at `o`.
+    ///
+    /// # Safety
+    ///
+    /// AVX2, and `o..o + 16` valid for reads and writes.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn emit<const ASSIGN: bool>(o: *mut u16, v: __m256i) {
+        // SAFETY: the caller's contract.
+        unsafe {
+            let v = if ASSIGN {
+                v
+            } else {
+                _mm256_add_epi16(_mm256_loadu_si256(o.cast()), v)
+            };
+            _mm256_storeu_si256(o.cast(), v);
+        }
+    }
+}
+
+/// `LANES` entries of `s` from `at`, as an array (one bounds check per chunk).
+#[inline(always)]
+fn chunk<T: Copy>(s: &[T], at: usize) -> &[T; LANES] {
+    s[at..at + LANES].try_into().expect("LANES entries")
+}
+
+#[inline(always)]
+fn chunk_mut<T>(s: &mut [T], at: usize) -> &mut [T; LANES] {
+    (&mut s[at..at + LANES]).try_into().expect("LANES entries")
+}
+
+/// The first pixel of a path: `L = C`. `l` is a padded `[PAD, L.., PAD]` pixel (only its
+/// inner lanes are written). Returns `min_k L`.
+#[inline(always)]
+fn start<const ASSIGN: bool>(cost: &[u8], tail: &[u16], l: &mut [u16], out: &mut [u16]) -> u16 {
+    let mut mins = [u16::MAX; LANES];
+    for o0 in (0..cost.len()).step_by(LANES) {
+        let (c, t) = (chunk(cost, o0), chunk(tail, o0));
+        let mut v = [0u16; LANES];
+        for j in 0..LANES {
+            v[j] = (c[j] as u16).max(t[j]);
+            mins[j] = mins[j].min(v[j]);
+        }
+        *chunk_mut(l, o0 + 1) = v;
+        let o = chunk_mut(out, o0);
+        for j in 0..LANES {
+            o[j] = if ASSIGN {
+                v[j]
+            } else {
+                o[j].wrapping_add(v[j])
+            };
+        }
+    }
+    lane_min(mins)
+}
+
+/// One step of the recurrence from the previous pixel of the path, `prev` (padded, with its
+/// minimum `prev_min`), into `l` (padded), added to (with `ASSIGN`, written to) `out`.
+/// Returns `min_k l`. Wrapping arithmetic only spares checks: see the module docs' bound.
+#[inline(always)]
+fn step<const ASSIGN: bool>(
+    cost: &[u8],
+    prev: &[u16],
+    prev_min: u16,
+    pen: Pen,
+    tail: &[u16],
+    l: &mut [u16],
+    out: &mut [u16],
+) -> u16 {
+    let Pen { p1, p2 } = pen;
+    let jump = prev_min.wrapping_add(p2);
+    let mut mins = [u16::MAX; LANES];
+    for o0 in (0..cost.len()).step_by(LANES) {
+        let (c, t) = (chunk(cost, o0), chunk(tail, o0));
+        let (b, s, a) = (chunk(prev, o0), chunk(prev, o0 + 1), chunk(prev, o0 + 2));
+        let mut v = [0u16; LANES];
+        for j in 0..LANES {
+            let best = s[j]
+                .min(b[j].wrapping_add(p1))
+                .min(a[j].wrapping_add(p1))
+                .min(jump);
+            v[j] = (c[j] as u16)
+                .wrapping_add(best.wrapping_sub(prev_min))
+                .max(t[j]);
+            mins[j] = mins[j].min(v[j]);
+        }
+        *chunk_mut(l, o0 + 1) = v;
+        let o = chunk_mut(out, o0);
+        for j in 0..LANES {
+            o[j] = if ASSIGN {
+                v[j]
+            } else {
+                o[j].wrapping_add(v[j])
+            };
+        }
+    }
+    lane_min(mins)
+}
+
+#[inline(always)]
+fn lane_min(m: [u16; LANES]) -> u16 {
+    m.into_iter().fold(u16::MAX, u16::min)
+}
