@@ -14,3 +14,6 @@ if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest
   .venv/bin/pip install -q "opencv-python-headless<5" numpy pytest
 fi
 .venv/bin/python -m pytest tools -q
+# Closed loop: every bundled world with every policy, 60 simulated seconds each (release
+# build), checked against the claims in README.md.
+bash scripts/sim-suite.sh

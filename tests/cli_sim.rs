@@ -1,0 +1,122 @@
+//! `sim` through the built binary: bundled worlds, determinism, recordings `run` replays,
+//! plots, and world-file errors.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn run(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stereopilot"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("binary runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn lists_the_bundled_worlds() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["sim", "--list"], dir.path());
+    assert!(o.status.success(), "{o:?}");
+    let out = text(&o.stdout);
+    for w in [
+        "room", "corridor", "blank-wall", "stripes", "pole", "mismatch", "dead-end", "office",
+        "kitchen",
+    ] {
+        assert!(out.lines().any(|l| l.starts_with(w)), "{w} missing: {out}");
+    }
+}
+
+#[test]
+fn a_simulation_is_deterministic_records_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = |json: &'static str| {
+        vec![
+            "sim", "--world", "blank-wall", "--seconds", "3", "--seed", "7", "--json", json,
+        ]
+    };
+    let mut first = args("a.json");
+    first.extend(["--record", "rec", "--plot", "path.png", "--preview", "p.png"]);
+    let o = run(&first, dir.path());
+    assert!(o.status.success(), "{o:?}");
+    let out = text(&o.stdout);
+    assert!(out.contains("blank-wall") && out.contains("default"), "{out}");
+    let o = run(&args("b.json"), dir.path());
+    assert!(o.status.success(), "{o:?}");
+    let (a, b) = (json(&dir.path().join("a.json")), json(&dir.path().join("b.json")));
+    for key in ["collisions", "distance_m", "min_clearance_m", "frames"] {
+        assert_eq!(a[key], b[key], "{key}: {a} vs {b}");
+    }
+    assert_eq!(a["frames"], 45);
+    assert!(a["distance_m"].as_f64().unwrap() > 0.3, "it drives: {a}");
+
+    // The recording is run's format: 45 pairs with decisions and bytes; run replays it.
+    let csv = std::fs::read_to_string(dir.path().join("rec/frames.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 46);
+    assert!(csv.lines().next().unwrap().contains("remembered"));
+    let o = run(
+        &[
+            "run", "--left", "replay:rec", "--motor", "dry-run", "--pace", "fastest", "--quiet",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{o:?}");
+    assert!(text(&o.stderr).contains("finished: 45 pairs"), "{o:?}");
+
+    let plot = stereopilot_io::read_gray(&dir.path().join("path.png")).unwrap();
+    assert_eq!((plot.width(), plot.height()), (800, 800));
+    let preview = stereopilot_io::read_gray(&dir.path().join("p.png")).unwrap();
+    assert_eq!(preview.width(), 3 * 320 + 8);
+}
+
+#[test]
+fn the_oracle_drives_on_ground_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(
+        &[
+            "sim", "--world", "pole", "--seconds", "4", "--policy", "oracle", "--json", "o.json",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{o:?}");
+    let j = json(&dir.path().join("o.json"));
+    assert_eq!(j["policy"], "oracle");
+    assert_eq!(j["match_ms"], 0.0);
+    assert_eq!(j["collisions"], 0);
+}
+
+#[test]
+fn bad_worlds_and_settings_are_refused_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        "description = \"x\"\n[[cylinder]]\ncenter = [1.0, 1.0]\nradius = -0.1\nheight = 1.0\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("broken.toml"), "description = \"x\"\n[[wall]\n").unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--world", "bad.toml"], "bad.toml:4: cylinder radius must be positive"),
+        (vec!["--world", "broken.toml"], "broken.toml:2"),
+        (vec!["--world", "atlantis"], "no bundled world or file `atlantis`"),
+        (vec!["--seconds", "0"], "--seconds"),
+        (vec!["--plot", "no/such/dir/p.png"], "does not exist"),
+        (vec!["--suite", "--worlds", "atlantis"], "no bundled world `atlantis`"),
+    ];
+    for (extra, needle) in cases {
+        let mut args = vec!["sim"];
+        args.extend(extra.iter().copied());
+        let o = run(&args, dir.path());
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {o:?}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    assert!(!dir.path().join("no").exists());
+}
