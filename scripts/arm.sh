@@ -8,7 +8,12 @@ cargo build -q
 host=./target/debug/stereopilot
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-methods=("--cost sad" "--preset fast" "--preset balanced" "--preset balanced --cost zncc --prefilter xsobel" "--preset quality")
+# 16 and 64 disparities: x86-64 runs its AVX2 register kernels on multiples of 16, ARM the
+# portable ones.
+methods=("--max-disp 16 --cost sad" "--max-disp 16 --preset fast" "--max-disp 16 --preset balanced"
+  "--max-disp 16 --preset balanced --cost zncc --prefilter xsobel" "--max-disp 16 --preset quality"
+  "--max-disp 64 --cost sad" "--max-disp 64 --cost census --census 5x5" "--max-disp 64 --mode grid"
+  "--max-disp 64 --preset steer" "--max-disp 64 --mode sgm --window 1 --paths 4")
 for target in aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf; do
   case $target in
     aarch64*) qemu="qemu-aarch64 -L /usr/aarch64-linux-gnu" ;;
@@ -21,9 +26,9 @@ for target in aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf; do
   same=0
   for m in "${methods[@]}"; do
     # shellcheck disable=SC2086
-    $host disparity data/tsukuba/im0.png data/tsukuba/im1.png --max-disp 16 $m --pfm "$tmp/x86.pfm" >/dev/null
+    $host disparity data/tsukuba/im0.png data/tsukuba/im1.png $m --pfm "$tmp/x86.pfm" >/dev/null
     # shellcheck disable=SC2086
-    $qemu "$arm" disparity data/tsukuba/im0.png data/tsukuba/im1.png --max-disp 16 $m --pfm "$tmp/arm.pfm" >/dev/null
+    $qemu "$arm" disparity data/tsukuba/im0.png data/tsukuba/im1.png $m --pfm "$tmp/arm.pfm" >/dev/null
     if cmp -s "$tmp/x86.pfm" "$tmp/arm.pfm"; then
       same=$((same + 1))
     else

@@ -13,7 +13,10 @@ use motor::{MotorSink, SerialConfig, SerialSink};
 
 use crate::cmd_decide::DecisionArgs;
 use crate::method::{MethodArgs, describe};
-use crate::pilot::{EchoSink, End, Label, Matching, Motors, OpenSink, Options, run_loop};
+use crate::pilot::{
+    EchoSink, End, Label, Matching, Memory, Motors, OpenSink, Options, Remembering, run_loop,
+};
+use avoid::memory::{CameraGeometry, MemoryParams, MotionModel, ObstacleMemory};
 
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["left", "replay"])))]
@@ -64,6 +67,17 @@ pub struct Args {
     /// Stop the motors when no pair came for this many milliseconds.
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(10..=5000))]
     pub stall_ms: u64,
+    /// Height of the cameras above the floor, metres: turns on the obstacle memory (needs
+    /// --calib for the camera model), which keeps what was seen when it can no longer be
+    /// (a plain wall up close). Mount the cameras level.
+    #[arg(long, value_name = "M", requires = "calib")]
+    pub camera_height: Option<f32>,
+    /// Wheel speed at motor speed 7, m/s, for the memory's dead reckoning.
+    #[arg(long, value_name = "M/S", default_value_t = 0.25)]
+    pub top_speed: f32,
+    /// Distance between the wheels, metres, for the memory's dead reckoning.
+    #[arg(long, value_name = "M", default_value_t = 0.15)]
+    pub wheel_base: f32,
     /// No status line.
     #[arg(long)]
     pub quiet: bool,
@@ -217,6 +231,31 @@ pub fn run(a: Args) -> Result<()> {
     perception
         .prepare(info.width, info.height)
         .with_context(|| format!("frames of {}x{}", info.width, info.height))?;
+    let mut memory = match a.camera_height {
+        Some(height_m) => {
+            let r = perception
+                .rectification()
+                .context("--camera-height needs --calib")?;
+            let geometry = CameraGeometry {
+                focal_px: r.focal_length() as f32,
+                cx: r.p1[0][2] as f32,
+                cy: r.p1[1][2] as f32,
+                baseline_m: r.baseline() as f32,
+                height_m,
+            };
+            let params = MemoryParams {
+                motion: MotionModel {
+                    metres_per_second_per_step: a.top_speed / 7.0,
+                    wheel_base_m: a.wheel_base,
+                },
+                ..Default::default()
+            };
+            let memory = ObstacleMemory::new(geometry, params)
+                .map_err(|e| anyhow::anyhow!("obstacle memory: {e}"))?;
+            Some(Remembering::new(memory, decision_params.regions))
+        }
+        None => None,
+    };
     let record = match &a.record {
         Some(dir) => Some(Recorder::create_with_columns(
             dir,
@@ -260,7 +299,7 @@ pub fn run(a: Args) -> Result<()> {
         &mut *source,
         &mut perception,
         &mut decider,
-        None,
+        memory.as_mut().map(|m| m as &mut dyn Memory),
         &mut motors,
         &mut opts,
         &mut log,

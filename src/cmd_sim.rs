@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use avoid::memory::{CameraGeometry, MemoryParams, ObstacleMemory};
-use avoid::{DecisionParams, DisparityView, Policy, RowBand, Speeds};
+use avoid::{DecisionParams, Policy, RowBand};
 use camera::replay::Recorder;
 use camera::{GrayFrame, StereoPair};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -16,7 +16,7 @@ use sim::{SimConfig, SimHandle, Simulation, World};
 use stereo::DisparityMap;
 
 use crate::method::{MethodArgs, Preset, describe};
-use crate::pilot::{Label, Matching, Memory, Motors, Options, Perception, run_loop};
+use crate::pilot::{Label, Matching, Memory, Motors, Options, Perception, Remembering, run_loop};
 
 /// Who drives in a simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -150,21 +150,6 @@ impl Perception for Oracle {
     }
 }
 
-/// The obstacle memory behind the loop's [`Memory`] hook.
-struct Remembering {
-    memory: ObstacleMemory,
-    out: Vec<f32>,
-}
-
-impl Memory for Remembering {
-    fn update(&mut self, map: &DisparityView<'_>, speeds: Speeds, dt_s: f32) -> &[f32] {
-        self.memory.advance(speeds, dt_s);
-        self.memory.observe(map);
-        self.memory.remembered_for(map, &mut self.out);
-        &self.out
-    }
-}
-
 /// One finished simulation.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Outcome {
@@ -233,10 +218,10 @@ pub fn simulate(
             baseline_m: rig.baseline_m as f32,
             height_m: rig.height_m as f32,
         };
-        Some(Remembering {
-            memory: ObstacleMemory::new(geometry, MemoryParams::default())?,
-            out: vec![-1.0; params.regions],
-        })
+        Some(Remembering::new(
+            ObstacleMemory::new(geometry, MemoryParams::default())?,
+            params.regions,
+        ))
     } else {
         None
     };

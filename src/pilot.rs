@@ -67,6 +67,14 @@ impl Matching {
         }
     }
 
+    /// The rectification in use (after [`prepare`](Self::prepare)), for the camera model.
+    pub fn rectification(&self) -> Option<&camera::calib::Rectification> {
+        self.built
+            .as_ref()
+            .and_then(|b| b.rectify.as_ref())
+            .map(|(r, _, _)| r.rectification())
+    }
+
     /// Builds the matcher (and rectification maps) for pairs of this size, so that the
     /// first pair does not pay for it and configuration errors show before any motion.
     pub fn prepare(&mut self, width: usize, height: usize) -> Result<()> {
@@ -182,6 +190,31 @@ impl Label {
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             .clone()
+    }
+}
+
+/// The obstacle memory behind the loop's [`Memory`] hook: dead reckoning with the commanded
+/// speeds, then the new map, then what it remembers per region.
+pub struct Remembering {
+    memory: avoid::memory::ObstacleMemory,
+    out: Vec<f32>,
+}
+
+impl Remembering {
+    pub fn new(memory: avoid::memory::ObstacleMemory, regions: usize) -> Self {
+        Self {
+            memory,
+            out: vec![-1.0; regions],
+        }
+    }
+}
+
+impl Memory for Remembering {
+    fn update(&mut self, map: &DisparityView<'_>, speeds: Speeds, dt_s: f32) -> &[f32] {
+        self.memory.advance(speeds, dt_s);
+        self.memory.observe(map);
+        self.memory.remembered_for(map, &mut self.out);
+        &self.out
     }
 }
 

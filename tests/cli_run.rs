@@ -349,6 +349,41 @@ fn run_rectifies_with_a_calibration_scaled_to_the_frames() {
     let o = run(&args, dir.path());
     assert!(o.status.success(), "{o:?}");
     assert!(text(&o.stderr).contains("finished: 3 pairs"), "{o:?}");
+    // With the obstacle memory (camera model from the calibration).
+    let mut args = vec![
+        "run", "--replay", "seq", "--motor", "dry-run", "--pace", "fastest",
+    ];
+    args.extend([
+        "--calib",
+        calib,
+        "--camera-height",
+        "0.1",
+        "--record",
+        "mem",
+    ]);
+    args.extend(METHOD);
+    let o = run(&args, dir.path());
+    assert!(o.status.success(), "{o:?}");
+    let csv = std::fs::read_to_string(dir.path().join("mem/frames.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    // Every row has the memory column: one value (or `-`) per region.
+    for row in csv.lines().skip(1) {
+        let last = row.rsplit(',').next().unwrap();
+        assert_eq!(last.split(' ').count(), 3, "{row}");
+    }
+    let o = run(
+        &[
+            "run",
+            "--replay",
+            "seq",
+            "--motor",
+            "dry-run",
+            "--camera-height",
+            "0.1",
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
     // The preview shows the rectified views: the lens model bends the border in.
     let p = sio::read_gray(&dir.path().join("p.png")).unwrap();
     assert_eq!(p.width(), 3 * 160 + 8);

@@ -27,7 +27,14 @@ fn lists_the_bundled_worlds() {
     assert!(o.status.success(), "{o:?}");
     let out = text(&o.stdout);
     for w in [
-        "room", "corridor", "blank-wall", "stripes", "pole", "mismatch", "dead-end", "office",
+        "room",
+        "corridor",
+        "blank-wall",
+        "stripes",
+        "pole",
+        "mismatch",
+        "dead-end",
+        "office",
         "kitchen",
     ] {
         assert!(out.lines().any(|l| l.starts_with(w)), "{w} missing: {out}");
@@ -39,18 +46,39 @@ fn a_simulation_is_deterministic_records_and_plots() {
     let dir = tempfile::tempdir().unwrap();
     let args = |json: &'static str| {
         vec![
-            "sim", "--world", "blank-wall", "--seconds", "3", "--seed", "7", "--json", json,
+            "sim",
+            "--world",
+            "blank-wall",
+            "--seconds",
+            "3",
+            "--seed",
+            "7",
+            "--json",
+            json,
         ]
     };
     let mut first = args("a.json");
-    first.extend(["--record", "rec", "--plot", "path.png", "--preview", "p.png"]);
+    first.extend([
+        "--record",
+        "rec",
+        "--plot",
+        "path.png",
+        "--preview",
+        "p.png",
+    ]);
     let o = run(&first, dir.path());
     assert!(o.status.success(), "{o:?}");
     let out = text(&o.stdout);
-    assert!(out.contains("blank-wall") && out.contains("default"), "{out}");
+    assert!(
+        out.contains("blank-wall") && out.contains("default"),
+        "{out}"
+    );
     let o = run(&args("b.json"), dir.path());
     assert!(o.status.success(), "{o:?}");
-    let (a, b) = (json(&dir.path().join("a.json")), json(&dir.path().join("b.json")));
+    let (a, b) = (
+        json(&dir.path().join("a.json")),
+        json(&dir.path().join("b.json")),
+    );
     for key in ["collisions", "distance_m", "min_clearance_m", "frames"] {
         assert_eq!(a[key], b[key], "{key}: {a} vs {b}");
     }
@@ -63,7 +91,14 @@ fn a_simulation_is_deterministic_records_and_plots() {
     assert!(csv.lines().next().unwrap().contains("remembered"));
     let o = run(
         &[
-            "run", "--left", "replay:rec", "--motor", "dry-run", "--pace", "fastest", "--quiet",
+            "run",
+            "--left",
+            "replay:rec",
+            "--motor",
+            "dry-run",
+            "--pace",
+            "fastest",
+            "--quiet",
         ],
         dir.path(),
     );
@@ -81,7 +116,15 @@ fn the_oracle_drives_on_ground_truth() {
     let dir = tempfile::tempdir().unwrap();
     let o = run(
         &[
-            "sim", "--world", "pole", "--seconds", "4", "--policy", "oracle", "--json", "o.json",
+            "sim",
+            "--world",
+            "pole",
+            "--seconds",
+            "4",
+            "--policy",
+            "oracle",
+            "--json",
+            "o.json",
         ],
         dir.path(),
     );
@@ -100,14 +143,27 @@ fn bad_worlds_and_settings_are_refused_in_one_line() {
         "description = \"x\"\n[[cylinder]]\ncenter = [1.0, 1.0]\nradius = -0.1\nheight = 1.0\n",
     )
     .unwrap();
-    std::fs::write(dir.path().join("broken.toml"), "description = \"x\"\n[[wall]\n").unwrap();
+    std::fs::write(
+        dir.path().join("broken.toml"),
+        "description = \"x\"\n[[wall]\n",
+    )
+    .unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["--world", "bad.toml"], "bad.toml:4: cylinder radius must be positive"),
+        (
+            vec!["--world", "bad.toml"],
+            "bad.toml:4: cylinder radius must be positive",
+        ),
         (vec!["--world", "broken.toml"], "broken.toml:2"),
-        (vec!["--world", "atlantis"], "no bundled world or file `atlantis`"),
+        (
+            vec!["--world", "atlantis"],
+            "no bundled world or file `atlantis`",
+        ),
         (vec!["--seconds", "0"], "--seconds"),
         (vec!["--plot", "no/such/dir/p.png"], "does not exist"),
-        (vec!["--suite", "--worlds", "atlantis"], "no bundled world `atlantis`"),
+        (
+            vec!["--suite", "--worlds", "atlantis"],
+            "no bundled world `atlantis`",
+        ),
     ];
     for (extra, needle) in cases {
         let mut args = vec!["sim"];
