@@ -1,6 +1,6 @@
 //! `stereopilot run`: cameras (or a video, or a recording) in, motor bytes out.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
@@ -198,20 +198,6 @@ pub fn settings_json(
     serde_json::to_string_pretty(&v).expect("JSON of plain values")
 }
 
-fn check_output_dir(p: &Path) -> Result<()> {
-    if let Some(parent) = p.parent()
-        && !parent.as_os_str().is_empty()
-        && !parent.is_dir()
-    {
-        bail!(
-            "{}: folder {} does not exist",
-            p.display(),
-            parent.display()
-        );
-    }
-    Ok(())
-}
-
 pub fn run(a: Args) -> Result<()> {
     // Everything that can be refused is refused before a port opens or a camera starts.
     let params = a.method.params(64)?;
@@ -223,7 +209,7 @@ pub fn run(a: Args) -> Result<()> {
         Some(StereoCalibration::load(&a.calib)?)
     };
     if let Some(p) = &a.preview {
-        check_output_dir(p)?;
+        crate::output::check_output_dir(p)?;
     }
     let mut source = a.source()?;
     let info = source.info();

@@ -310,20 +310,6 @@ fn table(rows: &[Outcome]) -> String {
     s
 }
 
-fn check_parent(p: &Path) -> Result<()> {
-    if let Some(parent) = p.parent()
-        && !parent.as_os_str().is_empty()
-        && !parent.is_dir()
-    {
-        bail!(
-            "{}: folder {} does not exist",
-            p.display(),
-            parent.display()
-        );
-    }
-    Ok(())
-}
-
 pub fn run(a: Args) -> Result<()> {
     if a.list {
         for (name, text) in sim::worlds::bundled() {
@@ -350,13 +336,13 @@ pub fn run(a: Args) -> Result<()> {
         method: method.params(64)?,
     };
     for p in [&a.json, &a.preview].into_iter().flatten() {
-        check_parent(p)?;
+        crate::output::check_output_dir(p)?;
     }
     if a.suite {
         return suite(&a, &setup);
     }
     if let Some(p) = &a.plot {
-        check_parent(p)?;
+        crate::output::check_output_dir(p)?;
     }
     let world = load_world(&a.world)?;
     let record = match &a.record {

@@ -46,7 +46,7 @@ enum Command {
     Sim(Box<cmd_sim::Args>),
     /// List video devices with their formats and controls.
     Cameras,
-    /// Run on the Tsukuba scene bundled in the binary and write pictures to demo-out/.
+    /// Run on the Tsukuba scene bundled in the binary and a short simulation; pictures to demo-out/.
     Demo(cmd_demo::Args),
 }
 

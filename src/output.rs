@@ -51,3 +51,18 @@ pub fn write_picture(
     }
     Ok(())
 }
+
+/// Refuses an output file whose folder does not exist, before any work starts.
+pub fn check_output_dir(p: &Path) -> Result<()> {
+    if let Some(parent) = p.parent()
+        && !parent.as_os_str().is_empty()
+        && !parent.is_dir()
+    {
+        bail!(
+            "{}: folder {} does not exist",
+            p.display(),
+            parent.display()
+        );
+    }
+    Ok(())
+}
