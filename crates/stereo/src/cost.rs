@@ -114,6 +114,36 @@ impl PixelCost for Hamming {
     fn cost(a: u64, b: u64) -> u32 {
         (a ^ b).count_ones()
     }
+    #[cfg(target_arch = "x86_64")]
+    const HAS_COST16: bool = true;
+    /// Vector popcount over 64-bit codes: a nibble lookup (`vpshufb`) counts each byte,
+    /// `vpsadbw` adds a code's eight bytes into its 64-bit lane, and three `vpackusdw` with
+    /// one `vpermd` put the 16 counts in order.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn cost16_avx2(a: u64, b: &[u64; 16]) -> std::arch::x86_64::__m256i {
+        use std::arch::x86_64::*;
+        let av = _mm256_set1_epi64x(a as i64);
+        let lut = _mm256_setr_epi8(
+            0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2,
+            3, 3, 4,
+        );
+        let low = _mm256_set1_epi8(0x0f);
+        let count = |i: usize| {
+            // SAFETY: `i <= 12`, so `b[i..i + 4]` are 4 codes, 32 readable bytes.
+            let x = _mm256_xor_si256(av, unsafe { _mm256_loadu_si256(b[i..].as_ptr().cast()) });
+            let lo = _mm256_shuffle_epi8(lut, _mm256_and_si256(x, low));
+            let hi = _mm256_shuffle_epi8(lut, _mm256_and_si256(_mm256_srli_epi16::<4>(x), low));
+            _mm256_sad_epu8(_mm256_add_epi8(lo, hi), _mm256_setzero_si256())
+        };
+        // Counts c0..c15: the packs give 32-bit pairs (c0 c1)(c4 c5)(c8 c9)(c12 c13) in the
+        // low half and (c2 c3)(c6 c7)(c10 c11)(c14 c15) in the high one.
+        let p01 = _mm256_packus_epi32(count(0), count(4));
+        let p23 = _mm256_packus_epi32(count(8), count(12));
+        let p = _mm256_packus_epi32(p01, p23);
+        _mm256_permutevar8x32_epi32(p, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7))
+    }
 }
 
 impl PixelCost for Product {

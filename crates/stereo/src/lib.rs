@@ -34,6 +34,7 @@ mod prepare;
 pub mod reference;
 mod select;
 pub mod sgm;
+mod sgm_cost;
 mod sgm_rows;
 pub mod synthetic;
 

@@ -22,6 +22,7 @@ use crate::params::{ConfigError, Cost, MatchParams, Mode, Prefilter};
 use crate::post::{self, SpeckleScratch};
 use crate::prepare::{self, Integral, Plane};
 use crate::select::{self, UNSEARCHED};
+use crate::sgm_cost;
 use crate::sgm_rows::{self, Pass, RowSgm};
 
 /// Why a frame could not be matched.
@@ -596,35 +597,65 @@ fn run<C: PixelCost>(
                 aggregator,
             } = &mut **sgm;
             let rev = C::Px::pick(rev.expect("allocated for SGM mode"));
-            let row_len = w * sgm_rows::padded(nd);
-            // Forward: each row's costs, normalised into the volume, then the forward paths.
-            dense::for_each_row::<C, u32>(
-                rows,
-                rev,
-                C::Px::default(),
-                rad,
-                dmin,
-                h,
-                0..h,
-                &left,
-                &right,
-                |y, s| {
-                    dense::horizontal_row(s, rad, dmin);
+            let np = sgm_rows::padded(nd);
+            let row_len = w * np;
+            let avx2 = rows.avx2;
+            // A one-pixel SAD or census window: each row's normalised costs straight from
+            // the pixels, then the forward paths.
+            let unit1 = (rad == 0 && matches!(p.cost, Cost::Sad | Cost::Census))
+                .then(|| sgm_cost::Unit::new(ctx.unit()))
+                .flatten();
+            if let Some(unit) = unit1 {
+                let buf = rev.one();
+                for y in 0..h {
+                    dense::reversed(right.row(y), C::Px::default(), buf);
                     let (c, a) = (
                         &mut volume[y * row_len..(y + 1) * row_len],
                         &mut aggregated[y * row_len..(y + 1) * row_len],
                     );
-                    if s.avx2 {
+                    let l = left.row(y);
+                    let shape = (dmin, nd, np);
+                    if avx2 {
                         // SAFETY: `avx2` is only set when the CPU supports AVX2.
                         #[cfg(target_arch = "x86_64")]
                         unsafe {
-                            sgm_forward_avx2(ctx, y, s, aggregator, c, a)
+                            sgm_forward1_avx2::<C>(ctx, y, l, buf, shape, unit, aggregator, c, a)
                         };
                     } else {
-                        sgm_forward(ctx, y, s, aggregator, c, a);
+                        sgm_forward1::<C>(ctx, y, l, buf, shape, unit, aggregator, c, a, false);
                     }
-                },
-            );
+                }
+            }
+            // Forward: each row's costs, normalised into the volume, then the forward paths.
+            if unit1.is_none() {
+                dense::for_each_row::<C, u32>(
+                    rows,
+                    rev,
+                    C::Px::default(),
+                    rad,
+                    dmin,
+                    h,
+                    0..h,
+                    &left,
+                    &right,
+                    |y, s| {
+                        dense::horizontal_row(s, rad, dmin);
+                        let (c, a) = (
+                            &mut volume[y * row_len..(y + 1) * row_len],
+                            &mut aggregated[y * row_len..(y + 1) * row_len],
+                        );
+                        if s.avx2 {
+                            // SAFETY: `avx2` is only set when the CPU supports AVX2.
+                            #[cfg(target_arch = "x86_64")]
+                            unsafe {
+                                sgm_forward_avx2(ctx, y, s, aggregator, c, a)
+                            };
+                        } else {
+                            sgm_forward(ctx, y, s, aggregator, c, a);
+                        }
+                    },
+                );
+            }
             // Backward: the other paths complete each row's aggregate, then its selection.
             for y in (0..h).rev() {
                 let (c, a) = (
@@ -639,7 +670,7 @@ fn run<C: PixelCost>(
                         sgm_backward_avx2(ctx, y, rows, rs, aggregator, c, a, row)
                     };
                 } else {
-                    sgm_backward(ctx, y, rows, rs, aggregator, c, a, row);
+                    sgm_backward::<false>(ctx, y, rows, rs, aggregator, c, a, row);
                 }
             }
         }
@@ -710,6 +741,44 @@ fn sgm_forward(
     agg.row(&p.sgm, Pass::Forward, y == 0, cost, out, s.avx2);
 }
 
+/// [`sgm_forward1`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn sgm_forward1_avx2<C: PixelCost>(
+    ctx: &Ctx,
+    y: usize,
+    left: &[C::Px],
+    rev: &[C::Px],
+    shape: (usize, usize, usize),
+    unit: sgm_cost::Unit,
+    agg: &mut RowSgm,
+    cost: &mut [u8],
+    out: &mut [u16],
+) {
+    sgm_forward1::<C>(ctx, y, left, rev, shape, unit, agg, cost, out, true)
+}
+
+/// SGM with a one-pixel window, forward pass, row `y`: its normalised costs straight from
+/// the pixels ([`sgm_cost::row`]) into the cost volume's row, then the forward paths.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn sgm_forward1<C: PixelCost>(
+    ctx: &Ctx,
+    y: usize,
+    left: &[C::Px],
+    rev: &[C::Px],
+    (dmin, nd, np): (usize, usize, usize),
+    unit: sgm_cost::Unit,
+    agg: &mut RowSgm,
+    cost: &mut [u8],
+    out: &mut [u16],
+    avx2: bool,
+) {
+    sgm_cost::row::<C>(left, rev, dmin, nd, np, unit, cost, avx2);
+    agg.row(&ctx.p.sgm, Pass::Forward, y == 0, cost, out, avx2);
+}
+
 /// [`sgm_backward`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
@@ -724,14 +793,18 @@ unsafe fn sgm_backward_avx2(
     total: &mut [u16],
     row: &mut [f32],
 ) {
-    sgm_backward(ctx, y, s, rs, agg, cost, total, row)
+    sgm_backward::<true>(ctx, y, s, rs, agg, cost, total, row)
 }
 
 /// SGM, backward pass, row `y`: the backward paths added into `total`, which then holds the
 /// row's aggregate, and selection (texture threshold, winner, LR check) from it.
+///
+/// Each pixel selects from the `u16` aggregate cut to the disparities it searches (a
+/// prefix), which selects exactly what the curve with [`UNSEARCHED`] entries does; with
+/// `AVX` (only inside AVX2 code) by the AVX2 argmin.
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 #[inline(always)]
-fn sgm_backward(
+fn sgm_backward<const AVX: bool>(
     ctx: &Ctx,
     y: usize,
     s: &mut DenseScratch,
@@ -745,35 +818,37 @@ fn sgm_backward(
     let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
     let np = sgm_rows::padded(nd);
     agg.row(&p.sgm, Pass::Backward, y + 1 == h, cost, total, s.avx2);
-    // The aggregate as u32 costs with unsearched entries marked.
-    let curve = &mut s.rowcost;
-    for x in 0..w {
-        let a = &total[x * np..x * np + nd];
-        let searched = (x + 1).saturating_sub(rad + dmin).min(nd);
-        let c = &mut curve[x * nd..(x + 1) * nd];
-        if searched == nd {
-            for (c, &a) in c.iter_mut().zip(a) {
-                *c = a as u32;
-            }
-        } else {
-            for (k, (c, &a)) in c.iter_mut().zip(a).enumerate() {
-                *c = if k < searched { a as u32 } else { UNSEARCHED };
-            }
-        }
-    }
-    let cost = |x: usize, k: usize| curve[x * nd + k];
+    let total = &*total;
+    let searched = |x: usize| (x + 1).saturating_sub(rad + dmin).min(nd);
     let texture = ctx.prepared.texture.is_some();
     for x in 0..w {
         row[x] = INVALID;
         if x < dmin + rad || (texture && !ctx.textured(ctx.cols_of(x, rad), ctx.rows_of(y))) {
             continue;
         }
-        if let Some((k, pos)) = select::select(&curve[x * nd..(x + 1) * nd], &p.post) {
+        let curve = &total[x * np..x * np + searched(x)];
+        #[cfg(target_arch = "x86_64")]
+        let m = if AVX {
+            // SAFETY: `AVX` is set only in `sgm_backward_avx2`, run only on AVX2 CPUs.
+            unsafe { select::argmin_u16_avx2(curve) }
+        } else {
+            select::argmin(curve)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let m = select::argmin(curve);
+        if let Some((k, pos)) = select::select_with(curve, &p.post, m) {
             rs.best_k[x] = k as u32;
             row[x] = dmin as f32 + pos;
         }
     }
     if let Some(tol) = p.post.lr_check {
+        let cost = |x: usize, k: usize| {
+            if k < searched(x) {
+                total[x * np + k] as u32
+            } else {
+                UNSEARCHED
+            }
+        };
         lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
     }
 }

@@ -105,6 +105,12 @@ impl SgmScale {
         ((c.min(d) * self.m) >> self.shift).min(SGM_MAX_COST as u32) as u8
     }
 
+    /// The multiplier and the shift: `floor(c * m / 2^shift)`.
+    #[inline(always)]
+    pub(crate) fn parts(self) -> (u32, u32) {
+        (self.m, self.shift)
+    }
+
     /// `sgm_normalise(c, area, unit)` for the `area` and `unit` of [`SgmScale::new`].
     #[inline(always)]
     pub(crate) fn apply(self, c: u32) -> u8 {

@@ -73,6 +73,8 @@ pub(crate) struct RowSgm {
     line: [Vec<u16>; 2],
     /// Which buffer of each [`RowState`] holds the previous row.
     prev: usize,
+    /// A padded pixel of zeros: a path's start is a step from it (`L = C + 0 - 0`).
+    zeros: Vec<u16>,
 }
 
 /// Which pass, and with it which paths.
@@ -94,6 +96,7 @@ impl RowSgm {
             rows: std::array::from_fn(|_| RowState::new(w, np)),
             line: std::array::from_fn(|_| vec![PAD; np + 2]),
             prev: 0,
+            zeros: vec![0; np + 2],
         }
     }
 
@@ -135,6 +138,49 @@ impl RowSgm {
         let diagonals = params.paths == Paths::Eight;
         let (cur, prev) = (1 - self.prev, self.prev);
         self.prev = cur;
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 && !diagonals {
+            let [vert, ..] = &mut self.rows;
+            let (vl_prev, vl_cur) = split(&mut vert.l, prev);
+            let (vm_prev, vm_cur) = split(&mut vert.mins, prev);
+            let [la, lb] = &mut self.line;
+            let v = x86::Vert {
+                l_prev: vl_prev,
+                m_prev: vm_prev,
+                l_cur: vl_cur,
+                m_cur: vm_cur,
+            };
+            // SAFETY: `AVX2` is only set when the CPU supports AVX2.
+            unsafe {
+                match pass {
+                    Pass::Forward => x86::row4::<true>(
+                        w,
+                        np,
+                        pen,
+                        first,
+                        &self.tail,
+                        &self.zeros,
+                        [la, lb],
+                        v,
+                        cost,
+                        out,
+                    ),
+                    Pass::Backward => x86::row4::<false>(
+                        w,
+                        np,
+                        pen,
+                        first,
+                        &self.tail,
+                        &self.zeros,
+                        [la, lb],
+                        v,
+                        cost,
+                        out,
+                    ),
+                }
+            }
+            return;
+        }
         let Self {
             tail,
             rows,
@@ -178,8 +224,8 @@ impl RowSgm {
                     ((x + 1 < w).then_some(x + 1), x.checked_sub(1))
                 };
                 for (q, l_prev, m_prev, l_cur, m_cur) in [
-                    (from_a, &*al_prev, &*am_prev, &mut *al_cur, &mut *am_cur),
-                    (from_b, &*bl_prev, &*bm_prev, &mut *bl_cur, &mut *bm_cur),
+                    (from_a, al_prev, am_prev, &mut *al_cur, &mut *am_cur),
+                    (from_b, bl_prev, bm_prev, &mut *bl_cur, &mut *bm_cur),
                 ] {
                     let prev_d = q.filter(|_| !first).map(|q| (&l_prev[px(q)], m_prev[q]));
                     m_cur[x] = path::<false, AVX2>(c, prev_d, pen, tail, &mut l_cur[px(x)], o);
@@ -241,7 +287,9 @@ mod x86 {
         out: &mut [u16],
     ) -> u16 {
         let np = cost.len();
-        assert!(np % LANES == 0 && tail.len() >= np && out.len() >= np && l.len() >= np + 2);
+        assert!(
+            np.is_multiple_of(LANES) && tail.len() >= np && out.len() >= np && l.len() >= np + 2
+        );
         if let Some((p, _)) = prev {
             assert!(p.len() >= np + 2);
         }
@@ -296,6 +344,116 @@ mod x86 {
                 _mm256_extracti128_si256(mins, 1),
             );
             _mm_extract_epi16(_mm_minpos_epu16(m), 0) as u16
+        }
+    }
+
+    /// The vertical path's row state: the previous row's `[PAD, L.., PAD]` pixels and
+    /// minima, and the current row's.
+    pub(super) struct Vert<'a> {
+        pub(super) l_prev: &'a [u16],
+        pub(super) m_prev: &'a [u16],
+        pub(super) l_cur: &'a mut [u16],
+        pub(super) m_cur: &'a mut [u16],
+    }
+
+    /// A whole row of the 4-path aggregation (the horizontal and the vertical path of the
+    /// pass), both paths in one loop over each pixel's chunks: the cost read once and their
+    /// sum written (`FORWARD`) or added to `out` once. A path's first pixel steps from
+    /// `zeros` with minimum 0, which gives `L = C` as [`super::start`] does.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must support AVX2. Lengths are checked here: `np` a multiple of [`LANES`],
+    /// `cost` and `out` `w * np`, `tail` `np`, `zeros`, `line`'s two buffers `np + 2` (zeros
+    /// all 0), the vertical state `w * (np + 2)` and `w`.
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn row4<const FORWARD: bool>(
+        w: usize,
+        np: usize,
+        pen: Pen,
+        first: bool,
+        tail: &[u16],
+        zeros: &[u16],
+        line: [&mut Vec<u16>; 2],
+        v: Vert,
+        cost: &[u8],
+        out: &mut [u16],
+    ) {
+        let st = np + 2;
+        assert!(np.is_multiple_of(LANES) && np > 0 && tail.len() >= np && zeros.len() >= st);
+        assert!(cost.len() >= w * np && out.len() >= w * np);
+        assert!(line[0].len() >= st && line[1].len() >= st);
+        assert!(v.l_prev.len() >= w * st && v.l_cur.len() >= w * st);
+        assert!(v.m_prev.len() >= w && v.m_cur.len() >= w);
+        debug_assert!(zeros[..st].iter().all(|&z| z == 0));
+        let step = |pp: *const u16, pm: __m256i, jump: __m256i, p1: __m256i, c: __m256i| {
+            // SAFETY: `pp..pp + LANES + 2` is inside a padded pixel (the callers' bounds).
+            unsafe {
+                let below = _mm256_loadu_si256(pp.cast());
+                let same = _mm256_loadu_si256(pp.add(1).cast());
+                let above = _mm256_loadu_si256(pp.add(2).cast());
+                let best = _mm256_min_epu16(
+                    _mm256_min_epu16(same, jump),
+                    _mm256_min_epu16(_mm256_add_epi16(below, p1), _mm256_add_epi16(above, p1)),
+                );
+                _mm256_add_epi16(c, _mm256_sub_epi16(best, pm))
+            }
+        };
+        let hmin_of = |m: __m256i| {
+            let m = _mm_min_epu16(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1));
+            _mm_extract_epi16(_mm_minpos_epu16(m), 0) as u16
+        };
+        let p1 = _mm256_set1_epi16(pen.p1 as i16);
+        let [la, lb] = line;
+        let (mut hp, mut hc) = (la.as_mut_ptr(), lb.as_mut_ptr());
+        let z = zeros.as_ptr();
+        let mut hmin = 0u16;
+        // SAFETY: every pointer below is offset within the lengths asserted above: pixel `x <
+        // w` at `x * np + o` (`o + LANES <= np`) in `cost`, `out`, at `o..o + LANES + 2` of
+        // pixel `x` (stride `np + 2`) in the vertical state, of the line buffers and zeros.
+        unsafe {
+            let (c0, o0, t) = (cost.as_ptr(), out.as_mut_ptr(), tail.as_ptr());
+            let (vlp, vlc) = (v.l_prev.as_ptr(), v.l_cur.as_mut_ptr());
+            for i in 0..w {
+                let x = if FORWARD { i } else { w - 1 - i };
+                let (hprev, hm) = if i == 0 {
+                    (z, 0)
+                } else {
+                    (hp.cast_const(), hmin)
+                };
+                let (vprev, vm) = if first {
+                    (z, 0)
+                } else {
+                    (vlp.add(x * st), v.m_prev[x])
+                };
+                let (hpm, vpm) = (_mm256_set1_epi16(hm as i16), _mm256_set1_epi16(vm as i16));
+                let hj = _mm256_set1_epi16(hm.wrapping_add(pen.p2) as i16);
+                let vj = _mm256_set1_epi16(vm.wrapping_add(pen.p2) as i16);
+                let (cp, op) = (c0.add(x * np), o0.add(x * np));
+                let vcur = vlc.add(x * st);
+                let (mut hms, mut vms) = (_mm256_set1_epi16(-1), _mm256_set1_epi16(-1));
+                for o in (0..np).step_by(LANES) {
+                    let c = _mm256_cvtepu8_epi16(_mm_loadu_si128(cp.add(o).cast()));
+                    let tv = _mm256_loadu_si256(t.add(o).cast());
+                    let h = _mm256_max_epu16(step(hprev.add(o), hpm, hj, p1, c), tv);
+                    let vv = _mm256_max_epu16(step(vprev.add(o), vpm, vj, p1, c), tv);
+                    _mm256_storeu_si256(hc.add(o + 1).cast(), h);
+                    _mm256_storeu_si256(vcur.add(o + 1).cast(), vv);
+                    let sum = _mm256_add_epi16(h, vv);
+                    let sum = if FORWARD {
+                        sum
+                    } else {
+                        _mm256_add_epi16(_mm256_loadu_si256(op.add(o).cast()), sum)
+                    };
+                    _mm256_storeu_si256(op.add(o).cast(), sum);
+                    hms = _mm256_min_epu16(hms, h);
+                    vms = _mm256_min_epu16(vms, vv);
+                }
+                hmin = hmin_of(hms);
+                v.m_cur[x] = hmin_of(vms);
+                std::mem::swap(&mut hp, &mut hc);
+            }
         }
     }
 

@@ -1,0 +1,195 @@
+//! The SGM cost volume's rows for a one-pixel window (SAD or census): each pixel's costs
+//! straight from the pixels, normalised to `u8` in the same pass, with no column or window
+//! sums. It writes exactly what the general path (window sums, then
+//! [`crate::select::sgm_normalise_pixel`]) writes for a window of one pixel: `area = 1`, so
+//! a cost `c` becomes `min(63, floor(63 c / d))` with `d` the largest pixel cost,
+//! [`SGM_MAX_COST`] where the disparity is not searched, and 0 in the padding lanes.
+
+use crate::cost::PixelCost;
+use crate::select::{SGM_MAX_COST, SgmScale};
+
+/// The normalisation of one-pixel costs, for largest costs `d <= 256`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Unit {
+    scale: SgmScale,
+    d: u32,
+}
+
+impl Unit {
+    /// For costs of at most `unit` (`None` beyond 256, or below 2: the general path then
+    /// runs; `2..=256` keeps the scale's shift in `2..=16`).
+    pub(crate) fn new(unit: u64) -> Option<Self> {
+        if !(2..=256).contains(&unit) {
+            return None;
+        }
+        let scale = SgmScale::new(1, unit).filter(|s| s.small())?;
+        Some(Self {
+            scale,
+            d: unit as u32,
+        })
+    }
+
+    #[inline(always)]
+    fn apply(self, c: u32) -> u8 {
+        self.scale.apply_small(c, self.d)
+    }
+}
+
+/// One row of the cost volume, `[x][np]`: `left` the row's pixels, `rev` the right row
+/// reversed as [`crate::dense::reversed`] writes it (`rev[w - 1 - x + dmin + k] = R[x - dmin
+/// - k]`), `nd` disparities from `dmin`, padded to `np`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn row<C: PixelCost>(
+    left: &[C::Px],
+    rev: &[C::Px],
+    dmin: usize,
+    nd: usize,
+    np: usize,
+    unit: Unit,
+    out: &mut [u8],
+    avx2: bool,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 && C::HAS_COST16 {
+        // SAFETY: `avx2` is only set when the CPU supports AVX2.
+        return unsafe { row_avx2::<C>(left, rev, dmin, nd, np, unit, out) };
+    }
+    let _ = avx2;
+    let w = left.len();
+    for (x, (&l, o)) in left.iter().zip(out.chunks_exact_mut(np)).enumerate() {
+        let base = w - 1 - x + dmin;
+        let searched = (x + 1).saturating_sub(dmin).min(nd);
+        pixel::<C>(l, &rev[base..base + nd], searched, unit, o);
+    }
+}
+
+/// One pixel's `np` costs from its `nd` right pixels, the first `searched` of them searched.
+#[inline(always)]
+fn pixel<C: PixelCost>(l: C::Px, r: &[C::Px], searched: usize, unit: Unit, o: &mut [u8]) {
+    let (o, pad) = o.split_at_mut(r.len());
+    let (os, ou) = o.split_at_mut(searched);
+    for (o, &r) in os.iter_mut().zip(r) {
+        *o = unit.apply(C::cost(l, r));
+    }
+    ou.fill(SGM_MAX_COST as u8);
+    pad.fill(0);
+}
+
+/// [`row`] with the cost's 16-lane kernel: whole chunks of 16 disparities in vectors
+/// (the scalar [`pixel`] for a last partial chunk), normalised by `vpmulhuw`: `floor(c m /
+/// 2^s)` is `mulhi(c << (16 - s), m)` with `s <= 16` and `m < 2^16` for `d <= 256`.
+///
+/// # Safety
+///
+/// The CPU must support AVX2, and `C::HAS_COST16`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn row_avx2<C: PixelCost>(
+    left: &[C::Px],
+    rev: &[C::Px],
+    dmin: usize,
+    nd: usize,
+    np: usize,
+    unit: Unit,
+    out: &mut [u8],
+) {
+    use std::arch::x86_64::*;
+    let w = left.len();
+    let full = nd / 16 * 16;
+    let (m, shift) = unit.scale.parts();
+    assert!(shift <= 16 && m <= u16::MAX as u32 && np >= nd && out.len() >= w * np);
+    let pre = _mm_cvtsi32_si128(16 - shift as i32);
+    let mv = _mm256_set1_epi16(m as u16 as i16);
+    let dv = _mm256_set1_epi16(unit.d as i16);
+    let top = _mm256_set1_epi16(SGM_MAX_COST as i16);
+    let iota = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    for (x, (&l, o)) in left.iter().zip(out.chunks_exact_mut(np)).enumerate() {
+        let base = w - 1 - x + dmin;
+        let r = &rev[base..base + nd];
+        let searched = (x + 1).saturating_sub(dmin).min(nd);
+        // Lanes at or past `searched` are unsearched: cost 63.
+        let cut = _mm256_set1_epi16(searched as i16 - 1);
+        for o0 in (0..full).step_by(16) {
+            let rc: &[C::Px; 16] = r[o0..o0 + 16].try_into().expect("16 pixels");
+            // SAFETY: AVX2, by this function's contract.
+            let c = unsafe { C::cost16_avx2(l, rc) };
+            let c = _mm256_min_epu16(c, dv);
+            let v = _mm256_min_epu16(_mm256_mulhi_epu16(_mm256_sll_epi16(c, pre), mv), top);
+            let v = if o0 + 16 > searched {
+                let k = _mm256_add_epi16(iota, _mm256_set1_epi16(o0 as i16));
+                _mm256_max_epu16(v, _mm256_and_si256(_mm256_cmpgt_epi16(k, cut), top))
+            } else {
+                v
+            };
+            // Bytes 0..8 and 8..16 of the pack's two halves, brought together.
+            let b = _mm256_permute4x64_epi64::<0b00_00_10_00>(_mm256_packus_epi16(v, v));
+            let dst: &mut [u8; 16] = (&mut o[o0..o0 + 16]).try_into().expect("16 bytes");
+            // SAFETY: `dst` is 16 writable bytes; the store is unaligned.
+            unsafe { _mm_storeu_si128(dst.as_mut_ptr().cast(), _mm256_castsi256_si128(b)) };
+        }
+        if full < np {
+            let tail = &mut o[full..];
+            let (ts, tu) = tail.split_at_mut(nd - full);
+            let s = searched.saturating_sub(full);
+            let (tss, tsu) = ts.split_at_mut(s);
+            for (o, &r) in tss.iter_mut().zip(&r[full..]) {
+                *o = unit.apply(C::cost(l, r));
+            }
+            tsu.fill(SGM_MAX_COST as u8);
+            tu.fill(0);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cost::{Hamming, Hamming32, Sad};
+    use crate::dense::reversed;
+
+    fn check<C: PixelCost>(unit: u64, px: impl Fn(u64) -> C::Px)
+    where
+        C::Px: Default,
+    {
+        if !crate::prepare::detect_avx2() {
+            return;
+        }
+        let mut s = 99u64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            s >> 11
+        };
+        for (nd, dmin) in [
+            (16usize, 0usize),
+            (20, 5),
+            (32, 3),
+            (48, 0),
+            (64, 10),
+            (5, 0),
+        ] {
+            let w = 90;
+            let np = nd.div_ceil(16) * 16;
+            let l: Vec<C::Px> = (0..w).map(|_| px(next())).collect();
+            let r: Vec<C::Px> = (0..w).map(|_| px(next())).collect();
+            let mut rev = vec![C::Px::default(); w + nd + dmin];
+            reversed(&r, C::Px::default(), &mut rev);
+            let unit = Unit::new(unit).unwrap();
+            let (mut a, mut b) = (vec![7u8; w * np], vec![9u8; w * np]);
+            row::<C>(&l, &rev, dmin, nd, np, unit, &mut a, true);
+            row::<C>(&l, &rev, dmin, nd, np, unit, &mut b, false);
+            assert_eq!(a, b, "nd {nd} dmin {dmin}");
+        }
+    }
+
+    #[test]
+    fn avx2_rows_equal_portable() {
+        check::<Hamming>(62, |v| v & ((1 << 62) - 1));
+        check::<Hamming>(64, |v| v.wrapping_mul(0x9e3779b97f4a7c15));
+        check::<Hamming32>(24, |v| (v & 0xff_ffff) as u32);
+        check::<Sad>(255, |v| v as u8);
+        check::<Sad>(62, |v| (v % 63) as u8);
+    }
+}
