@@ -20,6 +20,13 @@ pub(crate) trait PixelCost {
         let _ = (a, b);
         std::arch::x86_64::_mm256_setzero_si256()
     }
+    /// The pixels as 64-bit codes where the cost is [`Hamming`] (for its row kernel).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn as_codes(px: &[Self::Px]) -> Option<&[u64]> {
+        let _ = px;
+        None
+    }
     /// `cost(a, b[i]) - cost(a0, b0[i])` for 32 lanes as two vectors of 16 `u16` lanes
     /// (wrapping), where [`PixelCost::HAS_COST16`].
     ///
@@ -110,6 +117,11 @@ impl PixelCost for Ssd {
 
 impl PixelCost for Hamming {
     type Px = u64;
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn as_codes(px: &[u64]) -> Option<&[u64]> {
+        Some(px)
+    }
     #[inline(always)]
     fn cost(a: u64, b: u64) -> u32 {
         (a ^ b).count_ones()

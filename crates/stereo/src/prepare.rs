@@ -116,33 +116,35 @@ unsafe fn census_avx2<T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T]
     // Edge copies: `32 + 2 rx` pixels each, column `i` holding column `i - rx` of the image
     // (left) or `w - 32 - rx + i` (right), clamped.
     let mut edges = [[[0u8; 32 + 2 * MAXW]; MAXW]; 2];
+    // Each neighbour's row and column offset (row-major, the centre skipped): pixel x's
+    // neighbour is at x - rx.
+    let centre_j = ry * ww + rx;
+    let mut nbrs = [(0usize, 0usize); 64];
+    for (j, n) in nbrs[..bits].iter_mut().enumerate() {
+        let k = j + (j >= centre_j) as usize;
+        *n = (k / ww, k % ww);
+    }
     for y in 0..h {
-        let rows: [&[u8]; MAXW] =
-            std::array::from_fn(|dy| img.row((y + dy.min(wh - 1)).saturating_sub(ry).min(h - 1)));
+        let mut rows: [&[u8]; MAXW] = [&[]; MAXW];
+        for (dy, r) in rows[..wh].iter_mut().enumerate() {
+            *r = img.row((y + dy).saturating_sub(ry).min(h - 1));
+        }
         let rows = &rows[..wh];
         for (dy, r) in rows.iter().enumerate() {
-            for i in 0..32 + 2 * rx {
-                edges[0][dy][i] = r[i.saturating_sub(rx).min(w - 1)];
-                edges[1][dy][i] = r[(w - 32 + i).saturating_sub(rx).min(w - 1)];
-            }
+            clamped_copy(&mut edges[0][dy][..32 + 2 * rx], r, -(rx as isize));
+            clamped_copy(
+                &mut edges[1][dy][..32 + 2 * rx],
+                r,
+                (w - 32) as isize - rx as isize,
+            );
         }
         let o = &mut out[y * w..(y + 1) * w];
-        // Each neighbour's row, from its column offset: pixel x's neighbour is at x - rx.
-        fn at<'a>(rows: &[&'a [u8]], j: usize, ww: usize) -> &'a [u8] {
-            &rows[j / ww][j % ww..]
-        }
-        let centre_j = ry * ww + rx;
-        let skip = |j: usize| j + (j >= centre_j) as usize;
         let (mut left, mut right) = ([&[][..]; 64], [&[][..]; 64]);
         let mut inner = [&[][..]; 64];
-        let (el, er): ([&[u8]; MAXW], [&[u8]; MAXW]) = (
-            std::array::from_fn(|dy| &edges[0][dy][..]),
-            std::array::from_fn(|dy| &edges[1][dy][..]),
-        );
-        for j in 0..bits {
-            inner[j] = at(rows, skip(j), ww);
-            left[j] = at(&el[..wh], skip(j), ww);
-            right[j] = at(&er[..wh], skip(j), ww);
+        for (j, &(dy, dx)) in nbrs[..bits].iter().enumerate() {
+            inner[j] = &rows[dy][dx..];
+            left[j] = &edges[0][dy][dx..];
+            right[j] = &edges[1][dy][dx..];
         }
         let centre = |e: &[u8; 32 + 2 * MAXW]| -> [u8; 32] { std::array::from_fn(|i| e[i + rx]) };
         let (cl, cr) = (centre(&edges[0][ry]), centre(&edges[1][ry]));
@@ -168,6 +170,19 @@ unsafe fn census_avx2<T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T]
             census_avx2::chunk(&right[..bits], &cr, 0, &mut o[w - 32..]);
         }
     }
+}
+
+/// `dst[i] = r[clamp(start + i, 0, r.len() - 1)]`, for a non-empty `r`.
+#[cfg(target_arch = "x86_64")]
+fn clamped_copy(dst: &mut [u8], r: &[u8], start: isize) {
+    let (w, n) = (r.len() as isize, dst.len() as isize);
+    // `start + i < 0` for `i < a`, `> w - 1` for `i >= b`.
+    let a = (-start).clamp(0, n) as usize;
+    let b = (w - start).clamp(a as isize, n) as usize;
+    dst[..a].fill(r[0]);
+    let s0 = (start + a as isize) as usize;
+    dst[a..b].copy_from_slice(&r[s0..s0 + (b - a)]);
+    dst[b..].fill(r[r.len() - 1]);
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -52,6 +52,14 @@ pub(crate) fn row<C: PixelCost>(
 ) {
     #[cfg(target_arch = "x86_64")]
     if avx2 && C::HAS_COST16 {
+        if let (Some(l), Some(r), true) = (
+            C::as_codes(left),
+            C::as_codes(rev),
+            unit.scale.parts().0 <= i16::MAX as u32,
+        ) {
+            // SAFETY: `avx2` is only set when the CPU supports AVX2.
+            return unsafe { row_codes_avx2(l, r, dmin, nd, np, unit, out) };
+        }
         // SAFETY: `avx2` is only set when the CPU supports AVX2.
         return unsafe { row_avx2::<C>(left, rev, dmin, nd, np, unit, out) };
     }
@@ -142,6 +150,128 @@ unsafe fn row_avx2<C: PixelCost>(
     }
 }
 
+/// [`row`] for 64-bit census codes ([`crate::cost::Hamming`]): the right codes' nibbles
+/// are split once per row (`lo = r & 0x0f..`, `hi = (r >> 4) & 0x0f..`), so each pixel's
+/// popcount is `xor`, `vpshufb` and `vpsadbw` on them. The counts are normalised in 32-bit
+/// lanes, `floor(c m / 2^shift)` by `vpmaddwd` (`m <= i16::MAX`, `c <= 64`), with no
+/// `min(c, d)`: for `c >= d` both give at least 63, clamped to 63.
+///
+/// # Safety
+///
+/// The CPU must support AVX2 (`m <= i16::MAX` is asserted; [`row`] checks it first).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn row_codes_avx2(
+    left: &[u64],
+    rev: &[u64],
+    dmin: usize,
+    nd: usize,
+    np: usize,
+    unit: Unit,
+    out: &mut [u8],
+) {
+    use std::arch::x86_64::*;
+    let w = left.len();
+    let full = nd / 16 * 16;
+    let (m, shift) = unit.scale.parts();
+    assert!(m <= i16::MAX as u32 && np >= nd && out.len() >= w * np);
+    assert!(w == 0 || rev.len() >= w - 1 + dmin + nd);
+    // `m` in each 32-bit lane's low half: `vpmaddwd` multiplies a lane's count by it.
+    let mv = _mm256_set1_epi32(m as i32);
+    let sv = _mm_cvtsi32_si128(shift as i32);
+    let top = _mm256_set1_epi16(SGM_MAX_COST as i16);
+    let iota = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    let mut t = [0i8; 16];
+    for (n, t) in t.iter_mut().enumerate() {
+        *t = (n as u32).count_ones() as i8;
+    }
+    // SAFETY: `t` is 16 readable bytes; the load is unaligned.
+    let t = unsafe { _mm_loadu_si128(t.as_ptr().cast()) };
+    let lut = _mm256_broadcastsi128_si256(t);
+    const LOW: u64 = 0x0f0f_0f0f_0f0f_0f0f;
+    let lo: Vec<u64> = rev.iter().map(|&r| r & LOW).collect();
+    let hi: Vec<u64> = rev.iter().map(|&r| (r >> 4) & LOW).collect();
+    // 16 normalised costs of `l` against 16 split codes, raised to the `mask`'s lanes.
+    let chunk = |l: u64, rl: &[u64; 16], rh: &[u64; 16], mask: Option<__m256i>| {
+        let al = _mm256_set1_epi64x((l & LOW) as i64);
+        let ah = _mm256_set1_epi64x(((l >> 4) & LOW) as i64);
+        let count = |i: usize| {
+            // SAFETY: `i <= 12`, so `rl[i..]` and `rh[i..]` hold 4 codes, 32 readable bytes
+            // each; the loads are unaligned.
+            let (xl, xh) = unsafe {
+                (
+                    _mm256_loadu_si256(rl[i..i + 4].as_ptr().cast()),
+                    _mm256_loadu_si256(rh[i..i + 4].as_ptr().cast()),
+                )
+            };
+            let cl = _mm256_shuffle_epi8(lut, _mm256_xor_si256(al, xl));
+            let ch = _mm256_shuffle_epi8(lut, _mm256_xor_si256(ah, xh));
+            _mm256_sad_epu8(_mm256_add_epi8(cl, ch), _mm256_setzero_si256())
+        };
+        // 32-bit lanes `c` (the counts, at most 64), scaled to `c m >> shift`.
+        let scale = |p: __m256i| _mm256_srl_epi32(_mm256_madd_epi16(p, mv), sv);
+        let p01 = scale(_mm256_packus_epi32(count(0), count(4)));
+        let p23 = scale(_mm256_packus_epi32(count(8), count(12)));
+        let p = _mm256_packus_epi32(p01, p23);
+        let v = _mm256_permutevar8x32_epi32(p, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
+        let v = _mm256_min_epu16(v, top);
+        let v = match mask {
+            Some(m) => _mm256_max_epu16(v, m),
+            None => v,
+        };
+        let b = _mm256_permute4x64_epi64::<0b00_00_10_00>(_mm256_packus_epi16(v, v));
+        _mm256_castsi256_si128(b)
+    };
+    // Pixels from `x1` on search all `nd` disparities: no masks, no tail's unsearched part.
+    let x1 = (dmin + nd).saturating_sub(1).min(w);
+    let rows = left.iter().zip(out.chunks_exact_mut(np)).enumerate();
+    for (x, (&l, o)) in rows {
+        let base = w - 1 - x + dmin;
+        let (rl, rh) = (&lo[base..base + full], &hi[base..base + full]);
+        let (rl, rh) = (rl.as_chunks::<16>().0, rh.as_chunks::<16>().0);
+        let (oc, ot) = o.split_at_mut(full);
+        let oc = oc.as_chunks_mut::<16>().0;
+        if x >= x1 {
+            for ((rl, rh), dst) in rl.iter().zip(rh).zip(oc) {
+                let b = chunk(l, rl, rh, None);
+                // SAFETY: `dst` is 16 writable bytes; the store is unaligned.
+                unsafe { _mm_storeu_si128(dst.as_mut_ptr().cast(), b) };
+            }
+            if full < np {
+                let r = &rev[base + full..base + nd];
+                let (ts, tu) = ot.split_at_mut(nd - full);
+                for (o, &r) in ts.iter_mut().zip(r) {
+                    *o = unit.apply((l ^ r).count_ones());
+                }
+                tu.fill(0);
+            }
+            continue;
+        }
+        let searched = (x + 1).saturating_sub(dmin).min(nd);
+        // Lanes at or past `searched` are unsearched: cost 63.
+        let cut = _mm256_set1_epi16(searched as i16 - 1);
+        for (o0, ((rl, rh), dst)) in rl.iter().zip(rh).zip(oc).enumerate() {
+            let o0 = o0 * 16;
+            let k = _mm256_add_epi16(iota, _mm256_set1_epi16(o0 as i16));
+            let mask = _mm256_and_si256(_mm256_cmpgt_epi16(k, cut), top);
+            let b = chunk(l, rl, rh, Some(mask));
+            // SAFETY: `dst` is 16 writable bytes; the store is unaligned.
+            unsafe { _mm_storeu_si128(dst.as_mut_ptr().cast(), b) };
+        }
+        if full < np {
+            let r = &rev[base..base + nd];
+            let (ts, tu) = ot.split_at_mut(nd - full);
+            let s = searched.saturating_sub(full);
+            let (tss, tsu) = ts.split_at_mut(s);
+            for (o, &r) in tss.iter_mut().zip(&r[full..]) {
+                *o = unit.apply((l ^ r).count_ones());
+            }
+            tsu.fill(SGM_MAX_COST as u8);
+            tu.fill(0);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,6 +318,11 @@ mod tests {
     fn avx2_rows_equal_portable() {
         check::<Hamming>(62, |v| v & ((1 << 62) - 1));
         check::<Hamming>(64, |v| v.wrapping_mul(0x9e3779b97f4a7c15));
+        // Costs above the unit (clamped to 63), and the largest multipliers.
+        check::<Hamming>(24, |v| v.wrapping_mul(0x9e3779b97f4a7c15));
+        check::<Hamming>(2, |v| v & 0x8000_0000_0000_0101);
+        check::<Hamming>(129, |v| v.wrapping_mul(0x9e3779b97f4a7c15));
+        check::<Hamming>(256, |v| v);
         check::<Hamming32>(24, |v| (v & 0xff_ffff) as u32);
         check::<Sad>(255, |v| v as u8);
         check::<Sad>(62, |v| (v % 63) as u8);
