@@ -100,14 +100,20 @@ impl DecisionArgs {
     }
 }
 
+/// The motor byte of a decision. The policies only give speeds in range; one that did not
+/// would be stereopilot's fault (exit 1).
+pub fn encode(outcome: &Outcome, order: NibbleOrder) -> Result<u8> {
+    let c = Command::new(outcome.speeds.left.into(), outcome.speeds.right.into())
+        .map_err(|e| crate::Internal(format!("policy gave an invalid speed: {e}")))?;
+    Ok(c.encode(order))
+}
+
 /// Decides on one map and encodes the byte.
 pub fn decide_map(map: &DisparityMap, max_disp: f32, args: &DecisionArgs) -> Result<(Outcome, u8)> {
     let mut decider = args.params().build()?;
     let view = DisparityView::new(map.as_slice(), map.width(), map.height(), max_disp)?;
     let outcome = decider.decide(&view)?;
-    let byte = Command::new(outcome.speeds.left.into(), outcome.speeds.right.into())
-        .map_err(|e| crate::Internal(format!("policy gave an invalid speed: {e}")))?
-        .encode(args.order);
+    let byte = encode(&outcome, args.order)?;
     Ok((outcome, byte))
 }
 
@@ -166,9 +172,7 @@ fn replay(dir: &std::path::Path, a: &Args) -> Result<()> {
         let map = matching.map();
         let view = DisparityView::new(map.as_slice(), map.width(), map.height(), max)?;
         let outcome = decider.decide(&view)?;
-        let byte = Command::new(outcome.speeds.left.into(), outcome.speeds.right.into())
-            .map_err(|e| crate::Internal(format!("policy gave an invalid speed: {e}")))?
-            .encode(a.decision.order);
+        let byte = encode(&outcome, a.decision.order)?;
         if a.json {
             let mut j = json(&outcome, byte);
             j["sequence"] = pair.sequence().into();

@@ -130,13 +130,17 @@ struct Oracle {
 
 impl Perception for Oracle {
     fn perceive(&mut self, _pair: &StereoPair) -> Result<f64> {
-        let t = self
-            .handle
-            .truth()
-            .context("the simulation delivered no ground truth")?;
-        let map = DisparityMap::from_vec(t.width, t.height, t.data)
-            .context("ground truth of the wrong size")?;
-        self.map = map;
+        let map = &mut self.map;
+        self.handle.with(|sim| -> Result<()> {
+            let t = sim
+                .last_truth()
+                .context("the simulation delivered no ground truth")?;
+            if (map.width(), map.height()) != (t.width, t.height) {
+                *map = DisparityMap::new(t.width, t.height);
+            }
+            map.as_mut_slice().copy_from_slice(&t.data);
+            Ok(())
+        })?;
         Ok(0.0)
     }
     fn max_disp(&self) -> f32 {

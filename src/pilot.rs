@@ -621,9 +621,7 @@ pub fn run_loop(
                     }
                     None => decider.decide(&view)?,
                 };
-                let byte = Command::new(outcome.speeds.left.into(), outcome.speeds.right.into())
-                    .map_err(|e| crate::Internal(format!("policy gave an invalid speed: {e}")))?
-                    .encode(opts.order);
+                let byte = crate::cmd_decide::encode(&outcome, opts.order)?;
                 let label = outcome.decision.as_str();
                 motors.send(byte, label, log);
                 let written = Instant::now();
