@@ -57,8 +57,12 @@ struct SgmScratch {
     rows: DenseScratch,
     /// The normalised cost volume, `[y][x][k]` with `k` padded to [`sgm_rows::padded`].
     volume: Vec<u8>,
-    /// The aggregated volume, the same layout: the forward paths' sum, then the total.
+    /// The forward paths' sum, the same layout.
     aggregated: Vec<u16>,
+    /// One row's total aggregate, `[x][k]`, selected from while in cache.
+    total: Vec<u16>,
+    /// The census cost rows' split codes ([`sgm_cost::row`]).
+    nibbles: Vec<u64>,
     aggregator: RowSgm,
 }
 
@@ -269,6 +273,8 @@ impl Matcher {
                 rows: DenseScratch::new(width, nd, false),
                 volume: vec![0; pixels * sgm_rows::padded(nd)],
                 aggregated: vec![0; pixels * sgm_rows::padded(nd)],
+                total: vec![0; width * sgm_rows::padded(nd)],
+                nibbles: vec![0; 2 * (width + nd + params.range.min() as usize)],
                 aggregator: RowSgm::new(width, nd),
             })),
         };
@@ -594,6 +600,8 @@ fn run<C: PixelCost>(
                 rows,
                 volume,
                 aggregated,
+                total,
+                nibbles,
                 aggregator,
             } = &mut **sgm;
             let rev = C::Px::pick(rev.expect("allocated for SGM mode"));
@@ -619,10 +627,14 @@ fn run<C: PixelCost>(
                         // SAFETY: `avx2` is only set when the CPU supports AVX2.
                         #[cfg(target_arch = "x86_64")]
                         unsafe {
-                            sgm_forward1_avx2::<C>(ctx, y, l, buf, shape, unit, aggregator, c, a)
+                            sgm_forward1_avx2::<C>(
+                                ctx, y, l, buf, shape, unit, nibbles, aggregator, c, a,
+                            )
                         };
                     } else {
-                        sgm_forward1::<C>(ctx, y, l, buf, shape, unit, aggregator, c, a, false);
+                        sgm_forward1::<C>(
+                            ctx, y, l, buf, shape, unit, nibbles, aggregator, c, a, false,
+                        );
                     }
                 }
             }
@@ -660,17 +672,18 @@ fn run<C: PixelCost>(
             for y in (0..h).rev() {
                 let (c, a) = (
                     &volume[y * row_len..(y + 1) * row_len],
-                    &mut aggregated[y * row_len..(y + 1) * row_len],
+                    &aggregated[y * row_len..(y + 1) * row_len],
                 );
                 let row = &mut map[y * w..(y + 1) * w];
+                let t = &mut total[..];
                 if rows.avx2 {
                     // SAFETY: `avx2` is only set when the CPU supports AVX2.
                     #[cfg(target_arch = "x86_64")]
                     unsafe {
-                        sgm_backward_avx2(ctx, y, rows, rs, aggregator, c, a, row)
+                        sgm_backward_avx2(ctx, y, rows, rs, aggregator, c, a, t, row)
                     };
                 } else {
-                    sgm_backward::<false>(ctx, y, rows, rs, aggregator, c, a, row);
+                    sgm_backward::<false>(ctx, y, rows, rs, aggregator, c, a, t, row);
                 }
             }
         }
@@ -738,7 +751,7 @@ fn sgm_forward(
         }
         select::sgm_normalise_pixel(rc, area, unit, &mut cost[x * np..(x + 1) * np]);
     }
-    agg.row(&p.sgm, Pass::Forward, y == 0, cost, out, s.avx2);
+    agg.row(&p.sgm, Pass::Forward, y == 0, cost, &[], out, s.avx2);
 }
 
 /// [`sgm_forward1`] compiled for AVX2.
@@ -752,11 +765,14 @@ unsafe fn sgm_forward1_avx2<C: PixelCost>(
     rev: &[C::Px],
     shape: (usize, usize, usize),
     unit: sgm_cost::Unit,
+    nibbles: &mut [u64],
     agg: &mut RowSgm,
     cost: &mut [u8],
     out: &mut [u16],
 ) {
-    sgm_forward1::<C>(ctx, y, left, rev, shape, unit, agg, cost, out, true)
+    sgm_forward1::<C>(
+        ctx, y, left, rev, shape, unit, nibbles, agg, cost, out, true,
+    )
 }
 
 /// SGM with a one-pixel window, forward pass, row `y`: its normalised costs straight from
@@ -770,13 +786,14 @@ fn sgm_forward1<C: PixelCost>(
     rev: &[C::Px],
     (dmin, nd, np): (usize, usize, usize),
     unit: sgm_cost::Unit,
+    nibbles: &mut [u64],
     agg: &mut RowSgm,
     cost: &mut [u8],
     out: &mut [u16],
     avx2: bool,
 ) {
-    sgm_cost::row::<C>(left, rev, dmin, nd, np, unit, cost, avx2);
-    agg.row(&ctx.p.sgm, Pass::Forward, y == 0, cost, out, avx2);
+    sgm_cost::row::<C>(left, rev, dmin, nd, np, unit, cost, nibbles, avx2);
+    agg.row(&ctx.p.sgm, Pass::Forward, y == 0, cost, &[], out, avx2);
 }
 
 /// [`sgm_backward`] compiled for AVX2.
@@ -790,10 +807,11 @@ unsafe fn sgm_backward_avx2(
     rs: &mut RowScratch,
     agg: &mut RowSgm,
     cost: &[u8],
+    fwd: &[u16],
     total: &mut [u16],
     row: &mut [f32],
 ) {
-    sgm_backward::<true>(ctx, y, s, rs, agg, cost, total, row)
+    sgm_backward::<true>(ctx, y, s, rs, agg, cost, fwd, total, row)
 }
 
 /// SGM, backward pass, row `y`: the backward paths added into `total`, which then holds the
@@ -811,13 +829,14 @@ fn sgm_backward<const AVX: bool>(
     rs: &mut RowScratch,
     agg: &mut RowSgm,
     cost: &[u8],
+    fwd: &[u16],
     total: &mut [u16],
     row: &mut [f32],
 ) {
     let (w, h, p) = (ctx.w, ctx.h, ctx.p);
     let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
     let np = sgm_rows::padded(nd);
-    agg.row(&p.sgm, Pass::Backward, y + 1 == h, cost, total, s.avx2);
+    agg.row(&p.sgm, Pass::Backward, y + 1 == h, cost, fwd, total, s.avx2);
     let total = &*total;
     let searched = |x: usize| (x + 1).saturating_sub(rad + dmin).min(nd);
     let texture = ctx.prepared.texture.is_some();

@@ -37,7 +37,8 @@ impl Unit {
 
 /// One row of the cost volume, `[x][np]`: `left` the row's pixels, `rev` the right row
 /// reversed as [`crate::dense::reversed`] writes it (`rev[w - 1 - x + dmin + k] = R[x - dmin
-/// - k]`), `nd` disparities from `dmin`, padded to `np`.
+/// - k]`), `nd` disparities from `dmin`, padded to `np`. `nibbles` is scratch of at least
+/// `2 * rev.len()` codes for the census kernel.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn row<C: PixelCost>(
@@ -48,6 +49,7 @@ pub(crate) fn row<C: PixelCost>(
     np: usize,
     unit: Unit,
     out: &mut [u8],
+    nibbles: &mut [u64],
     avx2: bool,
 ) {
     #[cfg(target_arch = "x86_64")]
@@ -58,12 +60,12 @@ pub(crate) fn row<C: PixelCost>(
             unit.scale.parts().0 <= i16::MAX as u32,
         ) {
             // SAFETY: `avx2` is only set when the CPU supports AVX2.
-            return unsafe { row_codes_avx2(l, r, dmin, nd, np, unit, out) };
+            return unsafe { row_codes_avx2(l, r, dmin, nd, np, unit, out, nibbles) };
         }
         // SAFETY: `avx2` is only set when the CPU supports AVX2.
         return unsafe { row_avx2::<C>(left, rev, dmin, nd, np, unit, out) };
     }
-    let _ = avx2;
+    let _ = (avx2, nibbles);
     let w = left.len();
     for (x, (&l, o)) in left.iter().zip(out.chunks_exact_mut(np)).enumerate() {
         let base = w - 1 - x + dmin;
@@ -154,13 +156,15 @@ unsafe fn row_avx2<C: PixelCost>(
 /// are split once per row (`lo = r & 0x0f..`, `hi = (r >> 4) & 0x0f..`), so each pixel's
 /// popcount is `xor`, `vpshufb` and `vpsadbw` on them. The counts are normalised in 32-bit
 /// lanes, `floor(c m / 2^shift)` by `vpmaddwd` (`m <= i16::MAX`, `c <= 64`), with no
-/// `min(c, d)`: for `c >= d` both give at least 63, clamped to 63.
+/// `min(c, d)`: for `c >= d` both give at least 63, clamped to 63. The split codes go to
+/// `nibbles` (`lo` then `hi`, at least `2 * rev.len()`).
 ///
 /// # Safety
 ///
 /// The CPU must support AVX2 (`m <= i16::MAX` is asserted; [`row`] checks it first).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
 unsafe fn row_codes_avx2(
     left: &[u64],
     rev: &[u64],
@@ -169,6 +173,7 @@ unsafe fn row_codes_avx2(
     np: usize,
     unit: Unit,
     out: &mut [u8],
+    nibbles: &mut [u64],
 ) {
     use std::arch::x86_64::*;
     let w = left.len();
@@ -189,8 +194,11 @@ unsafe fn row_codes_avx2(
     let t = unsafe { _mm_loadu_si128(t.as_ptr().cast()) };
     let lut = _mm256_broadcastsi128_si256(t);
     const LOW: u64 = 0x0f0f_0f0f_0f0f_0f0f;
-    let lo: Vec<u64> = rev.iter().map(|&r| r & LOW).collect();
-    let hi: Vec<u64> = rev.iter().map(|&r| (r >> 4) & LOW).collect();
+    let (lo, hi) = nibbles[..2 * rev.len()].split_at_mut(rev.len());
+    for ((l, h), &r) in lo.iter_mut().zip(hi.iter_mut()).zip(rev) {
+        (*l, *h) = (r & LOW, (r >> 4) & LOW);
+    }
+    let (lo, hi) = (&*lo, &*hi);
     // 16 normalised costs of `l` against 16 split codes, raised to the `mask`'s lanes.
     let chunk = |l: u64, rl: &[u64; 16], rh: &[u64; 16], mask: Option<__m256i>| {
         let al = _mm256_set1_epi64x((l & LOW) as i64);
@@ -308,8 +316,9 @@ mod tests {
             reversed(&r, C::Px::default(), &mut rev);
             let unit = Unit::new(unit).unwrap();
             let (mut a, mut b) = (vec![7u8; w * np], vec![9u8; w * np]);
-            row::<C>(&l, &rev, dmin, nd, np, unit, &mut a, true);
-            row::<C>(&l, &rev, dmin, nd, np, unit, &mut b, false);
+            let mut nib = vec![0; 2 * rev.len()];
+            row::<C>(&l, &rev, dmin, nd, np, unit, &mut a, &mut nib, true);
+            row::<C>(&l, &rev, dmin, nd, np, unit, &mut b, &mut nib, false);
             assert_eq!(a, b, "nd {nd} dmin {dmin}");
         }
     }

@@ -24,6 +24,7 @@
 //!   exceeds `min + p2 <= 32766`);
 //! * row-to-row paths double-buffer their row state, so a step never reads what it wrote.
 
+use crate::select::SGM_MAX_COST;
 use crate::sgm::{Paths, SgmParams};
 
 /// Disparity lanes per chunk: one AVX2 vector of `u16` (two NEON vectors).
@@ -31,6 +32,9 @@ pub(crate) const LANES: usize = 16;
 
 /// The value of padding lanes and of the missing neighbours beyond `0..ndisp`.
 const PAD: u16 = 0x7fff;
+
+/// The padding value of the `u8` path states ([`RowSgm`]'s narrow kernel).
+const PAD8: u8 = u8::MAX;
 
 /// `ndisp` rounded up to whole chunks.
 pub(crate) fn padded(nd: usize) -> usize {
@@ -75,6 +79,17 @@ pub(crate) struct RowSgm {
     prev: usize,
     /// A padded pixel of zeros: a path's start is a step from it (`L = C + 0 - 0`).
     zeros: Vec<u16>,
+    /// The narrow kernel's `u8` states: [`Self::tail`], the vertical path's two rows and a
+    /// pixel of zeros, padded with [`PAD8`] (the horizontal path's state stays in registers).
+    narrow: Narrow,
+}
+
+/// The `u8` path states of the narrow 4-path kernel (see [`RowSgm::narrow_fits`]).
+#[derive(Debug)]
+struct Narrow {
+    tail: Vec<u8>,
+    vert: [Vec<u8>; 2],
+    zeros: Vec<u8>,
 }
 
 /// Which pass, and with it which paths.
@@ -97,26 +112,48 @@ impl RowSgm {
             line: std::array::from_fn(|_| vec![PAD; np + 2]),
             prev: 0,
             zeros: vec![0; np + 2],
+            narrow: Narrow {
+                tail: (0..np).map(|k| if k < nd { 0 } else { PAD8 }).collect(),
+                vert: std::array::from_fn(|_| vec![PAD8; w * (np + 2)]),
+                zeros: vec![0; np + 2],
+            },
         }
     }
 
+    /// Whether the 4-path aggregation may keep its path states in `u8` lanes, 32 per AVX2
+    /// vector instead of 16: every real `L <= SGM_MAX_COST + p2` (module docs), so with
+    /// `p2 <= 191` all of them are at most 254 and the padding value 255 still exceeds
+    /// every jump `min L + p2 <= 254` (a neighbour's `L + p1` saturating at 255 then never
+    /// wins either, as its exact value would not). The same values as the `u16` lanes,
+    /// bit for bit; `np` must be one to four whole 32-lane vectors (the horizontal path's
+    /// pixel is held in registers).
+    fn narrow_fits(&self, params: &SgmParams) -> bool {
+        self.np.is_multiple_of(2 * LANES)
+            && self.np <= 8 * LANES
+            && SGM_MAX_COST + params.p2 < PAD8 as u16
+    }
+
     /// Aggregates one row of costs (`[x][np]`, `u8`) along the pass's paths into `out`
-    /// (`[x][np]`, `u16`): the forward pass writes `out`, the backward pass adds to it.
-    /// `first` is the pass's first row, where the row-to-row paths start.
+    /// (`[x][np]`, `u16`): the forward pass writes the paths' sum, the backward pass writes
+    /// `fwd` (the forward pass's sum of the row) plus its paths' sum. `first` is the pass's
+    /// first row, where the row-to-row paths start.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn row(
         &mut self,
         params: &SgmParams,
         pass: Pass,
         first: bool,
         cost: &[u8],
+        fwd: &[u16],
         out: &mut [u16],
         avx2: bool,
     ) {
+        debug_assert!(pass == Pass::Forward || fwd.len() == out.len());
         if avx2 {
-            self.row_impl::<true>(params, pass, first, cost, out)
+            self.row_impl::<true>(params, pass, first, cost, fwd, out)
         } else {
-            self.row_impl::<false>(params, pass, first, cost, out)
+            self.row_impl::<false>(params, pass, first, cost, fwd, out)
         }
     }
 
@@ -128,6 +165,7 @@ impl RowSgm {
         pass: Pass,
         first: bool,
         cost: &[u8],
+        fwd: &[u16],
         out: &mut [u16],
     ) {
         let (w, np) = (self.w, self.np);
@@ -138,6 +176,37 @@ impl RowSgm {
         let diagonals = params.paths == Paths::Eight;
         let (cur, prev) = (1 - self.prev, self.prev);
         self.prev = cur;
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 && !diagonals && self.narrow_fits(params) {
+            let Narrow { tail, vert, zeros } = &mut self.narrow;
+            let (l_prev, l_cur) = split(vert, prev);
+            let (m_prev, m_cur) = split(&mut self.rows[0].mins, prev);
+            let v = x86::Vert8 {
+                l_prev,
+                m_prev,
+                l_cur,
+                m_cur,
+            };
+            let k = (&tail[..], &zeros[..], pen, first);
+            let fwd = if pass == Pass::Forward { &[][..] } else { fwd };
+            // SAFETY: `AVX2` is only set when the CPU supports AVX2.
+            unsafe {
+                match (pass, np / (2 * LANES)) {
+                    (Pass::Forward, 1) => x86::row4_u8::<true, 1>(k, v, cost, fwd, out),
+                    (Pass::Forward, 2) => x86::row4_u8::<true, 2>(k, v, cost, fwd, out),
+                    (Pass::Forward, 3) => x86::row4_u8::<true, 3>(k, v, cost, fwd, out),
+                    (Pass::Forward, _) => x86::row4_u8::<true, 4>(k, v, cost, fwd, out),
+                    (Pass::Backward, 1) => x86::row4_u8::<false, 1>(k, v, cost, fwd, out),
+                    (Pass::Backward, 2) => x86::row4_u8::<false, 2>(k, v, cost, fwd, out),
+                    (Pass::Backward, 3) => x86::row4_u8::<false, 3>(k, v, cost, fwd, out),
+                    (Pass::Backward, _) => x86::row4_u8::<false, 4>(k, v, cost, fwd, out),
+                }
+            }
+            return;
+        }
+        if pass == Pass::Backward {
+            out.copy_from_slice(fwd);
+        }
         #[cfg(target_arch = "x86_64")]
         if AVX2 && !diagonals {
             let [vert, ..] = &mut self.rows;
@@ -453,6 +522,135 @@ mod x86 {
                 hmin = hmin_of(hms);
                 v.m_cur[x] = hmin_of(vms);
                 std::mem::swap(&mut hp, &mut hc);
+            }
+        }
+    }
+
+    /// The vertical path's row state in `u8` lanes, as [`Vert`].
+    pub(super) struct Vert8<'a> {
+        pub(super) l_prev: &'a [u8],
+        pub(super) m_prev: &'a [u16],
+        pub(super) l_cur: &'a mut [u8],
+        pub(super) m_cur: &'a mut [u16],
+    }
+
+    /// [`row4`] with the path states in `u8` lanes (32 disparities per vector, `K` vectors
+    /// per pixel), for the penalties of [`super::RowSgm::narrow_fits`]: `L + p1` saturates
+    /// (at 255, above every jump, so it never wins, as the exact value would not), the rest
+    /// is exact. The horizontal path is a chain from pixel to pixel, so its state stays in
+    /// registers: the neighbours `k -/+ 1` by `vpalignr` across the vectors (no store then
+    /// misaligned reload, which would stall the chain), its minimum by `phminposuw` and
+    /// broadcast back without leaving the vector unit. The two paths' sum is widened to
+    /// `u16` in disparity order: bytes interleaved by `vpunpck{l,h}bw`, pairs added by
+    /// `vpmaddubsw`, the 128-bit halves put back in order; the backward pass adds `fwd`.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must support AVX2. Lengths are checked here, with `np = 32 K`: `cost`, `out`
+    /// and (backward) `fwd` `w * np` for `w = out.len() / np`, `tail` `np`, `zeros` `np + 2`
+    /// (all 0), the vertical state `w * (np + 2)` and `w`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn row4_u8<const FORWARD: bool, const K: usize>(
+        (tail, zeros, pen, first): (&[u8], &[u8], Pen, bool),
+        v: Vert8,
+        cost: &[u8],
+        fwd: &[u16],
+        out: &mut [u16],
+    ) {
+        const N: usize = 2 * LANES;
+        let np = K * N;
+        let st = np + 2;
+        let w = out.len() / np;
+        assert!(K > 0 && tail.len() >= np && zeros.len() >= st);
+        assert!(cost.len() >= w * np && (FORWARD || fwd.len() >= w * np));
+        assert!(v.l_prev.len() >= w * st && v.l_cur.len() >= w * st);
+        assert!(v.m_prev.len() >= w && v.m_cur.len() >= w);
+        debug_assert!(zeros[..st].iter().all(|&z| z == 0));
+        let p1 = _mm256_set1_epi8(pen.p1 as i8);
+        let p2 = _mm256_set1_epi8(pen.p2 as i8);
+        let pad = _mm256_set1_epi8(-1);
+        let ones = _mm256_set1_epi8(1);
+        // The minimum of a pixel's lanes, in the low byte of a 128-bit vector.
+        let min_of = |m: __m256i| {
+            let m = _mm_min_epu8(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1));
+            let m = _mm_min_epu8(m, _mm_srli_epi16(m, 8));
+            _mm_minpos_epu16(_mm_and_si128(m, _mm_set1_epi16(0xff)))
+        };
+        // `min(same, below + p1, above + p1, jump) - pm + c`, the step of the recurrence.
+        let step = |below: __m256i, same: __m256i, above: __m256i, jump, pm, c| {
+            let best = _mm256_min_epu8(
+                _mm256_min_epu8(same, jump),
+                _mm256_min_epu8(_mm256_adds_epu8(below, p1), _mm256_adds_epu8(above, p1)),
+            );
+            _mm256_add_epi8(c, _mm256_sub_epi8(best, pm))
+        };
+        // SAFETY: every pointer below is offset within the lengths asserted above: pixel `x <
+        // w` at `x * np + o` (`o + N <= np`) in `cost`, `out`, `fwd` and `tail`, at `o..o +
+        // N + 2` of pixel `x` (stride `np + 2`) in the vertical state and of zeros.
+        unsafe {
+            let t = tail.as_ptr();
+            let tails: [__m256i; K] =
+                std::array::from_fn(|j| _mm256_loadu_si256(t.add(j * N).cast()));
+            let (c0, o0, z) = (cost.as_ptr(), out.as_mut_ptr(), zeros.as_ptr());
+            let (vlp, vlc) = (v.l_prev.as_ptr(), v.l_cur.as_mut_ptr());
+            // The horizontal path enters from a pixel of zeros with minimum 0: `L = C`.
+            let mut hprev = [_mm256_setzero_si256(); K];
+            let mut hpm = _mm256_setzero_si256();
+            for i in 0..w {
+                let x = if FORWARD { i } else { w - 1 - i };
+                let (vprev, vm) = if first {
+                    (z, 0)
+                } else {
+                    (vlp.add(x * st), v.m_prev[x])
+                };
+                // Minima are at most SGM_MAX_COST and jumps below 255 (`narrow_fits`).
+                let hj = _mm256_add_epi8(hpm, p2);
+                let vpm = _mm256_set1_epi8(vm as i8);
+                let vj = _mm256_set1_epi8(vm.wrapping_add(pen.p2) as i8);
+                let (cp, op) = (c0.add(x * np), o0.add(x * np));
+                let vcur = vlc.add(x * st);
+                let (mut hms, mut vms) = (pad, pad);
+                let mut hcur = [pad; K];
+                for j in 0..K {
+                    let o = j * N;
+                    let c = _mm256_loadu_si256(cp.add(o).cast());
+                    let a = hprev[j];
+                    let lower = if j == 0 { pad } else { hprev[j - 1] };
+                    let upper = if j + 1 == K { pad } else { hprev[j + 1] };
+                    let below =
+                        _mm256_alignr_epi8::<15>(a, _mm256_permute2x128_si256::<0x03>(a, lower));
+                    let above =
+                        _mm256_alignr_epi8::<1>(_mm256_permute2x128_si256::<0x21>(a, upper), a);
+                    let h = _mm256_max_epu8(step(below, a, above, hj, hpm, c), tails[j]);
+                    hcur[j] = h;
+                    let vp = vprev.add(o);
+                    let vv = step(
+                        _mm256_loadu_si256(vp.cast()),
+                        _mm256_loadu_si256(vp.add(1).cast()),
+                        _mm256_loadu_si256(vp.add(2).cast()),
+                        vj,
+                        vpm,
+                        c,
+                    );
+                    let vv = _mm256_max_epu8(vv, tails[j]);
+                    _mm256_storeu_si256(vcur.add(o + 1).cast(), vv);
+                    let a = _mm256_maddubs_epi16(_mm256_unpacklo_epi8(h, vv), ones);
+                    let b = _mm256_maddubs_epi16(_mm256_unpackhi_epi8(h, vv), ones);
+                    let mut lo = _mm256_permute2x128_si256::<0x20>(a, b);
+                    let mut hi = _mm256_permute2x128_si256::<0x31>(a, b);
+                    if !FORWARD {
+                        let fp = fwd.as_ptr().add(x * np + o);
+                        lo = _mm256_add_epi16(lo, _mm256_loadu_si256(fp.cast()));
+                        hi = _mm256_add_epi16(hi, _mm256_loadu_si256(fp.add(LANES).cast()));
+                    }
+                    _mm256_storeu_si256(op.add(o).cast(), lo);
+                    _mm256_storeu_si256(op.add(o + LANES).cast(), hi);
+                    hms = _mm256_min_epu8(hms, h);
+                    vms = _mm256_min_epu8(vms, vv);
+                }
+                hprev = hcur;
+                hpm = _mm256_broadcastb_epi8(min_of(hms));
+                v.m_cur[x] = _mm_extract_epi16(min_of(vms), 0) as u16;
             }
         }
     }

@@ -62,10 +62,20 @@ fn compute_allocates_nothing() {
         seed: 1,
     }
     .render();
-    for cost in [Cost::Sad, Cost::Ssd, Cost::Census, Cost::Zncc] {
-        for mode in [Mode::Dense, Mode::Grid, Mode::Sgm] {
-            let local = mode != Mode::Grid;
-            let post = PostParams {
+    // Window 7 with 16 disparities and every stage, window 1 with 64 (SGM's one-pixel cost
+    // rows and its narrow kernels), window 9 with 64 and no stages after the winner (the
+    // fused dense kernels).
+    let shapes = [(7, 16, true), (1, 64, true), (9, 64, false)];
+    for ((cost, mode), (win, nd, stages)) in [Cost::Sad, Cost::Ssd, Cost::Census, Cost::Zncc]
+        .into_iter()
+        .flat_map(|c| [Mode::Dense, Mode::Grid, Mode::Sgm].map(|m| (c, m)))
+        .flat_map(|cm| shapes.map(|s| (cm, s)))
+    {
+        let local = mode != Mode::Grid;
+        let post = if !stages {
+            PostParams::default()
+        } else {
+            PostParams {
                 texture_threshold: 2.0,
                 widen: if mode == Mode::Dense { 3 } else { 0 },
                 uniqueness: 10,
@@ -76,26 +86,30 @@ fn compute_allocates_nothing() {
                     max_diff: 1.0,
                 }),
                 fill_holes: true,
-            };
-            let params = MatchParams {
-                cost,
-                mode,
-                window: Window::new(7).unwrap(),
-                range: DisparityRange::new(0, 16).unwrap(),
-                post,
-                ..Default::default()
-            };
-            let mut m = Matcher::new(params, 120, 80).unwrap();
-            let mut out = DisparityMap::new(120, 80);
-            let (l, r) = (p.left.view(), p.right.view());
-            let before = ALLOCS.load(Ordering::SeqCst);
-            COUNTING.with(|c| c.set(true));
-            for _ in 0..3 {
-                m.compute(&l, &r, &mut out).unwrap();
             }
-            COUNTING.with(|c| c.set(false));
-            let after = ALLOCS.load(Ordering::SeqCst);
-            assert_eq!(after - before, 0, "{cost:?} {mode:?} allocated");
+        };
+        let params = MatchParams {
+            cost,
+            mode,
+            window: Window::new(win).unwrap(),
+            range: DisparityRange::new(0, nd).unwrap(),
+            post,
+            ..Default::default()
+        };
+        let mut m = Matcher::new(params, 120, 80).unwrap();
+        let mut out = DisparityMap::new(120, 80);
+        let (l, r) = (p.left.view(), p.right.view());
+        let before = ALLOCS.load(Ordering::SeqCst);
+        COUNTING.with(|c| c.set(true));
+        for _ in 0..3 {
+            m.compute(&l, &r, &mut out).unwrap();
         }
+        COUNTING.with(|c| c.set(false));
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(
+            after - before,
+            0,
+            "{cost:?} {mode:?} {win} {nd} {stages} allocated"
+        );
     }
 }
