@@ -18,7 +18,7 @@ use crate::dense::{self, DenseScratch, PxBuffers, PxKind, Strip, StripPx};
 use crate::disparity::{DisparityMap, INVALID, is_valid};
 use crate::grid::{self, GridScratch};
 use crate::image::ImageView;
-use crate::params::{ConfigError, Cost, MatchParams, Mode, Prefilter};
+use crate::params::{ConfigError, Cost, MatchParams, Mode, Prefilter, Subpixel};
 use crate::post::{self, SpeckleScratch};
 use crate::prepare::{self, Integral, Plane};
 use crate::select::{self, UNSEARCHED};
@@ -840,21 +840,34 @@ fn sgm_backward<const AVX: bool>(
     let total = &*total;
     let searched = |x: usize| (x + 1).saturating_sub(rad + dmin).min(nd);
     let texture = ctx.prepared.texture.is_some();
-    for x in 0..w {
+    // Where the kernel found the winners and nothing but the winner is selected, the pixels
+    // that search all `nd` disparities take it as it is.
+    let plain = !texture && p.post.uniqueness == 0 && p.post.subpixel == Subpixel::None;
+    let all = (dmin + rad + nd).saturating_sub(1).min(w);
+    let general = match agg.winners() {
+        Some(best) if plain => {
+            for x in all..w {
+                rs.best_k[x] = best[x] as u32;
+                row[x] = (dmin + best[x] as usize) as f32;
+            }
+            0..all
+        }
+        _ => 0..w,
+    };
+    for x in general {
         row[x] = INVALID;
         if x < dmin + rad || (texture && !ctx.textured(ctx.cols_of(x, rad), ctx.rows_of(y))) {
             continue;
         }
         let curve = &total[x * np..x * np + searched(x)];
-        #[cfg(target_arch = "x86_64")]
-        let m = if AVX {
-            // SAFETY: `AVX` is set only in `sgm_backward_avx2`, run only on AVX2 CPUs.
-            unsafe { select::argmin_u16_avx2(curve) }
-        } else {
-            select::argmin(curve)
+        let m = match agg.winners() {
+            // Where all `nd` disparities are searched, the kernel's winner is the curve's.
+            Some(best) if curve.len() == nd => {
+                let k = best[x] as usize;
+                Some((curve[k], k))
+            }
+            _ => argmin_of::<AVX>(curve),
         };
-        #[cfg(not(target_arch = "x86_64"))]
-        let m = select::argmin(curve);
         if let Some((k, pos)) = select::select_with(curve, &p.post, m) {
             rs.best_k[x] = k as u32;
             row[x] = dmin as f32 + pos;
@@ -870,6 +883,18 @@ fn sgm_backward<const AVX: bool>(
         };
         lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
     }
+}
+
+/// The first minimum of a `u16` curve, by the AVX2 kernel with `AVX` (only inside AVX2
+/// code).
+#[inline(always)]
+fn argmin_of<const AVX: bool>(curve: &[u16]) -> Option<(u16, usize)> {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: `AVX` is set only in AVX2 code (`sgm_backward_avx2`), run only on AVX2 CPUs.
+        return unsafe { select::argmin_u16_avx2(curve) };
+    }
+    select::argmin(curve)
 }
 
 /// [`dense_row`] compiled for AVX2.

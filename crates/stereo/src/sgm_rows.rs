@@ -90,6 +90,10 @@ struct Narrow {
     tail: Vec<u8>,
     vert: [Vec<u8>; 2],
     zeros: Vec<u8>,
+    /// The backward pass's winners, `k` per pixel (see [`RowSgm::winners`]).
+    best: Vec<u16>,
+    /// Whether `best` holds the last row's winners.
+    fused: bool,
 }
 
 /// Which pass, and with it which paths.
@@ -115,6 +119,8 @@ impl RowSgm {
             narrow: Narrow {
                 tail: (0..np).map(|k| if k < nd { 0 } else { PAD8 }).collect(),
                 vert: std::array::from_fn(|_| vec![PAD8; w * (np + 2)]),
+                best: vec![0; w],
+                fused: false,
                 zeros: vec![0; np + 2],
             },
         }
@@ -157,6 +163,13 @@ impl RowSgm {
         }
     }
 
+    /// After a backward [`RowSgm::row`], each pixel's winner over all `ndisp` disparities (the
+    /// smallest `k` of the minimum total), where the kernel found it on the way; `None` where
+    /// it did not (the caller selects from the row then).
+    pub(crate) fn winners(&self) -> Option<&[u16]> {
+        self.narrow.fused.then_some(&self.narrow.best[..])
+    }
+
     /// [`RowSgm::row`], with the kernels' choice resolved at compile time.
     #[inline(always)]
     fn row_impl<const AVX2: bool>(
@@ -176,9 +189,18 @@ impl RowSgm {
         let diagonals = params.paths == Paths::Eight;
         let (cur, prev) = (1 - self.prev, self.prev);
         self.prev = cur;
+        self.narrow.fused = false;
         #[cfg(target_arch = "x86_64")]
         if AVX2 && !diagonals && self.narrow_fits(params) {
-            let Narrow { tail, vert, zeros } = &mut self.narrow;
+            let Narrow {
+                tail,
+                vert,
+                zeros,
+                best,
+                fused,
+            } = &mut self.narrow;
+            // The winner comes with the backward pass for up to 64 disparities.
+            *fused = pass == Pass::Backward && np <= 4 * LANES;
             let (l_prev, l_cur) = split(vert, prev);
             let (m_prev, m_cur) = split(&mut self.rows[0].mins, prev);
             let v = x86::Vert8 {
@@ -187,7 +209,7 @@ impl RowSgm {
                 l_cur,
                 m_cur,
             };
-            let k = (&tail[..], &zeros[..], pen, first);
+            let k = (&tail[..], &zeros[..], pen, first, &mut best[..]);
             let fwd = if pass == Pass::Forward { &[][..] } else { fwd };
             // SAFETY: `AVX2` is only set when the CPU supports AVX2.
             unsafe {
@@ -543,6 +565,10 @@ mod x86 {
     /// broadcast back without leaving the vector unit. The two paths' sum is widened to
     /// `u16` in disparity order: bytes interleaved by `vpunpck{l,h}bw`, pairs added by
     /// `vpmaddubsw`, the 128-bit halves put back in order; the backward pass adds `fwd`.
+    /// With up to 64 disparities (`K <= 2`) the backward pass also writes each pixel's
+    /// winner to `best`: the minimum of the keys `total << 6 | k` (every total, padding lanes'
+    /// `4 x 255` included, is below 1024, so a key fits 16 bits) is the smallest total at its
+    /// smallest `k`.
     ///
     /// # Safety
     ///
@@ -551,7 +577,7 @@ mod x86 {
     /// (all 0), the vertical state `w * (np + 2)` and `w`.
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn row4_u8<const FORWARD: bool, const K: usize>(
-        (tail, zeros, pen, first): (&[u8], &[u8], Pen, bool),
+        (tail, zeros, pen, first, best): (&[u8], &[u8], Pen, bool, &mut [u16]),
         v: Vert8,
         cost: &[u8],
         fwd: &[u16],
@@ -566,6 +592,15 @@ mod x86 {
         assert!(v.l_prev.len() >= w * st && v.l_cur.len() >= w * st);
         assert!(v.m_prev.len() >= w && v.m_cur.len() >= w);
         debug_assert!(zeros[..st].iter().all(|&z| z == 0));
+        let winners = !FORWARD && K <= 2;
+        assert!(!winners || best.len() >= w);
+        let iota: [__m256i; 4] = std::array::from_fn(|j| {
+            let k0 = (j * LANES) as i16;
+            _mm256_add_epi16(
+                _mm256_set1_epi16(k0),
+                _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
+            )
+        });
         let p1 = _mm256_set1_epi8(pen.p1 as i8);
         let p2 = _mm256_set1_epi8(pen.p2 as i8);
         let pad = _mm256_set1_epi8(-1);
@@ -610,6 +645,7 @@ mod x86 {
                 let (cp, op) = (c0.add(x * np), o0.add(x * np));
                 let vcur = vlc.add(x * st);
                 let (mut hms, mut vms) = (pad, pad);
+                let mut keys = _mm256_set1_epi16(-1);
                 let mut hcur = [pad; K];
                 for j in 0..K {
                     let o = j * N;
@@ -645,10 +681,22 @@ mod x86 {
                     }
                     _mm256_storeu_si256(op.add(o).cast(), lo);
                     _mm256_storeu_si256(op.add(o + LANES).cast(), hi);
+                    if winners {
+                        let key = |t, k| _mm256_or_si256(_mm256_slli_epi16(t, 6), k);
+                        let m = _mm256_min_epu16(key(lo, iota[2 * j]), key(hi, iota[2 * j + 1]));
+                        keys = _mm256_min_epu16(keys, m);
+                    }
                     hms = _mm256_min_epu8(hms, h);
                     vms = _mm256_min_epu8(vms, vv);
                 }
                 hprev = hcur;
+                if winners {
+                    let m = _mm_min_epu16(
+                        _mm256_castsi256_si128(keys),
+                        _mm256_extracti128_si256(keys, 1),
+                    );
+                    best[x] = _mm_extract_epi16(_mm_minpos_epu16(m), 0) as u16 & 63;
+                }
                 hpm = _mm256_broadcastb_epi8(min_of(hms));
                 v.m_cur[x] = _mm_extract_epi16(min_of(vms), 0) as u16;
             }

@@ -32,19 +32,19 @@ fn case() -> impl Strategy<Value = Case> {
             Just((Cost::Sad, (5, 5)))
         ],
         prop_oneof![Just(1u32), Just(3)],
-        // 32, 64, 96 and 128 run the narrow kernel with 1..4 vectors; 16, 48 and 160 the
-        // `u16` one.
+        // 32, 64, 96 and 128 run the narrow kernel with 1..4 vectors (up to 64 with the
+        // winner found on the way, 64 the common case); 16, 48 and 160 the `u16` one.
         prop_oneof![
-            Just(16u32),
-            Just(32),
-            Just(48),
-            Just(64),
-            Just(96),
-            Just(128),
-            Just(160)
+            1 => Just(16u32),
+            2 => Just(32),
+            1 => Just(48),
+            4 => Just(64),
+            1 => Just(96),
+            2 => Just(128),
+            1 => Just(160)
         ],
         prop_oneof![Just(0u32), Just(5)],
-        prop_oneof![Just(Paths::Four), Just(Paths::Eight)],
+        prop_oneof![3 => Just(Paths::Four), 1 => Just(Paths::Eight)],
         // Penalties on both sides of the narrow kernel's `p2 <= 191`, and at it.
         (
             1u16..40,
@@ -110,7 +110,7 @@ fn case() -> impl Strategy<Value = Case> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(96))]
 
     #[test]
     fn sgm_kernels_equal_reference(c in case()) {
