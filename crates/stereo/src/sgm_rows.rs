@@ -79,16 +79,17 @@ pub(crate) struct RowSgm {
     prev: usize,
     /// A padded pixel of zeros: a path's start is a step from it (`L = C + 0 - 0`).
     zeros: Vec<u16>,
-    /// The narrow kernel's `u8` states: [`Self::tail`], the vertical path's two rows and a
-    /// pixel of zeros, padded with [`PAD8`] (the horizontal path's state stays in registers).
+    /// The narrow kernel's `u8` states: [`Self::tail`], the row paths' two rows and a pixel
+    /// of zeros, padded with [`PAD8`] (the horizontal path's state stays in registers).
     narrow: Narrow,
 }
 
-/// The `u8` path states of the narrow 4-path kernel (see [`RowSgm::narrow_fits`]).
+/// The `u8` path states of the narrow kernel (see [`RowSgm::narrow_fits`]).
 #[derive(Debug)]
 struct Narrow {
     tail: Vec<u8>,
-    vert: [Vec<u8>; 2],
+    /// The vertical and the two diagonal paths' rows (the diagonals' only for 8 paths).
+    rows: [[Vec<u8>; 2]; 3],
     zeros: Vec<u8>,
     /// The backward pass's winners, `k` per pixel (see [`RowSgm::winners`]).
     best: Vec<u16>,
@@ -118,7 +119,7 @@ impl RowSgm {
             zeros: vec![0; np + 2],
             narrow: Narrow {
                 tail: (0..np).map(|k| if k < nd { 0 } else { PAD8 }).collect(),
-                vert: std::array::from_fn(|_| vec![PAD8; w * (np + 2)]),
+                rows: std::array::from_fn(|_| std::array::from_fn(|_| vec![PAD8; w * (np + 2)])),
                 best: vec![0; w],
                 fused: false,
                 zeros: vec![0; np + 2],
@@ -126,8 +127,8 @@ impl RowSgm {
         }
     }
 
-    /// Whether the 4-path aggregation may keep its path states in `u8` lanes, 32 per AVX2
-    /// vector instead of 16: every real `L <= SGM_MAX_COST + p2` (module docs), so with
+    /// Whether the aggregation (4 or 8 paths) may keep its path states in `u8` lanes, 32 per
+    /// AVX2 vector instead of 16: every real `L <= SGM_MAX_COST + p2` (module docs), so with
     /// `p2 <= 191` all of them are at most 254 and the padding value 255 still exceeds
     /// every jump `min L + p2 <= 254` (a neighbour's `L + p1` saturating at 255 then never
     /// wins either, as its exact value would not). The same values as the `u16` lanes,
@@ -191,37 +192,49 @@ impl RowSgm {
         self.prev = cur;
         self.narrow.fused = false;
         #[cfg(target_arch = "x86_64")]
-        if AVX2 && !diagonals && self.narrow_fits(params) {
+        if AVX2 && self.narrow_fits(params) {
             let Narrow {
                 tail,
-                vert,
+                rows,
                 zeros,
                 best,
                 fused,
             } = &mut self.narrow;
-            // The winner comes with the backward pass for up to 64 disparities.
-            *fused = pass == Pass::Backward && np <= 4 * LANES;
-            let (l_prev, l_cur) = split(vert, prev);
-            let (m_prev, m_cur) = split(&mut self.rows[0].mins, prev);
-            let v = x86::Vert8 {
-                l_prev,
-                m_prev,
-                l_cur,
-                m_cur,
-            };
+            // The winner comes with the backward pass for 4 paths and up to 64 disparities.
+            *fused = pass == Pass::Backward && !diagonals && np <= 4 * LANES;
+            let mut states = rows.iter_mut().zip(&mut self.rows).map(|(l, m)| {
+                let (l_prev, l_cur) = split(l, prev);
+                let (m_prev, m_cur) = split(&mut m.mins, prev);
+                x86::Vert8 {
+                    l_prev,
+                    m_prev,
+                    l_cur,
+                    m_cur,
+                }
+            });
+            let r = std::array::from_fn(|_| states.next().expect("three row paths"));
             let k = (&tail[..], &zeros[..], pen, first, &mut best[..]);
             let fwd = if pass == Pass::Forward { &[][..] } else { fwd };
             // SAFETY: `AVX2` is only set when the CPU supports AVX2.
             unsafe {
-                match (pass, np / (2 * LANES)) {
-                    (Pass::Forward, 1) => x86::row4_u8::<true, 1>(k, v, cost, fwd, out),
-                    (Pass::Forward, 2) => x86::row4_u8::<true, 2>(k, v, cost, fwd, out),
-                    (Pass::Forward, 3) => x86::row4_u8::<true, 3>(k, v, cost, fwd, out),
-                    (Pass::Forward, _) => x86::row4_u8::<true, 4>(k, v, cost, fwd, out),
-                    (Pass::Backward, 1) => x86::row4_u8::<false, 1>(k, v, cost, fwd, out),
-                    (Pass::Backward, 2) => x86::row4_u8::<false, 2>(k, v, cost, fwd, out),
-                    (Pass::Backward, 3) => x86::row4_u8::<false, 3>(k, v, cost, fwd, out),
-                    (Pass::Backward, _) => x86::row4_u8::<false, 4>(k, v, cost, fwd, out),
+                use x86::row_u8;
+                match (pass == Pass::Forward, np / (2 * LANES), diagonals) {
+                    (true, 1, false) => row_u8::<true, 1, false>(k, r, cost, fwd, out),
+                    (true, 2, false) => row_u8::<true, 2, false>(k, r, cost, fwd, out),
+                    (true, 3, false) => row_u8::<true, 3, false>(k, r, cost, fwd, out),
+                    (true, _, false) => row_u8::<true, 4, false>(k, r, cost, fwd, out),
+                    (false, 1, false) => row_u8::<false, 1, false>(k, r, cost, fwd, out),
+                    (false, 2, false) => row_u8::<false, 2, false>(k, r, cost, fwd, out),
+                    (false, 3, false) => row_u8::<false, 3, false>(k, r, cost, fwd, out),
+                    (false, _, false) => row_u8::<false, 4, false>(k, r, cost, fwd, out),
+                    (true, 1, true) => row_u8::<true, 1, true>(k, r, cost, fwd, out),
+                    (true, 2, true) => row_u8::<true, 2, true>(k, r, cost, fwd, out),
+                    (true, 3, true) => row_u8::<true, 3, true>(k, r, cost, fwd, out),
+                    (true, _, true) => row_u8::<true, 4, true>(k, r, cost, fwd, out),
+                    (false, 1, true) => row_u8::<false, 1, true>(k, r, cost, fwd, out),
+                    (false, 2, true) => row_u8::<false, 2, true>(k, r, cost, fwd, out),
+                    (false, 3, true) => row_u8::<false, 3, true>(k, r, cost, fwd, out),
+                    (false, _, true) => row_u8::<false, 4, true>(k, r, cost, fwd, out),
                 }
             }
             return;
@@ -548,7 +561,7 @@ mod x86 {
         }
     }
 
-    /// The vertical path's row state in `u8` lanes, as [`Vert`].
+    /// A row path's state in `u8` lanes (the vertical's, as [`Vert`], or a diagonal's).
     pub(super) struct Vert8<'a> {
         pub(super) l_prev: &'a [u8],
         pub(super) m_prev: &'a [u16],
@@ -556,29 +569,30 @@ mod x86 {
         pub(super) m_cur: &'a mut [u16],
     }
 
-    /// [`row4`] with the path states in `u8` lanes (32 disparities per vector, `K` vectors
-    /// per pixel), for the penalties of [`super::RowSgm::narrow_fits`]: `L + p1` saturates
-    /// (at 255, above every jump, so it never wins, as the exact value would not), the rest
-    /// is exact. The horizontal path is a chain from pixel to pixel, so its state stays in
-    /// registers: the neighbours `k -/+ 1` by `vpalignr` across the vectors (no store then
-    /// misaligned reload, which would stall the chain), its minimum by `phminposuw` and
-    /// broadcast back without leaving the vector unit. The two paths' sum is widened to
-    /// `u16` in disparity order: bytes interleaved by `vpunpck{l,h}bw`, pairs added by
-    /// `vpmaddubsw`, the 128-bit halves put back in order; the backward pass adds `fwd`.
-    /// With up to 64 disparities (`K <= 2`) the backward pass also writes each pixel's
-    /// winner to `best`: the minimum of the keys `total << 6 | k` (every total, padding lanes'
-    /// `4 x 255` included, is below 1024, so a key fits 16 bits) is the smallest total at its
-    /// smallest `k`.
+    /// One pass's paths along the row in `u8` lanes (32 disparities per vector, `K` vectors
+    /// per pixel): the horizontal and the vertical path, and with `DIAG` the two diagonal
+    /// ones (whose previous pixel is the previous row's `x -/+ 1`). For the penalties of
+    /// [`super::RowSgm::narrow_fits`]: `L + p1` saturates (at 255, above every jump, so it
+    /// never wins, as the exact value would not), the rest is exact. The horizontal path is
+    /// a chain from pixel to pixel, so its state stays in registers: the neighbours `k -/+
+    /// 1` by `vpalignr` across the vectors (no store then misaligned reload, which would
+    /// stall the chain), its minimum by `phminposuw` and broadcast back without leaving the
+    /// vector unit. Pairs of paths are summed in `u16` in disparity order: bytes
+    /// interleaved by `vpunpck{l,h}bw`, pairs added by `vpmaddubsw`, the 128-bit halves put
+    /// back in order; the backward pass adds `fwd`. With 4 paths and up to 64 disparities
+    /// (`K <= 2`) the backward pass also writes each pixel's winner to `best`: the minimum
+    /// of the keys `total << 6 | k` (every total, padding lanes' `4 x 255` included, is
+    /// below 1024, so a key fits 16 bits) is the smallest total at its smallest `k`.
     ///
     /// # Safety
     ///
     /// The CPU must support AVX2. Lengths are checked here, with `np = 32 K`: `cost`, `out`
     /// and (backward) `fwd` `w * np` for `w = out.len() / np`, `tail` `np`, `zeros` `np + 2`
-    /// (all 0), the vertical state `w * (np + 2)` and `w`.
+    /// (all 0), each row state used `w * (np + 2)` and `w`.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn row4_u8<const FORWARD: bool, const K: usize>(
+    pub(super) unsafe fn row_u8<const FORWARD: bool, const K: usize, const DIAG: bool>(
         (tail, zeros, pen, first, best): (&[u8], &[u8], Pen, bool, &mut [u16]),
-        v: Vert8,
+        rows: [Vert8; 3],
         cost: &[u8],
         fwd: &[u16],
         out: &mut [u16],
@@ -587,12 +601,15 @@ mod x86 {
         let np = K * N;
         let st = np + 2;
         let w = out.len() / np;
+        let used = if DIAG { 3 } else { 1 };
         assert!(K > 0 && tail.len() >= np && zeros.len() >= st);
         assert!(cost.len() >= w * np && (FORWARD || fwd.len() >= w * np));
-        assert!(v.l_prev.len() >= w * st && v.l_cur.len() >= w * st);
-        assert!(v.m_prev.len() >= w && v.m_cur.len() >= w);
+        for r in &rows[..used] {
+            assert!(r.l_prev.len() >= w * st && r.l_cur.len() >= w * st);
+            assert!(r.m_prev.len() >= w && r.m_cur.len() >= w);
+        }
         debug_assert!(zeros[..st].iter().all(|&z| z == 0));
-        let winners = !FORWARD && K <= 2;
+        let winners = !FORWARD && !DIAG && K <= 2;
         assert!(!winners || best.len() >= w);
         let iota: [__m256i; 4] = std::array::from_fn(|j| {
             let k0 = (j * LANES) as i16;
@@ -619,32 +636,50 @@ mod x86 {
             );
             _mm256_add_epi8(c, _mm256_sub_epi8(best, pm))
         };
+        // The sum of two `u8` vectors as two `u16` vectors, in disparity order.
+        let widen = |a: __m256i, b: __m256i| {
+            let lo = _mm256_maddubs_epi16(_mm256_unpacklo_epi8(a, b), ones);
+            let hi = _mm256_maddubs_epi16(_mm256_unpackhi_epi8(a, b), ones);
+            (
+                _mm256_permute2x128_si256::<0x20>(lo, hi),
+                _mm256_permute2x128_si256::<0x31>(lo, hi),
+            )
+        };
         // SAFETY: every pointer below is offset within the lengths asserted above: pixel `x <
         // w` at `x * np + o` (`o + N <= np`) in `cost`, `out`, `fwd` and `tail`, at `o..o +
-        // N + 2` of pixel `x` (stride `np + 2`) in the vertical state and of zeros.
+        // N + 2` of pixel `x` or `x -/+ 1 < w` (stride `np + 2`) in the row states and of
+        // zeros.
         unsafe {
             let t = tail.as_ptr();
             let tails: [__m256i; K] =
                 std::array::from_fn(|j| _mm256_loadu_si256(t.add(j * N).cast()));
             let (c0, o0, z) = (cost.as_ptr(), out.as_mut_ptr(), zeros.as_ptr());
-            let (vlp, vlc) = (v.l_prev.as_ptr(), v.l_cur.as_mut_ptr());
             // The horizontal path enters from a pixel of zeros with minimum 0: `L = C`.
             let mut hprev = [_mm256_setzero_si256(); K];
             let mut hpm = _mm256_setzero_si256();
             for i in 0..w {
                 let x = if FORWARD { i } else { w - 1 - i };
-                let (vprev, vm) = if first {
-                    (z, 0)
+                // Each row path's previous pixel: the same `x` (vertical), `x - 1` and `x + 1`
+                // forward, `x + 1` and `x - 1` backward (diagonals); zeros where it enters.
+                let (before, after) = (x.checked_sub(1), (x + 1 < w).then_some(x + 1));
+                let from = if FORWARD {
+                    [Some(x), before, after]
                 } else {
-                    (vlp.add(x * st), v.m_prev[x])
+                    [Some(x), after, before]
                 };
-                // Minima are at most SGM_MAX_COST and jumps below 255 (`narrow_fits`).
+                let prev: [(*const u8, __m256i, __m256i); 3] = std::array::from_fn(|r| {
+                    let (p, m) = match from[r].filter(|_| !first && r < used) {
+                        Some(q) => (rows[r].l_prev.as_ptr().add(q * st), rows[r].m_prev[q]),
+                        None => (z, 0),
+                    };
+                    // Minima are at most SGM_MAX_COST, jumps below 255 (`narrow_fits`).
+                    let pm = _mm256_set1_epi8(m as i8);
+                    (p, pm, _mm256_set1_epi8(m.wrapping_add(pen.p2) as i8))
+                });
                 let hj = _mm256_add_epi8(hpm, p2);
-                let vpm = _mm256_set1_epi8(vm as i8);
-                let vj = _mm256_set1_epi8(vm.wrapping_add(pen.p2) as i8);
                 let (cp, op) = (c0.add(x * np), o0.add(x * np));
-                let vcur = vlc.add(x * st);
-                let (mut hms, mut vms) = (pad, pad);
+                let mut hms = pad;
+                let mut rms = [pad; 3];
                 let mut keys = _mm256_set1_epi16(-1);
                 let mut hcur = [pad; K];
                 for j in 0..K {
@@ -659,21 +694,28 @@ mod x86 {
                         _mm256_alignr_epi8::<1>(_mm256_permute2x128_si256::<0x21>(a, upper), a);
                     let h = _mm256_max_epu8(step(below, a, above, hj, hpm, c), tails[j]);
                     hcur[j] = h;
-                    let vp = vprev.add(o);
-                    let vv = step(
-                        _mm256_loadu_si256(vp.cast()),
-                        _mm256_loadu_si256(vp.add(1).cast()),
-                        _mm256_loadu_si256(vp.add(2).cast()),
-                        vj,
-                        vpm,
-                        c,
-                    );
-                    let vv = _mm256_max_epu8(vv, tails[j]);
-                    _mm256_storeu_si256(vcur.add(o + 1).cast(), vv);
-                    let a = _mm256_maddubs_epi16(_mm256_unpacklo_epi8(h, vv), ones);
-                    let b = _mm256_maddubs_epi16(_mm256_unpackhi_epi8(h, vv), ones);
-                    let mut lo = _mm256_permute2x128_si256::<0x20>(a, b);
-                    let mut hi = _mm256_permute2x128_si256::<0x31>(a, b);
+                    let mut l = [pad; 3];
+                    for r in 0..used {
+                        let (pp, pm, jump) = prev[r];
+                        let pp = pp.add(o);
+                        let v = step(
+                            _mm256_loadu_si256(pp.cast()),
+                            _mm256_loadu_si256(pp.add(1).cast()),
+                            _mm256_loadu_si256(pp.add(2).cast()),
+                            jump,
+                            pm,
+                            c,
+                        );
+                        l[r] = _mm256_max_epu8(v, tails[j]);
+                        let cur = rows[r].l_cur.as_mut_ptr().add(x * st + o + 1);
+                        _mm256_storeu_si256(cur.cast(), l[r]);
+                        rms[r] = _mm256_min_epu8(rms[r], l[r]);
+                    }
+                    let (mut lo, mut hi) = widen(h, l[0]);
+                    if DIAG {
+                        let (dlo, dhi) = widen(l[1], l[2]);
+                        (lo, hi) = (_mm256_add_epi16(lo, dlo), _mm256_add_epi16(hi, dhi));
+                    }
                     if !FORWARD {
                         let fp = fwd.as_ptr().add(x * np + o);
                         lo = _mm256_add_epi16(lo, _mm256_loadu_si256(fp.cast()));
@@ -687,7 +729,6 @@ mod x86 {
                         keys = _mm256_min_epu16(keys, m);
                     }
                     hms = _mm256_min_epu8(hms, h);
-                    vms = _mm256_min_epu8(vms, vv);
                 }
                 hprev = hcur;
                 if winners {
@@ -698,7 +739,9 @@ mod x86 {
                     best[x] = _mm_extract_epi16(_mm_minpos_epu16(m), 0) as u16 & 63;
                 }
                 hpm = _mm256_broadcastb_epi8(min_of(hms));
-                v.m_cur[x] = _mm_extract_epi16(min_of(vms), 0) as u16;
+                for r in 0..used {
+                    rows[r].m_cur[x] = _mm_extract_epi16(min_of(rms[r]), 0) as u16;
+                }
             }
         }
     }
