@@ -91,6 +91,10 @@ struct RowScratch {
     right_k: Vec<u32>,
     textured: Vec<bool>,
     rx: Vec<usize>,
+    /// SGM's left-right check: the right pixels' running minima and their `k`, indexed
+    /// `w - 1 - xr` ([`lr_check_u16`]).
+    right_min: Vec<u16>,
+    right_arg: Vec<u16>,
 }
 
 impl RowScratch {
@@ -100,6 +104,8 @@ impl RowScratch {
             right_k: vec![0; width],
             textured: vec![true; width],
             rx: vec![0; width],
+            right_min: Vec::new(),
+            right_arg: Vec::new(),
         }
     }
 }
@@ -310,7 +316,14 @@ impl Matcher {
             height,
             engine,
             prepared,
-            rows: RowScratch::new(width),
+            rows: {
+                let mut rs = RowScratch::new(width);
+                if params.mode == Mode::Sgm && params.post.lr_check.is_some() {
+                    let n = width + nd + params.range.min() as usize;
+                    (rs.right_min, rs.right_arg) = (vec![0; n], vec![0; n]);
+                }
+                rs
+            },
             pool: None,
             speckle: params.post.speckle.map(|_| SpeckleScratch::new(pixels)),
             avx2: crate::prepare::detect_avx2(),
@@ -874,14 +887,75 @@ fn sgm_backward<const AVX: bool>(
         }
     }
     if let Some(tol) = p.post.lr_check {
-        let cost = |x: usize, k: usize| {
-            if k < searched(x) {
-                total[x * np + k] as u32
-            } else {
-                UNSEARCHED
-            }
-        };
-        lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
+        // Totals below `u16::MAX` (the bound with room to spare) let the right pixels'
+        // minima start at it.
+        if p.sgm.paths.count() as u32 * (select::SGM_MAX_COST + p.sgm.p2) as u32 >= u16::MAX as u32
+        {
+            let cost = |x: usize, k: usize| {
+                if k < searched(x) {
+                    total[x * np + k] as u32
+                } else {
+                    UNSEARCHED
+                }
+            };
+            lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
+        } else {
+            lr_check_u16::<AVX>(ctx, tol, total, searched, rs, row);
+        }
+    }
+}
+
+/// [`lr_check`] for a row of `u16` totals (`[x][np]`, each below `u16::MAX`), in one pass
+/// over them: pixel `x`'s costs at `k = 0, 1, ..` belong to the right pixels `xr = x - dmin
+/// - k`, so with the right pixels' minima stored reversed (`j = w - 1 - xr`) they update
+/// the contiguous `j0 + k`, a loop the compiler vectorises. Taking a cost only where it is
+/// strictly lower, in increasing `x` (increasing `k` for each `xr`), keeps the smallest `k`
+/// of a tie, as [`lr_check`] does. With `AVX` (only inside AVX2 code) by
+/// [`right_minima_avx2`].
+#[inline(always)]
+fn lr_check_u16<const AVX: bool>(
+    ctx: &Ctx,
+    tol: u32,
+    total: &[u16],
+    searched: impl Fn(usize) -> usize,
+    rs: &mut RowScratch,
+    row: &mut [f32],
+) {
+    let (w, nd, dmin) = (ctx.w, ctx.p.range.count(), ctx.dmin());
+    let np = sgm_rows::padded(nd);
+    let (mins, args) = (
+        &mut rs.right_min[..w + dmin + nd],
+        &mut rs.right_arg[..w + dmin + nd],
+    );
+    mins.fill(u16::MAX);
+    args.fill(u16::MAX);
+    for x in 0..w {
+        let n = searched(x);
+        let j0 = w - 1 - x + dmin;
+        let t = &total[x * np..x * np + n];
+        let (m, a) = (&mut mins[j0..j0 + n], &mut args[j0..j0 + n]);
+        #[cfg(target_arch = "x86_64")]
+        if AVX {
+            // SAFETY: `AVX` is set only in AVX2 code (`sgm_backward_avx2`), run only on AVX2
+            // CPUs.
+            unsafe { right_minima_avx2(t, m, a) };
+            continue;
+        }
+        right_minima(t, m, a, 0);
+    }
+    for (xr, rk) in rs.right_k.iter_mut().enumerate() {
+        let a = args[w - 1 - xr];
+        *rk = if a == u16::MAX { u32::MAX } else { a as u32 };
+    }
+    for x in 0..w {
+        if !is_valid(row[x]) {
+            continue;
+        }
+        let k = rs.best_k[x];
+        let rk = rs.right_k[x - dmin - k as usize];
+        if rk == u32::MAX || rk.abs_diff(k) > tol {
+            row[x] = INVALID;
+        }
     }
 }
 
@@ -895,6 +969,46 @@ fn argmin_of<const AVX: bool>(curve: &[u16]) -> Option<(u16, usize)> {
         return unsafe { select::argmin_u16_avx2(curve) };
     }
     select::argmin(curve)
+}
+
+/// One pixel's costs `t` into the right pixels' minima `m` and their `k` (`a`): where
+/// `t[i] < m[i]`, `m[i] = t[i]` and `a[i] = k0 + i`.
+#[inline(always)]
+fn right_minima(t: &[u16], m: &mut [u16], a: &mut [u16], k0: usize) {
+    for (k, ((m, a), &c)) in m.iter_mut().zip(a.iter_mut()).zip(t).enumerate() {
+        if c < *m {
+            (*m, *a) = (c, (k0 + k) as u16);
+        }
+    }
+}
+
+/// [`right_minima`] 16 lanes at a time (`c < m` as not `max(c, m) == c`), the scalar one for
+/// the last partial chunk.
+///
+/// # Safety
+///
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn right_minima_avx2(t: &[u16], m: &mut [u16], a: &mut [u16]) {
+    use std::arch::x86_64::*;
+    let n = t.len().min(m.len()).min(a.len());
+    let full = n / 16 * 16;
+    let iota = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    let (tp, mp, ap) = (t.as_ptr(), m.as_mut_ptr(), a.as_mut_ptr());
+    for k in (0..full).step_by(16) {
+        // SAFETY: `k + 16 <= n`, inside all three slices; unaligned loads and stores.
+        unsafe {
+            let c = _mm256_loadu_si256(tp.add(k).cast());
+            let old = _mm256_loadu_si256(mp.add(k).cast());
+            let not_lower = _mm256_cmpeq_epi16(_mm256_max_epu16(c, old), c);
+            let kv = _mm256_add_epi16(iota, _mm256_set1_epi16(k as i16));
+            let av = _mm256_blendv_epi8(kv, _mm256_loadu_si256(ap.add(k).cast()), not_lower);
+            _mm256_storeu_si256(mp.add(k).cast(), _mm256_min_epu16(c, old));
+            _mm256_storeu_si256(ap.add(k).cast(), av);
+        }
+    }
+    right_minima(&t[full..n], &mut m[full..n], &mut a[full..n], full);
 }
 
 /// [`dense_row`] compiled for AVX2.
