@@ -947,16 +947,7 @@ fn lr_check_u16<const AVX: bool>(
         let a = args[w - 1 - xr];
         *rk = if a == u16::MAX { u32::MAX } else { a as u32 };
     }
-    for x in 0..w {
-        if !is_valid(row[x]) {
-            continue;
-        }
-        let k = rs.best_k[x];
-        let rk = rs.right_k[x - dmin - k as usize];
-        if rk == u32::MAX || rk.abs_diff(k) > tol {
-            row[x] = INVALID;
-        }
-    }
+    invalidate_mismatches(dmin, tol, &rs.best_k, &rs.right_k, row);
 }
 
 /// The first minimum of a `u16` curve, by the AVX2 kernel with `AVX` (only inside AVX2
@@ -1106,14 +1097,19 @@ fn lr_check(
         }
         *rk = best.1;
     }
-    for x in 0..w {
-        if !is_valid(row[x]) {
+    invalidate_mismatches(dmin, tol, best_k, right_k, row);
+}
+
+/// The left-right check's verdict: a valid pixel whose right pixel picked a `k` more than
+/// `tol` away (or none) becomes invalid.
+fn invalidate_mismatches(dmin: usize, tol: u32, best_k: &[u32], right_k: &[u32], row: &mut [f32]) {
+    for (x, (d, &k)) in row.iter_mut().zip(best_k).enumerate() {
+        if !is_valid(*d) {
             continue;
         }
-        let k = best_k[x];
         let rk = right_k[x - dmin - k as usize];
         if rk == u32::MAX || rk.abs_diff(k) > tol {
-            row[x] = INVALID;
+            *d = INVALID;
         }
     }
 }
