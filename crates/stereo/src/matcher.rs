@@ -91,10 +91,12 @@ struct RowScratch {
     right_k: Vec<u32>,
     textured: Vec<bool>,
     rx: Vec<usize>,
-    /// SGM's left-right check: the right pixels' running minima and their `k`, indexed
-    /// `w - 1 - xr` ([`lr_check_u16`]).
+    /// The left-right check's right pixels' running minima and their `k`, indexed `w - 1 -
+    /// xr` ([`lr_check_rows`]): `u16` for SGM's totals, `u32` for dense costs.
     right_min: Vec<u16>,
     right_arg: Vec<u16>,
+    right_min32: Vec<u32>,
+    right_arg32: Vec<u32>,
 }
 
 impl RowScratch {
@@ -106,7 +108,22 @@ impl RowScratch {
             rx: vec![0; width],
             right_min: Vec::new(),
             right_arg: Vec::new(),
+            right_min32: Vec::new(),
+            right_arg32: Vec::new(),
         }
+    }
+
+    /// With the left-right check's scratch for `params` (none without the check).
+    fn for_lr(mut self, params: &MatchParams) -> Self {
+        if params.post.lr_check.is_some() {
+            let n = self.best_k.len() + params.range.count() + params.range.min() as usize;
+            if params.mode == Mode::Sgm {
+                (self.right_min, self.right_arg) = (vec![0; n], vec![0; n]);
+            } else {
+                (self.right_min32, self.right_arg32) = (vec![0; n], vec![0; n]);
+            }
+        }
+        self
     }
 }
 
@@ -267,7 +284,7 @@ impl Matcher {
                     fused_lanes(&params).is_some(),
                 )
                 .into_iter()
-                .map(|s| (s, RowScratch::new(width)))
+                .map(|s| (s, RowScratch::new(width).for_lr(&params)))
                 .collect(),
             ),
             Mode::Grid => {
@@ -316,14 +333,7 @@ impl Matcher {
             height,
             engine,
             prepared,
-            rows: {
-                let mut rs = RowScratch::new(width);
-                if params.mode == Mode::Sgm && params.post.lr_check.is_some() {
-                    let n = width + nd + params.range.min() as usize;
-                    (rs.right_min, rs.right_arg) = (vec![0; n], vec![0; n]);
-                }
-                rs
-            },
+            rows: RowScratch::new(width).for_lr(&params),
             pool: None,
             speckle: params.post.speckle.map(|_| SpeckleScratch::new(pixels)),
             avx2: crate::prepare::detect_avx2(),
@@ -454,7 +464,7 @@ impl Matcher {
                     .into_iter()
                     .map(|mut s| {
                         s.scratch.avx2 = avx2;
-                        (s, RowScratch::new(self.width))
+                        (s, RowScratch::new(self.width).for_lr(&self.params))
                     })
                     .collect(),
             );
@@ -583,7 +593,7 @@ fn run<C: PixelCost>(
                                     dense_row_avx2(ctx, y, s, rs, row)
                                 };
                             } else {
-                                dense_row(ctx, y, s, rs, row);
+                                dense_row::<false>(ctx, y, s, rs, row);
                             }
                         },
                     ),
@@ -900,88 +910,128 @@ fn sgm_backward<const AVX: bool>(
             };
             lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
         } else {
-            lr_check_u16::<AVX>(ctx, tol, total, searched, rs, row);
+            lr_check_rows::<u16, AVX>(ctx, tol, total, np, searched, rs, row);
         }
     }
 }
 
-/// [`lr_check`] for a row of `u16` totals (`[x][np]`, each below `u16::MAX`), in one pass
-/// over them: pixel `x`'s costs at `k = 0, 1, ..` belong to the right pixels `xr = x - dmin
-/// - k`, so with the right pixels' minima stored reversed (`j = w - 1 - xr`) they update
-/// the contiguous `j0 + k`, a loop the compiler vectorises. Taking a cost only where it is
-/// strictly lower, in increasing `x` (increasing `k` for each `xr`), keeps the smallest `k`
-/// of a tie, as [`lr_check`] does. With `AVX` (only inside AVX2 code) by
-/// [`right_minima_avx2`].
+/// The lanes [`lr_check_rows`] runs on: `u16` SGM totals, `u32` dense costs; each with its
+/// scratch and its AVX2 kernel.
+trait LrLane: Copy + PartialOrd + Into<u32> {
+    /// Above every cost ([`UNSEARCHED`] for `u32`): a right pixel's start, and "no `k`".
+    const NONE: Self;
+    fn from_k(k: usize) -> Self;
+    fn scratch(rs: &mut RowScratch) -> (&mut [Self], &mut [Self], &mut [u32], &[u32]);
+    /// [`right_minima`] in AVX2.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn minima_avx2(t: &[Self], m: &mut [Self], a: &mut [Self]);
+}
+
+impl LrLane for u16 {
+    const NONE: Self = u16::MAX;
+    fn from_k(k: usize) -> Self {
+        k as u16
+    }
+    fn scratch(rs: &mut RowScratch) -> (&mut [u16], &mut [u16], &mut [u32], &[u32]) {
+        (
+            &mut rs.right_min,
+            &mut rs.right_arg,
+            &mut rs.right_k,
+            &rs.best_k,
+        )
+    }
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn minima_avx2(t: &[u16], m: &mut [u16], a: &mut [u16]) {
+        // SAFETY: the caller's contract.
+        unsafe { right_minima_u16_avx2(t, m, a) }
+    }
+}
+
+impl LrLane for u32 {
+    const NONE: Self = UNSEARCHED;
+    fn from_k(k: usize) -> Self {
+        k as u32
+    }
+    fn scratch(rs: &mut RowScratch) -> (&mut [u32], &mut [u32], &mut [u32], &[u32]) {
+        (
+            &mut rs.right_min32,
+            &mut rs.right_arg32,
+            &mut rs.right_k,
+            &rs.best_k,
+        )
+    }
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn minima_avx2(t: &[u32], m: &mut [u32], a: &mut [u32]) {
+        // SAFETY: the caller's contract.
+        unsafe { right_minima_u32_avx2(t, m, a) }
+    }
+}
+
+/// [`lr_check`] over a row of costs (`[x][stride]`, [`LrLane::NONE`] or above where not
+/// searched), in one pass: pixel `x`'s costs at `k = 0, 1, ..` belong to the right pixels
+/// `xr = x - dmin - k`, so with the right pixels' minima stored reversed (`j = w - 1 - xr`)
+/// they update the contiguous `j0 + k`. Taking a cost only where it is strictly lower, in
+/// increasing `x` (increasing `k` for each `xr`), keeps the smallest `k` of a tie, as
+/// [`lr_check`] does. With `AVX` (only inside AVX2 code) by the AVX2 kernels.
 #[inline(always)]
-fn lr_check_u16<const AVX: bool>(
+fn lr_check_rows<T: LrLane, const AVX: bool>(
     ctx: &Ctx,
     tol: u32,
-    total: &[u16],
+    costs: &[T],
+    stride: usize,
     searched: impl Fn(usize) -> usize,
     rs: &mut RowScratch,
     row: &mut [f32],
 ) {
     let (w, nd, dmin) = (ctx.w, ctx.p.range.count(), ctx.dmin());
-    let np = sgm_rows::padded(nd);
-    let (mins, args) = (
-        &mut rs.right_min[..w + dmin + nd],
-        &mut rs.right_arg[..w + dmin + nd],
-    );
-    mins.fill(u16::MAX);
-    args.fill(u16::MAX);
+    let (mins, args, right_k, best_k) = T::scratch(rs);
+    let (mins, args) = (&mut mins[..w + dmin + nd], &mut args[..w + dmin + nd]);
+    mins.fill(T::NONE);
+    args.fill(T::NONE);
     for x in 0..w {
         let n = searched(x);
         let j0 = w - 1 - x + dmin;
-        let t = &total[x * np..x * np + n];
+        let t = &costs[x * stride..x * stride + n];
         let (m, a) = (&mut mins[j0..j0 + n], &mut args[j0..j0 + n]);
         #[cfg(target_arch = "x86_64")]
         if AVX {
-            // SAFETY: `AVX` is set only in AVX2 code (`sgm_backward_avx2`), run only on AVX2
-            // CPUs.
-            unsafe { right_minima_avx2(t, m, a) };
+            // SAFETY: `AVX` is set only in AVX2 code, run only on AVX2 CPUs.
+            unsafe { T::minima_avx2(t, m, a) };
             continue;
         }
         right_minima(t, m, a, 0);
     }
-    for (xr, rk) in rs.right_k.iter_mut().enumerate() {
+    for (xr, rk) in right_k.iter_mut().enumerate() {
         let a = args[w - 1 - xr];
-        *rk = if a == u16::MAX { u32::MAX } else { a as u32 };
+        *rk = if a == T::NONE { u32::MAX } else { a.into() };
     }
-    invalidate_mismatches(dmin, tol, &rs.best_k, &rs.right_k, row);
-}
-
-/// The first minimum of a `u16` curve, by the AVX2 kernel with `AVX` (only inside AVX2
-/// code).
-#[inline(always)]
-fn argmin_of<const AVX: bool>(curve: &[u16]) -> Option<(u16, usize)> {
-    #[cfg(target_arch = "x86_64")]
-    if AVX {
-        // SAFETY: `AVX` is set only in AVX2 code (`sgm_backward_avx2`), run only on AVX2 CPUs.
-        return unsafe { select::argmin_u16_avx2(curve) };
-    }
-    select::argmin(curve)
+    invalidate_mismatches(dmin, tol, best_k, right_k, row);
 }
 
 /// One pixel's costs `t` into the right pixels' minima `m` and their `k` (`a`): where
 /// `t[i] < m[i]`, `m[i] = t[i]` and `a[i] = k0 + i`.
 #[inline(always)]
-fn right_minima(t: &[u16], m: &mut [u16], a: &mut [u16], k0: usize) {
+fn right_minima<T: LrLane>(t: &[T], m: &mut [T], a: &mut [T], k0: usize) {
     for (k, ((m, a), &c)) in m.iter_mut().zip(a.iter_mut()).zip(t).enumerate() {
         if c < *m {
-            (*m, *a) = (c, (k0 + k) as u16);
+            (*m, *a) = (c, T::from_k(k0 + k));
         }
     }
 }
 
-/// [`right_minima`] 16 lanes at a time (`c < m` as not `max(c, m) == c`), the scalar one for
-/// the last partial chunk.
+/// [`right_minima`] for `u16`, 16 lanes at a time (`c < m` as not `max(c, m) == c`), the
+/// scalar one for the last partial chunk.
 ///
 /// # Safety
 ///
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn right_minima_avx2(t: &[u16], m: &mut [u16], a: &mut [u16]) {
+unsafe fn right_minima_u16_avx2(t: &[u16], m: &mut [u16], a: &mut [u16]) {
     use std::arch::x86_64::*;
     let n = t.len().min(m.len()).min(a.len());
     let full = n / 16 * 16;
@@ -1002,6 +1052,46 @@ unsafe fn right_minima_avx2(t: &[u16], m: &mut [u16], a: &mut [u16]) {
     right_minima(&t[full..n], &mut m[full..n], &mut a[full..n], full);
 }
 
+/// [`right_minima`] for `u32`, 8 lanes at a time, as [`right_minima_u16_avx2`].
+///
+/// # Safety
+///
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn right_minima_u32_avx2(t: &[u32], m: &mut [u32], a: &mut [u32]) {
+    use std::arch::x86_64::*;
+    let n = t.len().min(m.len()).min(a.len());
+    let full = n / 8 * 8;
+    let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let (tp, mp, ap) = (t.as_ptr(), m.as_mut_ptr(), a.as_mut_ptr());
+    for k in (0..full).step_by(8) {
+        // SAFETY: `k + 8 <= n`, inside all three slices; unaligned loads and stores.
+        unsafe {
+            let c = _mm256_loadu_si256(tp.add(k).cast());
+            let old = _mm256_loadu_si256(mp.add(k).cast());
+            let not_lower = _mm256_cmpeq_epi32(_mm256_max_epu32(c, old), c);
+            let kv = _mm256_add_epi32(iota, _mm256_set1_epi32(k as i32));
+            let av = _mm256_blendv_epi8(kv, _mm256_loadu_si256(ap.add(k).cast()), not_lower);
+            _mm256_storeu_si256(mp.add(k).cast(), _mm256_min_epu32(c, old));
+            _mm256_storeu_si256(ap.add(k).cast(), av);
+        }
+    }
+    right_minima(&t[full..n], &mut m[full..n], &mut a[full..n], full);
+}
+
+/// The first minimum of a `u16` curve, by the AVX2 kernel with `AVX` (only inside AVX2
+/// code).
+#[inline(always)]
+fn argmin_of<const AVX: bool>(curve: &[u16]) -> Option<(u16, usize)> {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: `AVX` is set only in AVX2 code (`sgm_backward_avx2`), run only on AVX2 CPUs.
+        return unsafe { select::argmin_u16_avx2(curve) };
+    }
+    select::argmin(curve)
+}
+
 /// [`dense_row`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
@@ -1012,13 +1102,19 @@ unsafe fn dense_row_avx2(
     rs: &mut RowScratch,
     row: &mut [f32],
 ) {
-    dense_row(ctx, y, s, rs, row)
+    dense_row::<true>(ctx, y, s, rs, row)
 }
 
 /// Texture threshold with x-widening, ZNCC transform, selection and LR check of one row.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn dense_row(ctx: &Ctx, y: usize, s: &mut DenseScratch, rs: &mut RowScratch, row: &mut [f32]) {
+fn dense_row<const AVX: bool>(
+    ctx: &Ctx,
+    y: usize,
+    s: &mut DenseScratch,
+    rs: &mut RowScratch,
+    row: &mut [f32],
+) {
     let (w, p) = (ctx.w, ctx.p);
     let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
     let ys = ctx.rows_of(y);
@@ -1060,7 +1156,6 @@ fn dense_row(ctx: &Ctx, y: usize, s: &mut DenseScratch, rs: &mut RowScratch, row
             }
         }
     }
-    let cost = |x: usize, k: usize| s.rowcost[x * nd + k];
     for x in 0..w {
         row[x] = INVALID;
         if x < first || !rs.textured[x] {
@@ -1072,7 +1167,8 @@ fn dense_row(ctx: &Ctx, y: usize, s: &mut DenseScratch, rs: &mut RowScratch, row
         }
     }
     if let Some(tol) = p.post.lr_check {
-        lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
+        // Unsearched costs are UNSEARCHED, which never wins: every pixel passes all `nd`.
+        lr_check_rows::<u32, AVX>(ctx, tol, &s.rowcost, nd, |_| nd, rs, row);
     }
 }
 

@@ -39,6 +39,7 @@ fn case() -> impl Strategy<Value = Case> {
             prop_oneof![Just(0u32), Just(10)],
             prop_oneof![Just(Subpixel::None), Just(Subpixel::Parabola)],
             any::<bool>(),
+            any::<bool>(),
         ),
     )
         .prop_flat_map(|(cost, mode, win, nd, dmin, post)| {
@@ -69,7 +70,7 @@ fn case() -> impl Strategy<Value = Case> {
                     left.iter_mut().for_each(|v| *v &= 3);
                     right.iter_mut().for_each(|v| *v &= 3);
                 }
-                let (uniqueness, subpixel, smooth_post) = post;
+                let (uniqueness, subpixel, smooth_post, lr) = post;
                 let params = MatchParams {
                     cost: cost.0,
                     prefilter: cost.1,
@@ -81,6 +82,7 @@ fn case() -> impl Strategy<Value = Case> {
                         uniqueness,
                         subpixel,
                         fill_holes: smooth_post,
+                        lr_check: (lr && mode == Mode::Dense).then_some(1),
                         ..Default::default()
                     },
                     ..Default::default()
