@@ -35,6 +35,8 @@ pub mod reference;
 mod select;
 pub mod sgm;
 mod sgm_cost;
+#[cfg(target_arch = "aarch64")]
+mod sgm_neon;
 mod sgm_rows;
 pub mod synthetic;
 

@@ -451,8 +451,9 @@ impl Matcher {
         self
     }
 
-    /// Runs the portable kernels even where AVX2 is available: for tests and benchmarks that
-    /// compare the two builds (their results are identical).
+    /// Runs the portable kernels even where AVX2 (x86-64) or NEON (aarch64) ones are
+    /// available: for tests and benchmarks that compare the builds (their results are
+    /// identical).
     pub fn use_portable_kernels(&mut self) {
         self.avx2 = false;
         if let Engine::Dense(strips) = &mut self.engine {
@@ -462,6 +463,7 @@ impl Matcher {
         }
         if let Engine::Sgm(s) = &mut self.engine {
             s.rows.avx2 = false;
+            s.aggregator.use_portable_kernels();
         }
         if let Engine::Grid(s) = &mut self.engine {
             s.use_portable_kernels();

@@ -38,9 +38,9 @@ pub(crate) fn padded(nd: usize) -> usize {
 }
 
 #[derive(Debug, Clone, Copy)]
-struct Pen {
-    p1: u16,
-    p2: u16,
+pub(crate) struct Pen {
+    pub(crate) p1: u16,
+    pub(crate) p2: u16,
 }
 
 /// The row state of one row-to-row path: two rows of `[PAD, L.., PAD]` pixels and their
@@ -75,6 +75,8 @@ pub(crate) struct RowSgm {
     prev: usize,
     /// A padded pixel of zeros: a path's start is a step from it (`L = C + 0 - 0`).
     zeros: Vec<u16>,
+    /// Whether the NEON kernels run (aarch64, unless [`RowSgm::use_portable_kernels`]).
+    neon: bool,
 }
 
 /// Which pass, and with it which paths.
@@ -97,7 +99,18 @@ impl RowSgm {
             line: std::array::from_fn(|_| vec![PAD; np + 2]),
             prev: 0,
             zeros: vec![0; np + 2],
+            neon: cfg!(target_arch = "aarch64"),
         }
+    }
+
+    /// Runs the portable kernels even where NEON ones exist (results are identical).
+    pub(crate) fn use_portable_kernels(&mut self) {
+        self.neon = false;
+    }
+
+    /// Whether the NEON kernels run (for the stages fused with this one).
+    pub(crate) fn neon(&self) -> bool {
+        self.neon
     }
 
     /// Aggregates one row of costs (`[x][np]`, `u8`) along the pass's paths into `out`
@@ -113,16 +126,20 @@ impl RowSgm {
         out: &mut [u16],
         avx2: bool,
     ) {
+        #[cfg(target_arch = "aarch64")]
+        if self.neon {
+            return self.row_impl::<false, true>(params, pass, first, cost, out);
+        }
         if avx2 {
-            self.row_impl::<true>(params, pass, first, cost, out)
+            self.row_impl::<true, false>(params, pass, first, cost, out)
         } else {
-            self.row_impl::<false>(params, pass, first, cost, out)
+            self.row_impl::<false, false>(params, pass, first, cost, out)
         }
     }
 
     /// [`RowSgm::row`], with the kernels' choice resolved at compile time.
     #[inline(always)]
-    fn row_impl<const AVX2: bool>(
+    fn row_impl<const AVX2: bool, const NEON: bool>(
         &mut self,
         params: &SgmParams,
         pass: Pass,
@@ -181,6 +198,51 @@ impl RowSgm {
             }
             return;
         }
+        #[cfg(target_arch = "aarch64")]
+        if NEON && !diagonals {
+            use crate::sgm_neon;
+            let [vert, ..] = &mut self.rows;
+            let (vl_prev, vl_cur) = split(&mut vert.l, prev);
+            let (vm_prev, vm_cur) = split(&mut vert.mins, prev);
+            let [la, lb] = &mut self.line;
+            let v = sgm_neon::Vert {
+                l_prev: vl_prev,
+                m_prev: vm_prev,
+                l_cur: vl_cur,
+                m_cur: vm_cur,
+            };
+            let (tail, zeros) = (&self.tail, &self.zeros);
+            // SAFETY: NEON is part of the aarch64 baseline.
+            unsafe {
+                match pass {
+                    Pass::Forward => sgm_neon::row4::<true>(
+                        w,
+                        np,
+                        pen,
+                        first,
+                        tail,
+                        zeros,
+                        [la, lb],
+                        v,
+                        cost,
+                        out,
+                    ),
+                    Pass::Backward => sgm_neon::row4::<false>(
+                        w,
+                        np,
+                        pen,
+                        first,
+                        tail,
+                        zeros,
+                        [la, lb],
+                        v,
+                        cost,
+                        out,
+                    ),
+                }
+            }
+            return;
+        }
         let Self {
             tail,
             rows,
@@ -206,15 +268,15 @@ impl RowSgm {
             // Along the row: the previous pixel of the scan.
             let prev_h = (i > 0).then_some((&*hp, hmin));
             hmin = if forward {
-                path::<true, AVX2>(c, prev_h, pen, tail, hc, o)
+                path::<true, AVX2, NEON>(c, prev_h, pen, tail, hc, o)
             } else {
-                path::<false, AVX2>(c, prev_h, pen, tail, hc, o)
+                path::<false, AVX2, NEON>(c, prev_h, pen, tail, hc, o)
             };
             std::mem::swap(&mut hp, &mut hc);
             // Down (up) the image: the same pixel of the previous row.
             let px = |x: usize| x * st..(x + 1) * st;
             let prev_v = (!first).then(|| (&vl_prev[px(x)], vm_prev[x]));
-            vm_cur[x] = path::<false, AVX2>(c, prev_v, pen, tail, &mut vl_cur[px(x)], o);
+            vm_cur[x] = path::<false, AVX2, NEON>(c, prev_v, pen, tail, &mut vl_cur[px(x)], o);
             if diagonals {
                 // Path a comes from x - 1 forward (top-left) and x + 1 backward (bottom-right);
                 // path b the other way round.
@@ -228,7 +290,8 @@ impl RowSgm {
                     (from_b, bl_prev, bm_prev, &mut *bl_cur, &mut *bm_cur),
                 ] {
                     let prev_d = q.filter(|_| !first).map(|q| (&l_prev[px(q)], m_prev[q]));
-                    m_cur[x] = path::<false, AVX2>(c, prev_d, pen, tail, &mut l_cur[px(x)], o);
+                    m_cur[x] =
+                        path::<false, AVX2, NEON>(c, prev_d, pen, tail, &mut l_cur[px(x)], o);
                 }
             }
         }
@@ -243,9 +306,9 @@ fn split<T>(pair: &mut [Vec<T>; 2], prev: usize) -> (&[T], &mut [T]) {
 
 /// One pixel of a path: [`start`] where the path enters the image (`prev` is `None`), else
 /// [`step`] from the previous pixel's padded `L` and its minimum; the AVX2 kernels with
-/// `AVX2` (only ever set when the CPU has it).
+/// `AVX2` (only ever set when the CPU has it), the NEON ones with `NEON` (aarch64 only).
 #[inline(always)]
-fn path<const ASSIGN: bool, const AVX2: bool>(
+fn path<const ASSIGN: bool, const AVX2: bool, const NEON: bool>(
     cost: &[u8],
     prev: Option<(&[u16], u16)>,
     pen: Pen,
@@ -257,6 +320,11 @@ fn path<const ASSIGN: bool, const AVX2: bool>(
     if AVX2 {
         // SAFETY: `AVX2` is only set when the CPU supports AVX2.
         return unsafe { x86::path::<ASSIGN>(cost, prev, pen, tail, l, out) };
+    }
+    #[cfg(target_arch = "aarch64")]
+    if NEON {
+        // SAFETY: NEON is part of the aarch64 baseline.
+        return unsafe { crate::sgm_neon::path::<ASSIGN>(cost, prev, pen, tail, l, out) };
     }
     match prev {
         None => start::<ASSIGN>(cost, tail, l, out),
