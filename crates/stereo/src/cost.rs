@@ -27,6 +27,21 @@ pub(crate) trait PixelCost {
         let _ = px;
         None
     }
+    /// Whether [`PixelCost::cost16_neon`] has a kernel for this cost.
+    #[cfg(target_arch = "aarch64")]
+    const HAS_COST16_NEON: bool = false;
+    /// The 16 costs `cost(a, b[i])` as the bytes of a NEON vector, for costs of at most
+    /// 255 (only called where [`PixelCost::HAS_COST16_NEON`]).
+    ///
+    /// # Safety
+    /// The CPU must support NEON (every aarch64 CPU does).
+    #[cfg(target_arch = "aarch64")]
+    #[target_feature(enable = "neon")]
+    #[inline]
+    unsafe fn cost16_neon(a: Self::Px, b: &[Self::Px; 16]) -> std::arch::aarch64::uint8x16_t {
+        let _ = (a, b);
+        std::arch::aarch64::vdupq_n_u8(0)
+    }
     /// `cost(a, b[i]) - cost(a0, b0[i])` for 32 lanes as two vectors of 16 `u16` lanes
     /// (wrapping), where [`PixelCost::HAS_COST16`].
     ///
@@ -77,6 +92,14 @@ impl PixelCost for Sad {
         let bv = unsafe { _mm_loadu_si128(b.as_ptr().cast()) };
         _mm256_cvtepu8_epi16(_mm_sub_epi8(_mm_max_epu8(av, bv), _mm_min_epu8(av, bv)))
     }
+    #[cfg(target_arch = "aarch64")]
+    const HAS_COST16_NEON: bool = true;
+    #[cfg(target_arch = "aarch64")]
+    #[target_feature(enable = "neon")]
+    #[inline]
+    unsafe fn cost16_neon(a: u8, b: &[u8; 16]) -> std::arch::aarch64::uint8x16_t {
+        Sad::cost16(a, b)
+    }
     /// Both rows' 32 absolute differences as bytes, interleaved pairwise and subtracted by
     /// `vpmaddubsw` with weights `(1, -1)`: two `u16` vectors of deltas in two instructions.
     #[cfg(target_arch = "x86_64")]
@@ -106,6 +129,19 @@ impl PixelCost for Sad {
     }
 }
 
+#[cfg(target_arch = "aarch64")]
+impl Sad {
+    /// [`PixelCost::cost16_neon`]: `vabdq_u8`.
+    #[target_feature(enable = "neon")]
+    #[inline]
+    fn cost16(a: u8, b: &[u8; 16]) -> std::arch::aarch64::uint8x16_t {
+        use std::arch::aarch64::*;
+        // SAFETY: `b` is 16 readable bytes; the load is unaligned.
+        let bv = unsafe { vld1q_u8(b.as_ptr()) };
+        vabdq_u8(vdupq_n_u8(a), bv)
+    }
+}
+
 impl PixelCost for Ssd {
     type Px = u8;
     #[inline(always)]
@@ -125,6 +161,14 @@ impl PixelCost for Hamming {
     #[inline(always)]
     fn cost(a: u64, b: u64) -> u32 {
         (a ^ b).count_ones()
+    }
+    #[cfg(target_arch = "aarch64")]
+    const HAS_COST16_NEON: bool = true;
+    #[cfg(target_arch = "aarch64")]
+    #[target_feature(enable = "neon")]
+    #[inline]
+    unsafe fn cost16_neon(a: u64, b: &[u64; 16]) -> std::arch::aarch64::uint8x16_t {
+        Hamming::cost16(a, b)
     }
     #[cfg(target_arch = "x86_64")]
     const HAS_COST16: bool = true;
@@ -158,6 +202,62 @@ impl PixelCost for Hamming {
     }
 }
 
+/// 16 census counts from the `vcntq_u8` byte counts in `c[..n]` (the codes in order, `16 /
+/// n` of them per vector, `n` a power of two): pairwise byte additions (`vpaddq_u8`) until
+/// each code's count is one byte, the 16 counts in order. Counts of at most 64 fit.
+#[cfg(target_arch = "aarch64")]
+#[target_feature(enable = "neon")]
+#[inline]
+fn fold_counts(
+    mut c: [std::arch::aarch64::uint8x16_t; 8],
+    mut n: usize,
+) -> std::arch::aarch64::uint8x16_t {
+    use std::arch::aarch64::*;
+    while n > 1 {
+        for i in 0..n / 2 {
+            c[i] = vpaddq_u8(c[2 * i], c[2 * i + 1]);
+        }
+        n /= 2;
+    }
+    c[0]
+}
+
+#[cfg(target_arch = "aarch64")]
+impl Hamming {
+    /// [`PixelCost::cost16_neon`]: `vcntq_u8` of the XORed codes, 8 vectors of 2 codes.
+    #[target_feature(enable = "neon")]
+    #[inline]
+    fn cost16(a: u64, b: &[u64; 16]) -> std::arch::aarch64::uint8x16_t {
+        use std::arch::aarch64::*;
+        let av = vdupq_n_u64(a);
+        let mut c = [vdupq_n_u8(0); 8];
+        for (i, c) in c.iter_mut().enumerate() {
+            // SAFETY: `2 * i + 2 <= 16`: two codes, 16 readable bytes; the load is unaligned.
+            let x = veorq_u64(av, unsafe { vld1q_u64(b[2 * i..].as_ptr()) });
+            *c = vcntq_u8(vreinterpretq_u8_u64(x));
+        }
+        fold_counts(c, 8)
+    }
+}
+
+#[cfg(target_arch = "aarch64")]
+impl Hamming32 {
+    /// [`PixelCost::cost16_neon`]: `vcntq_u8` of the XORed codes, 4 vectors of 4 codes.
+    #[target_feature(enable = "neon")]
+    #[inline]
+    fn cost16(a: u32, b: &[u32; 16]) -> std::arch::aarch64::uint8x16_t {
+        use std::arch::aarch64::*;
+        let av = vdupq_n_u32(a);
+        let mut c = [vdupq_n_u8(0); 8];
+        for (i, c) in c.iter_mut().take(4).enumerate() {
+            // SAFETY: `4 * i + 4 <= 16`: four codes, 16 readable bytes; the load is unaligned.
+            let x = veorq_u32(av, unsafe { vld1q_u32(b[4 * i..].as_ptr()) });
+            *c = vcntq_u8(vreinterpretq_u8_u32(x));
+        }
+        fold_counts(c, 4)
+    }
+}
+
 impl PixelCost for Product {
     type Px = u8;
     #[inline(always)]
@@ -175,6 +275,14 @@ impl PixelCost for Hamming32 {
     #[inline(always)]
     fn cost(a: u32, b: u32) -> u32 {
         (a ^ b).count_ones()
+    }
+    #[cfg(target_arch = "aarch64")]
+    const HAS_COST16_NEON: bool = true;
+    #[cfg(target_arch = "aarch64")]
+    #[target_feature(enable = "neon")]
+    #[inline]
+    unsafe fn cost16_neon(a: u32, b: &[u32; 16]) -> std::arch::aarch64::uint8x16_t {
+        Hamming32::cost16(a, b)
     }
     #[cfg(target_arch = "x86_64")]
     const HAS_COST16: bool = true;

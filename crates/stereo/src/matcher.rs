@@ -777,7 +777,7 @@ fn sgm_forward1<C: PixelCost>(
     out: &mut [u16],
     avx2: bool,
 ) {
-    sgm_cost::row::<C>(left, rev, dmin, nd, np, unit, cost, avx2);
+    sgm_cost::row::<C>(left, rev, dmin, nd, np, unit, cost, avx2, agg.neon());
     agg.row(&ctx.p.sgm, Pass::Forward, y == 0, cost, out, avx2);
 }
 

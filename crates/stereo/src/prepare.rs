@@ -61,13 +61,15 @@ pub(crate) fn xsobel(img: &ImageView, out: &mut [u8]) {
 
 /// A census code: `u64`, or `u32` for windows of at most 32 neighbours (half the work).
 pub(crate) trait Code: Copy + Default {
-    /// The code's bytes (4 or 8).
+    /// The code's bytes (4 or 8), for the AVX2 census.
+    #[cfg(target_arch = "x86_64")]
     const BYTES: usize;
     /// The code shifted left by one with `bit` appended.
     fn push(self, bit: bool) -> Self;
 }
 
 impl Code for u64 {
+    #[cfg(target_arch = "x86_64")]
     const BYTES: usize = 8;
     #[inline(always)]
     fn push(self, bit: bool) -> Self {
@@ -76,6 +78,7 @@ impl Code for u64 {
 }
 
 impl Code for u32 {
+    #[cfg(target_arch = "x86_64")]
     const BYTES: usize = 4;
     #[inline(always)]
     fn push(self, bit: bool) -> Self {

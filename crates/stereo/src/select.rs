@@ -105,7 +105,8 @@ impl SgmScale {
         ((c.min(d) * self.m) >> self.shift).min(SGM_MAX_COST as u32) as u8
     }
 
-    /// The multiplier and the shift: `floor(c * m / 2^shift)`.
+    /// The multiplier and the shift: `floor(c * m / 2^shift)` (for the vector kernels).
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
     #[inline(always)]
     pub(crate) fn parts(self) -> (u32, u32) {
         (self.m, self.shift)

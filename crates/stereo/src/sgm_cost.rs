@@ -49,7 +49,14 @@ pub(crate) fn row<C: PixelCost>(
     unit: Unit,
     out: &mut [u8],
     avx2: bool,
+    neon: bool,
 ) {
+    #[cfg(target_arch = "aarch64")]
+    if neon && C::HAS_COST16_NEON {
+        // SAFETY: NEON is part of the aarch64 baseline.
+        return unsafe { row_neon::<C>(left, rev, dmin, nd, np, unit, out) };
+    }
+    let _ = neon;
     #[cfg(target_arch = "x86_64")]
     if avx2 && C::HAS_COST16 {
         if let (Some(l), Some(r), true) = (
@@ -148,6 +155,89 @@ unsafe fn row_avx2<C: PixelCost>(
             tu.fill(0);
         }
     }
+}
+
+/// [`row`] with the cost's 16-lane NEON kernel ([`PixelCost::cost16_neon`], bytes): whole
+/// chunks of 16 disparities in vectors (the scalar tail of [`row_avx2`] for a last partial
+/// chunk), normalised exactly as [`SgmScale::apply_small`] does, in `u32` lanes:
+/// `min(min(c, d) m >> shift, 63)`.
+///
+/// # Safety
+///
+/// The CPU must support NEON (every aarch64 CPU does), and `C::HAS_COST16_NEON`.
+#[cfg(target_arch = "aarch64")]
+#[target_feature(enable = "neon")]
+fn row_neon<C: PixelCost>(
+    left: &[C::Px],
+    rev: &[C::Px],
+    dmin: usize,
+    nd: usize,
+    np: usize,
+    unit: Unit,
+    out: &mut [u8],
+) {
+    use std::arch::aarch64::*;
+    let w = left.len();
+    let full = nd / 16 * 16;
+    let (m, shift) = unit.scale.parts();
+    assert!(np >= nd && out.len() >= w * np && unit.d <= 256);
+    let dv = vdupq_n_u16(unit.d as u16);
+    let mv = vdupq_n_u32(m);
+    let sh = vdupq_n_s32(-(shift as i32));
+    let top = vdupq_n_u8(SGM_MAX_COST as u8);
+    let iota: [u8; 16] = std::array::from_fn(|j| j as u8);
+    // SAFETY: `iota` is 16 readable bytes; the load is unaligned.
+    let iota = unsafe { vld1q_u8(iota.as_ptr()) };
+    for (x, (&l, o)) in left.iter().zip(out.chunks_exact_mut(np)).enumerate() {
+        let base = w - 1 - x + dmin;
+        let r = &rev[base..base + nd];
+        let searched = (x + 1).saturating_sub(dmin).min(nd);
+        let (oc, ot) = o.split_at_mut(full);
+        for (o0, dst) in (0..full).step_by(16).zip(oc.as_chunks_mut::<16>().0) {
+            let rc: &[C::Px; 16] = r[o0..o0 + 16].try_into().expect("16 pixels");
+            // SAFETY: NEON, by this function's contract.
+            let c = unsafe { C::cost16_neon(l, rc) };
+            let lo = scale(vminq_u16(vmovl_u8(vget_low_u8(c)), dv), mv, sh);
+            let hi = scale(vminq_u16(vmovl_high_u8(c), dv), mv, sh);
+            let v = vmovn_u16(vminq_u16(lo, vdupq_n_u16(SGM_MAX_COST)));
+            let v = vcombine_u8(v, vmovn_u16(vminq_u16(hi, vdupq_n_u16(SGM_MAX_COST))));
+            // Lanes at or past `searched` are unsearched: cost 63.
+            let v = if o0 + 16 > searched {
+                let cut = vdupq_n_u8(searched.saturating_sub(o0) as u8);
+                vbslq_u8(vcgeq_u8(iota, cut), top, v)
+            } else {
+                v
+            };
+            // SAFETY: `dst` is 16 writable bytes; the store is unaligned.
+            unsafe { vst1q_u8(dst.as_mut_ptr(), v) };
+        }
+        if full < np {
+            let (ts, tu) = ot.split_at_mut(nd - full);
+            let s = searched.saturating_sub(full);
+            let (tss, tsu) = ts.split_at_mut(s);
+            for (o, &r) in tss.iter_mut().zip(&r[full..]) {
+                *o = unit.apply(C::cost(l, r));
+            }
+            tsu.fill(SGM_MAX_COST as u8);
+            tu.fill(0);
+        }
+    }
+}
+
+/// `min(c m >> shift, u16::MAX)` for 8 `u16` lanes `c`, in `u32` lanes (as
+/// [`SgmScale::apply_small`]'s product, which fits).
+#[cfg(target_arch = "aarch64")]
+#[target_feature(enable = "neon")]
+#[inline]
+fn scale(
+    c: std::arch::aarch64::uint16x8_t,
+    m: std::arch::aarch64::uint32x4_t,
+    sh: std::arch::aarch64::int32x4_t,
+) -> std::arch::aarch64::uint16x8_t {
+    use std::arch::aarch64::*;
+    let a = vshlq_u32(vmulq_u32(vmovl_u16(vget_low_u16(c)), m), sh);
+    let b = vshlq_u32(vmulq_u32(vmovl_high_u16(c), m), sh);
+    vcombine_u16(vqmovn_u32(a), vqmovn_u32(b))
 }
 
 /// [`row`] for 64-bit census codes ([`crate::cost::Hamming`]): the right codes' nibbles
@@ -282,7 +372,8 @@ mod tests {
     where
         C::Px: Default,
     {
-        if !crate::prepare::detect_avx2() {
+        let (avx2, neon) = (crate::prepare::detect_avx2(), cfg!(target_arch = "aarch64"));
+        if !avx2 && !neon {
             return;
         }
         let mut s = 99u64;
@@ -299,6 +390,8 @@ mod tests {
             (48, 0),
             (64, 10),
             (5, 0),
+            (128, 7),
+            (33, 1),
         ] {
             let w = 90;
             let np = nd.div_ceil(16) * 16;
@@ -308,14 +401,14 @@ mod tests {
             reversed(&r, C::Px::default(), &mut rev);
             let unit = Unit::new(unit).unwrap();
             let (mut a, mut b) = (vec![7u8; w * np], vec![9u8; w * np]);
-            row::<C>(&l, &rev, dmin, nd, np, unit, &mut a, true);
-            row::<C>(&l, &rev, dmin, nd, np, unit, &mut b, false);
+            row::<C>(&l, &rev, dmin, nd, np, unit, &mut a, avx2, neon);
+            row::<C>(&l, &rev, dmin, nd, np, unit, &mut b, false, false);
             assert_eq!(a, b, "nd {nd} dmin {dmin}");
         }
     }
 
     #[test]
-    fn avx2_rows_equal_portable() {
+    fn vector_rows_equal_portable() {
         check::<Hamming>(62, |v| v & ((1 << 62) - 1));
         check::<Hamming>(64, |v| v.wrapping_mul(0x9e3779b97f4a7c15));
         // Costs above the unit (clamped to 63), and the largest multipliers.

@@ -73,7 +73,9 @@ pub(crate) struct RowSgm {
     line: [Vec<u16>; 2],
     /// Which buffer of each [`RowState`] holds the previous row.
     prev: usize,
-    /// A padded pixel of zeros: a path's start is a step from it (`L = C + 0 - 0`).
+    /// A padded pixel of zeros: a path's start is a step from it (`L = C + 0 - 0`), in the
+    /// vector kernels' fused 4-path rows.
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
     zeros: Vec<u16>,
     /// Whether the NEON kernels run (aarch64, unless [`RowSgm::use_portable_kernels`]).
     neon: bool,
@@ -98,6 +100,7 @@ impl RowSgm {
             rows: std::array::from_fn(|_| RowState::new(w, np)),
             line: std::array::from_fn(|_| vec![PAD; np + 2]),
             prev: 0,
+            #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
             zeros: vec![0; np + 2],
             neon: cfg!(target_arch = "aarch64"),
         }

@@ -43,7 +43,7 @@ fn pair(w: usize, h: usize, shift: usize, mask: u8, seed: u64) -> (Vec<u8>, Vec<
 fn check(params: MatchParams, w: usize, h: usize, seed: u64, with_reference: bool) {
     params.validate_for(w, h).expect("valid parameters");
     for mask in [0xff, 3] {
-        let shift = params.range.min() as usize + params.range.count() as usize / 3;
+        let shift = params.range.min() as usize + params.range.count() / 3;
         let (left, right) = pair(w, h, shift, mask, seed);
         let l = ImageView::new(&left, w, h, w).unwrap();
         let r = ImageView::new(&right, w, h, w).unwrap();
