@@ -331,7 +331,7 @@ pub(crate) trait Lane:
     fn wadd(self, o: Self) -> Self;
     fn wsub(self, o: Self) -> Self;
     /// The slice as `u16` lanes, if these are.
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
     fn as_u16(s: &mut [Self]) -> Option<&mut [u16]>;
     /// [`crate::select::argmin`] with AVX2 where this lane has a kernel for it.
     ///
@@ -345,7 +345,7 @@ pub(crate) trait Lane:
 
 impl Lane for u16 {
     const MAX: Self = u16::MAX;
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
     fn as_u16(s: &mut [Self]) -> Option<&mut [u16]> {
         Some(s)
     }
@@ -379,7 +379,7 @@ impl Lane for u16 {
 
 impl Lane for u32 {
     const MAX: Self = u32::MAX;
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
     fn as_u16(_: &mut [Self]) -> Option<&mut [u16]> {
         None
     }

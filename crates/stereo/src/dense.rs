@@ -49,6 +49,8 @@ pub(crate) struct DenseScratch {
     prefix_row: Option<usize>,
     /// Whether this CPU runs the AVX2 builds of the kernels (checked once).
     pub(crate) avx2: bool,
+    /// Whether the NEON kernels run (aarch64, unless the matcher asks for the portable ones).
+    pub(crate) neon: bool,
 }
 
 impl DenseScratch {
@@ -63,6 +65,7 @@ impl DenseScratch {
         };
         Self {
             avx2,
+            neon: cfg!(target_arch = "aarch64"),
             width,
             nd,
             colsum: vec![0; wide],
@@ -372,8 +375,26 @@ pub(crate) fn for_each_row<C: PixelCost, A: ColLane>(
             add.map(|y| (left.row(y), &buf.add[..])),
             sub.map(|y| (left.row(y), &buf.sub[..])),
         ];
-        let avx2 = s.avx2;
+        let (avx2, neon) = (s.avx2, s.neon);
         let colsum = A::colsum(s);
+        #[cfg(target_arch = "aarch64")]
+        if neon
+            && C::HAS_COST16_NEON
+            && nd.is_multiple_of(16)
+            && let Some(cs) = A::as_u16(colsum)
+        {
+            let [add, sub] = rows;
+            // SAFETY: NEON is part of the aarch64 baseline.
+            unsafe {
+                if set {
+                    crate::dense_neon::slide_u16::<C, true>(cs, nd, dmin, add, sub)
+                } else {
+                    crate::dense_neon::slide_u16::<C, false>(cs, nd, dmin, add, sub)
+                }
+            };
+            return;
+        }
+        let _ = neon;
         if avx2 {
             // SAFETY: `avx2` is only set when the CPU supports AVX2.
             #[cfg(target_arch = "x86_64")]
@@ -435,6 +456,17 @@ pub(crate) fn select_row<H: Lane>(
 ) where
     DenseScratch: CurLane<H>,
 {
+    #[cfg(target_arch = "aarch64")]
+    if s.neon {
+        let narrow = size_of::<H>() == 2;
+        let shape = (s.width, s.nd);
+        // SAFETY: NEON is part of the aarch64 baseline.
+        if unsafe {
+            crate::dense_neon::select_row(&s.colsum16, shape, (rad, dmin), post, narrow, row)
+        } {
+            return;
+        }
+    }
     if s.avx2 {
         // SAFETY: `avx2` is only set when the CPU supports AVX2.
         #[cfg(target_arch = "x86_64")]

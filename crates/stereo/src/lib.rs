@@ -24,6 +24,8 @@ mod cost;
 mod dense;
 #[cfg(target_arch = "x86_64")]
 mod dense_avx2;
+#[cfg(target_arch = "aarch64")]
+mod dense_neon;
 mod disparity;
 mod grid;
 mod image;

@@ -128,6 +128,8 @@ pub struct Matcher {
     speckle: Option<SpeckleScratch>,
     /// Whether the AVX2 builds of the kernels run (x86-64 CPUs that have it).
     avx2: bool,
+    /// Whether the NEON kernels run (aarch64, unless [`Matcher::use_portable_kernels`]).
+    neon: bool,
     /// The threads of [`Matcher::with_threads`], if more than one.
     pool: Option<rayon::ThreadPool>,
 }
@@ -308,6 +310,7 @@ impl Matcher {
             pool: None,
             speckle: params.post.speckle.map(|_| SpeckleScratch::new(pixels)),
             avx2: crate::prepare::detect_avx2(),
+            neon: cfg!(target_arch = "aarch64"),
         })
     }
 
@@ -420,7 +423,7 @@ impl Matcher {
         let dense = matches!(self.engine, Engine::Dense(_));
         if dense {
             let p = &self.params;
-            let avx2 = self.avx2;
+            let (avx2, neon) = (self.avx2, self.neon);
             let strips = Strip::split(
                 self.width,
                 self.height,
@@ -435,6 +438,7 @@ impl Matcher {
                     .into_iter()
                     .map(|mut s| {
                         s.scratch.avx2 = avx2;
+                        s.scratch.neon = neon;
                         (s, RowScratch::new(self.width))
                     })
                     .collect(),
@@ -456,13 +460,16 @@ impl Matcher {
     /// identical).
     pub fn use_portable_kernels(&mut self) {
         self.avx2 = false;
+        self.neon = false;
         if let Engine::Dense(strips) = &mut self.engine {
             for (s, _) in strips {
                 s.scratch.avx2 = false;
+                s.scratch.neon = false;
             }
         }
         if let Engine::Sgm(s) = &mut self.engine {
             s.rows.avx2 = false;
+            s.rows.neon = false;
             s.aggregator.use_portable_kernels();
         }
         if let Engine::Grid(s) = &mut self.engine {

@@ -119,6 +119,42 @@ fn sgm_default_kernels_equal_portable() {
 }
 
 #[test]
+fn dense_census_default_kernels_equal_portable() {
+    let mut seed = 200;
+    for (census, win) in [
+        (CensusWindow::default(), 5),
+        (CensusWindow::new(5, 5).unwrap(), 3),
+        (CensusWindow::new(5, 5).unwrap(), 9),
+    ] {
+        for (i, &(dmin, nd)) in DISPARITIES.iter().enumerate() {
+            let params = MatchParams {
+                cost: Cost::Census,
+                census,
+                mode: Mode::Dense,
+                window: Window::new(win).unwrap(),
+                range: DisparityRange::new(dmin, dmin + nd).unwrap(),
+                post: PostParams {
+                    uniqueness: if i % 2 == 0 { 0 } else { 10 },
+                    subpixel: if i % 3 == 1 {
+                        Subpixel::Parabola
+                    } else {
+                        Subpixel::None
+                    },
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
+            let (w, h) = (
+                dmin as usize + nd as usize + win as usize + 30,
+                win as usize + 9,
+            );
+            seed += 1;
+            check(params, w, h, seed, nd <= 32 && win <= 5);
+        }
+    }
+}
+
+#[test]
 fn dense_sad_default_kernels_equal_portable() {
     let mut seed = 100;
     for win in [1, 3, 5, 9, 17] {
