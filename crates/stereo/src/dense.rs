@@ -10,8 +10,8 @@
 //! * Disparities are the inner, contiguous index, so every update is one straight pass over
 //!   `nd` lanes that the compiler vectorises (the right row is read reversed, so that
 //!   `R[x - d]` runs forward as `d` grows). The kernels are compiled twice on x86-64, for the
-//!   baseline and for AVX2, and chosen at run time; elsewhere (aarch64 NEON) the baseline
-//!   vectorises.
+//!   baseline and for AVX2, and chosen at run time; on aarch64 the fused path has NEON
+//!   kernels ([`crate::dense_neon`]) and the rest of the baseline vectorises.
 //!
 //! The dense and SGM modes both start here; [`crate::matcher`] turns each row's costs into
 //! disparities (or into the SGM volume).

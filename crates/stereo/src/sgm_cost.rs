@@ -158,13 +158,11 @@ unsafe fn row_avx2<C: PixelCost>(
 }
 
 /// [`row`] with the cost's 16-lane NEON kernel ([`PixelCost::cost16_neon`], bytes): whole
-/// chunks of 16 disparities in vectors (the scalar tail of [`row_avx2`] for a last partial
+/// chunks of 16 disparities in vectors (the scalar tail of the AVX2 kernel for a last partial
 /// chunk), normalised exactly as [`SgmScale::apply_small`] does, in `u32` lanes:
 /// `min(min(c, d) m >> shift, 63)`.
 ///
-/// # Safety
-///
-/// The CPU must support NEON (every aarch64 CPU does), and `C::HAS_COST16_NEON`.
+/// For a cost with `C::HAS_COST16_NEON` (asserted).
 #[cfg(target_arch = "aarch64")]
 #[target_feature(enable = "neon")]
 fn row_neon<C: PixelCost>(
@@ -180,7 +178,7 @@ fn row_neon<C: PixelCost>(
     let w = left.len();
     let full = nd / 16 * 16;
     let (m, shift) = unit.scale.parts();
-    assert!(np >= nd && out.len() >= w * np && unit.d <= 256);
+    assert!(C::HAS_COST16_NEON && np >= nd && out.len() >= w * np && unit.d <= 256);
     let dv = vdupq_n_u16(unit.d as u16);
     let mv = vdupq_n_u32(m);
     let sh = vdupq_n_s32(-(shift as i32));
