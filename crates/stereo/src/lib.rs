@@ -24,6 +24,8 @@ mod cost;
 mod dense;
 #[cfg(target_arch = "x86_64")]
 mod dense_avx2;
+#[cfg(target_arch = "aarch64")]
+mod dense_neon;
 mod disparity;
 mod grid;
 mod image;
@@ -35,6 +37,8 @@ pub mod reference;
 mod select;
 pub mod sgm;
 mod sgm_cost;
+#[cfg(target_arch = "aarch64")]
+mod sgm_neon;
 mod sgm_rows;
 pub mod synthetic;
 

@@ -155,6 +155,8 @@ pub struct Matcher {
     speckle: Option<SpeckleScratch>,
     /// Whether the AVX2 builds of the kernels run (x86-64 CPUs that have it).
     avx2: bool,
+    /// Whether the NEON kernels run (aarch64, unless [`Matcher::use_portable_kernels`]).
+    neon: bool,
     /// The threads of [`Matcher::with_threads`], if more than one.
     pool: Option<rayon::ThreadPool>,
 }
@@ -337,6 +339,7 @@ impl Matcher {
             pool: None,
             speckle: params.post.speckle.map(|_| SpeckleScratch::new(pixels)),
             avx2: crate::prepare::detect_avx2(),
+            neon: cfg!(target_arch = "aarch64"),
         })
     }
 
@@ -449,7 +452,7 @@ impl Matcher {
         let dense = matches!(self.engine, Engine::Dense(_));
         if dense {
             let p = &self.params;
-            let avx2 = self.avx2;
+            let (avx2, neon) = (self.avx2, self.neon);
             let strips = Strip::split(
                 self.width,
                 self.height,
@@ -464,6 +467,7 @@ impl Matcher {
                     .into_iter()
                     .map(|mut s| {
                         s.scratch.avx2 = avx2;
+                        s.scratch.neon = neon;
                         (s, RowScratch::new(self.width).for_lr(&self.params))
                     })
                     .collect(),
@@ -480,17 +484,22 @@ impl Matcher {
         self
     }
 
-    /// Runs the portable kernels even where AVX2 is available: for tests and benchmarks that
-    /// compare the two builds (their results are identical).
+    /// Runs the portable kernels even where AVX2 (x86-64) or NEON (aarch64) ones are
+    /// available: for tests and benchmarks that compare the builds (their results are
+    /// identical).
     pub fn use_portable_kernels(&mut self) {
         self.avx2 = false;
+        self.neon = false;
         if let Engine::Dense(strips) = &mut self.engine {
             for (s, _) in strips {
                 s.scratch.avx2 = false;
+                s.scratch.neon = false;
             }
         }
         if let Engine::Sgm(s) = &mut self.engine {
             s.rows.avx2 = false;
+            s.rows.neon = false;
+            s.aggregator.use_portable_kernels();
         }
         if let Engine::Grid(s) = &mut self.engine {
             s.use_portable_kernels();
@@ -815,7 +824,18 @@ fn sgm_forward1<C: PixelCost>(
     out: &mut [u16],
     avx2: bool,
 ) {
-    sgm_cost::row::<C>(left, rev, dmin, nd, np, unit, cost, nibbles, avx2);
+    sgm_cost::row::<C>(
+        left,
+        rev,
+        dmin,
+        nd,
+        np,
+        unit,
+        cost,
+        nibbles,
+        avx2,
+        agg.neon(),
+    );
     agg.row(&ctx.p.sgm, Pass::Forward, y == 0, cost, &[], out, avx2);
 }
 
