@@ -61,14 +61,14 @@ pub fn run(a: Args) -> Result<()> {
         "{w}x{h}, disparities {}..{}, {method}, {} thread(s): median {median:.3} ms, min {min:.3} ms over {} frames",
         params.range.min(),
         params.range.max(),
-        a.method.threads,
+        matcher.threads(),
         a.repeat
     );
     if let Some(path) = &a.json {
         let json = serde_json::json!({
             "width": w, "height": h, "method": method,
             "min_disp": params.range.min(), "max_disp": params.range.max(),
-            "median_ms": median, "min_ms": min, "frames": a.repeat, "threads": a.method.threads,
+            "median_ms": median, "min_ms": min, "frames": a.repeat, "threads": matcher.threads(),
         });
         sio::write_atomic(path, json.to_string().as_bytes())?;
     }

@@ -484,6 +484,11 @@ impl Matcher {
         self
     }
 
+    /// The threads a frame runs on: those of [`Matcher::with_threads`] in dense mode, else 1.
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
+    }
+
     /// Runs the portable kernels even where AVX2 (x86-64) or NEON (aarch64) ones are
     /// available: for tests and benchmarks that compare the builds (their results are
     /// identical).
