@@ -23,6 +23,17 @@
 //!   construction keeps every real `L <= 63 + p2 <= 16383`, so `PAD + p1` does not wrap and
 //!   exceeds `min + p2 <= 32766`);
 //! * row-to-row paths double-buffer their row state, so a step never reads what it wrote.
+//!
+//! The kernels, each bit-exact with the portable one (`start` / `step` over chunks, which the
+//! compiler vectorises):
+//!
+//! * **narrow** (x86-64 AVX2, see [`RowSgm::narrow_fits`]): with the default penalties every
+//!   `L` fits a byte, so the states run in `u8` lanes, 32 disparities per vector; the
+//!   horizontal path, a chain from pixel to pixel, keeps its state in registers; the
+//!   backward pass finds each pixel's winner on the way ([`RowSgm::winners`]);
+//! * **wide** `u16` kernels for other penalties and shapes: x86-64 AVX2 (`x86`) and aarch64
+//!   NEON ([`crate::sgm_neon`]), both paths of a 4-path pass in one sweep, or one path at a
+//!   time for 8 paths.
 
 use crate::select::SGM_MAX_COST;
 use crate::sgm::{Paths, SgmParams};
