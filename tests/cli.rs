@@ -1,23 +1,14 @@
 //! Runs the built `stereopilot` binary the way a user would, in a temporary folder.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use stereo::GrayImage;
 use stereo::synthetic::{Layer, Scene as SynthScene};
 use stereopilot_io as sio;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_stereopilot"))
-}
-
-fn run(args: &[&str], cwd: &Path) -> Output {
-    bin()
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("binary runs")
-}
+mod common;
+use common::run;
 
 fn text(o: &Output) -> String {
     format!(

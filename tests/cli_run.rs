@@ -3,26 +3,17 @@
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::Receiver;
 use std::time::Duration;
 
 use stereo::synthetic::{Layer, Scene};
 use stereopilot_io as sio;
 
+mod common;
+use common::{run, text};
+
 const METHOD: [&str; 4] = ["--max-disp", "16", "--window", "5"];
-
-fn run(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stereopilot"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("binary runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
 
 /// A folder with left/ and right/ PNGs of a box drifting across the view and coming nearer:
 /// the decisions change along the way.

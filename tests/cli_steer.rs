@@ -1,7 +1,6 @@
 //! `decide` and `motor` through the built binary.
 
 use std::io::{BufRead, BufReader, Read};
-use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
@@ -9,13 +8,8 @@ use stereo::synthetic::{Layer, Scene};
 use stereo::{DisparityMap, INVALID};
 use stereopilot_io as sio;
 
-fn run(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stereopilot"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("binary runs")
-}
+mod common;
+use common::run;
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
