@@ -198,17 +198,30 @@ impl Ctx<'_> {
     }
 
     /// Turns a window sum of `L * R` into the ZNCC cost for disparity `d`.
-    fn zncc(&self, slr: u32, d: usize, (x0, x1): (usize, usize), (y0, y1): (usize, usize)) -> u32 {
+    /// A pixel's curve of `sum L*R` turned into ZNCC costs in place (entries [`UNSEARCHED`]
+    /// stay), for the window `xs x ys` at disparities `dmin + k`: the left window's sums
+    /// once, the right one's from the integral images per disparity.
+    fn zncc_curve(
+        &self,
+        curve: &mut [u32],
+        dmin: usize,
+        (x0, x1): (usize, usize),
+        ys: (usize, usize),
+    ) {
         let [l, ll, r, rr] = self.prepared.zncc.as_ref().expect("built for ZNCC");
+        let (y0, y1) = ys;
         let n = ((x1 - x0) * (y1 - y0)) as u64;
-        select::zncc_cost(
-            n,
-            l.sum(x0, x1, y0, y1),
-            ll.sum(x0, x1, y0, y1),
-            r.sum(x0 - d, x1 - d, y0, y1),
-            rr.sum(x0 - d, x1 - d, y0, y1),
-            slr as u64,
-        )
+        let (sl, sll) = (l.sum(x0, x1, y0, y1), ll.sum(x0, x1, y0, y1));
+        for (k, c) in curve.iter_mut().enumerate() {
+            if *c != UNSEARCHED {
+                let d = dmin + k;
+                let (sr, srr) = (
+                    r.sum(x0 - d, x1 - d, y0, y1),
+                    rr.sum(x0 - d, x1 - d, y0, y1),
+                );
+                *c = select::zncc_cost(n, sl, sll, sr, srr, *c as u64);
+            }
+        }
     }
 
     /// The largest per-pixel cost, for SGM normalisation (0: ZNCC, already normalised).
@@ -780,11 +793,7 @@ fn sgm_forward(
         let area = ((xs.1 - xs.0) * (ys.1 - ys.0)) as u64;
         let rc = &mut s.rowcost[x * nd..(x + 1) * nd];
         if p.cost == Cost::Zncc {
-            for (k, c) in rc.iter_mut().enumerate() {
-                if *c != UNSEARCHED {
-                    *c = ctx.zncc(*c, dmin + k, xs, ys);
-                }
-            }
+            ctx.zncc_curve(rc, dmin, xs, ys);
         }
         select::sgm_normalise_pixel(rc, area, unit, &mut cost[x * np..(x + 1) * np]);
     }
@@ -1173,12 +1182,7 @@ fn dense_row<const AVX: bool>(
     if p.cost == Cost::Zncc {
         for x in first..w {
             let xs = ctx.cols_of(x, rs.rx[x]);
-            for k in 0..nd {
-                let c = &mut s.rowcost[x * nd + k];
-                if *c != UNSEARCHED {
-                    *c = ctx.zncc(*c, dmin + k, xs, ys);
-                }
-            }
+            ctx.zncc_curve(&mut s.rowcost[x * nd..(x + 1) * nd], dmin, xs, ys);
         }
     }
     for x in 0..w {
@@ -1242,11 +1246,7 @@ fn grid_block(ctx: &Ctx, by: usize, bx: usize, curve: &mut [u32]) -> f32 {
     let ys = (by * n, ((by + 1) * n).min(h));
     let xs = (bx * n, ((bx + 1) * n).min(w));
     if p.cost == Cost::Zncc {
-        for (k, c) in curve.iter_mut().enumerate() {
-            if *c != UNSEARCHED {
-                *c = ctx.zncc(*c, dmin + k, xs, ys);
-            }
-        }
+        ctx.zncc_curve(curve, dmin, xs, ys);
     }
     if ctx.textured(xs, ys) {
         select::select(curve, &p.post).map_or(INVALID, |(_, pos)| dmin as f32 + pos)
