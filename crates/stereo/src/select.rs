@@ -340,7 +340,7 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (s >> 33) % m
         };
-        let mut check = |l: &[u64], r: &[u64]| {
+        let check = |l: &[u64], r: &[u64]| {
             let [n, sl, sll, sr, srr, slr] = sums(l, r);
             assert_eq!(
                 zncc_cost(n, sl, sll, sr, srr, slr),
