@@ -88,9 +88,13 @@ pub(crate) struct RowSgm {
     narrow: Narrow,
 }
 
-/// The `u8` path states of the narrow kernel (see [`RowSgm::narrow_fits`]; x86-64 only).
+/// The `u8` path states of the narrow kernel (see [`RowSgm::narrow_fits`]; x86-64 and
+/// aarch64 only).
 #[derive(Debug)]
-#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+#[cfg_attr(
+    not(any(target_arch = "x86_64", target_arch = "aarch64")),
+    allow(dead_code)
+)]
 struct Narrow {
     tail: Vec<u8>,
     /// The vertical and the two diagonal paths' rows (the diagonals' only for 8 paths).
@@ -141,7 +145,10 @@ impl RowSgm {
     /// wins either, as its exact value would not). The same values as the `u16` lanes,
     /// bit for bit; `np` must be one to four whole 32-lane vectors (the horizontal path's
     /// pixel is held in registers).
-    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    #[cfg_attr(
+        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
     fn narrow_fits(&self, params: &SgmParams) -> bool {
         self.np.is_multiple_of(2 * LANES)
             && self.np <= 8 * LANES
@@ -213,8 +220,14 @@ impl RowSgm {
         let (cur, prev) = (1 - self.prev, self.prev);
         self.prev = cur;
         self.narrow.fused = false;
-        #[cfg(target_arch = "x86_64")]
-        if AVX2 && self.narrow_fits(params) {
+        // The narrow kernel: AVX2 on x86-64, NEON on aarch64.
+        #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+        if (if cfg!(target_arch = "x86_64") {
+            AVX2
+        } else {
+            NEON
+        }) && self.narrow_fits(params)
+        {
             let Narrow {
                 tail,
                 rows,
@@ -227,7 +240,7 @@ impl RowSgm {
             let mut states = rows.iter_mut().zip(&mut self.rows).map(|(l, m)| {
                 let (l_prev, l_cur) = split(l, prev);
                 let (m_prev, m_cur) = split(&mut m.mins, prev);
-                x86::Vert8 {
+                Vert8 {
                     l_prev,
                     m_prev,
                     l_cur,
@@ -237,8 +250,12 @@ impl RowSgm {
             let r = std::array::from_fn(|_| states.next().expect("three row paths"));
             let k = (&tail[..], &zeros[..], pen, first, &mut best[..]);
             let fwd = if pass == Pass::Forward { &[][..] } else { fwd };
-            // SAFETY: `AVX2` is only set when the CPU supports AVX2.
+            // SAFETY: `AVX2` is only set when the CPU supports AVX2; NEON is part of the
+            // aarch64 baseline.
             unsafe {
+                #[cfg(target_arch = "aarch64")]
+                use crate::sgm_neon::row_u8;
+                #[cfg(target_arch = "x86_64")]
                 use x86::row_u8;
                 match (pass == Pass::Forward, np / (2 * LANES), diagonals) {
                     (true, 1, false) => row_u8::<true, 1, false>(k, r, cost, fwd, out),
@@ -407,6 +424,17 @@ impl RowSgm {
     }
 }
 
+/// A row path's state in `u8` lanes, for the narrow kernels (the vertical path's or a
+/// diagonal's): the previous row's `[PAD8, L.., PAD8]` pixels and minima, and the current
+/// row's.
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+pub(crate) struct Vert8<'a> {
+    pub(crate) l_prev: &'a [u8],
+    pub(crate) m_prev: &'a [u16],
+    pub(crate) l_cur: &'a mut [u8],
+    pub(crate) m_cur: &'a mut [u16],
+}
+
 /// The two buffers of a double-buffered pair: `(previous, current)`.
 fn split<T>(pair: &mut [Vec<T>; 2], prev: usize) -> (&[T], &mut [T]) {
     let [a, b] = pair;
@@ -445,7 +473,7 @@ fn path<const ASSIGN: bool, const AVX2: bool, const NEON: bool>(
 mod x86 {
     //! [`super::start`] and [`super::step`] in AVX2 intrinsics: one `u16` vector per chunk,
     //! the minimum by `phminposuw`.
-    use super::{LANES, Pen};
+    use super::{LANES, Pen, Vert8};
     use std::arch::x86_64::*;
 
     /// # Safety
@@ -632,14 +660,6 @@ mod x86 {
                 std::mem::swap(&mut hp, &mut hc);
             }
         }
-    }
-
-    /// A row path's state in `u8` lanes (the vertical's, as [`Vert`], or a diagonal's).
-    pub(super) struct Vert8<'a> {
-        pub(super) l_prev: &'a [u8],
-        pub(super) m_prev: &'a [u16],
-        pub(super) l_cur: &'a mut [u8],
-        pub(super) m_cur: &'a mut [u16],
     }
 
     /// One pass's paths along the row in `u8` lanes (32 disparities per vector, `K` vectors
