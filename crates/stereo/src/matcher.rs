@@ -930,7 +930,7 @@ fn sgm_backward<const AVX: bool>(
             };
             lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
         } else {
-            lr_check_rows::<u16, AVX>(ctx, tol, total, np, searched, rs, row);
+            lr_check_rows::<u16, AVX>(ctx, tol, total, np, searched, rs, row, s.neon);
         }
     }
 }
@@ -949,6 +949,9 @@ trait LrLane: Copy + PartialOrd + Into<u32> {
     /// The CPU must support AVX2.
     #[cfg(target_arch = "x86_64")]
     unsafe fn minima_avx2(t: &[Self], m: &mut [Self], a: &mut [Self]);
+    /// [`right_minima`] in NEON (part of the aarch64 baseline).
+    #[cfg(target_arch = "aarch64")]
+    fn minima_neon(t: &[Self], m: &mut [Self], a: &mut [Self]);
 }
 
 impl LrLane for u16 {
@@ -968,6 +971,10 @@ impl LrLane for u16 {
     unsafe fn minima_avx2(t: &[u16], m: &mut [u16], a: &mut [u16]) {
         // SAFETY: the caller's contract.
         unsafe { right_minima_u16_avx2(t, m, a) }
+    }
+    #[cfg(target_arch = "aarch64")]
+    fn minima_neon(t: &[u16], m: &mut [u16], a: &mut [u16]) {
+        right_minima_u16_neon(t, m, a)
     }
 }
 
@@ -989,6 +996,10 @@ impl LrLane for u32 {
         // SAFETY: the caller's contract.
         unsafe { right_minima_u32_avx2(t, m, a) }
     }
+    #[cfg(target_arch = "aarch64")]
+    fn minima_neon(t: &[u32], m: &mut [u32], a: &mut [u32]) {
+        right_minima_u32_neon(t, m, a)
+    }
 }
 
 /// [`lr_check`] over a row of costs (`[x][stride]`, [`LrLane::NONE`] or above where not
@@ -996,8 +1007,10 @@ impl LrLane for u32 {
 /// `xr = x - dmin - k`, so with the right pixels' minima stored reversed (`j = w - 1 - xr`)
 /// they update the contiguous `j0 + k`. Taking a cost only where it is strictly lower, in
 /// increasing `x` (increasing `k` for each `xr`), keeps the smallest `k` of a tie, as
-/// [`lr_check`] does. With `AVX` (only inside AVX2 code) by the AVX2 kernels.
+/// [`lr_check`] does. With `AVX` (only inside AVX2 code) by the AVX2 kernels, with `neon`
+/// (aarch64 only, unless the portable kernels were asked for) by the NEON ones.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn lr_check_rows<T: LrLane, const AVX: bool>(
     ctx: &Ctx,
     tol: u32,
@@ -1006,7 +1019,10 @@ fn lr_check_rows<T: LrLane, const AVX: bool>(
     searched: impl Fn(usize) -> usize,
     rs: &mut RowScratch,
     row: &mut [f32],
+    neon: bool,
 ) {
+    #[cfg(not(target_arch = "aarch64"))]
+    let _ = neon;
     let (w, nd, dmin) = (ctx.w, ctx.p.range.count(), ctx.dmin());
     let (mins, args, right_k, best_k) = T::scratch(rs);
     let (mins, args) = (&mut mins[..w + dmin + nd], &mut args[..w + dmin + nd]);
@@ -1021,6 +1037,11 @@ fn lr_check_rows<T: LrLane, const AVX: bool>(
         if AVX {
             // SAFETY: `AVX` is set only in AVX2 code, run only on AVX2 CPUs.
             unsafe { T::minima_avx2(t, m, a) };
+            continue;
+        }
+        #[cfg(target_arch = "aarch64")]
+        if neon {
+            T::minima_neon(t, m, a);
             continue;
         }
         right_minima(t, m, a, 0);
@@ -1095,6 +1116,57 @@ unsafe fn right_minima_u32_avx2(t: &[u32], m: &mut [u32], a: &mut [u32]) {
             let av = _mm256_blendv_epi8(kv, _mm256_loadu_si256(ap.add(k).cast()), not_lower);
             _mm256_storeu_si256(mp.add(k).cast(), _mm256_min_epu32(c, old));
             _mm256_storeu_si256(ap.add(k).cast(), av);
+        }
+    }
+    right_minima(&t[full..n], &mut m[full..n], &mut a[full..n], full);
+}
+
+/// [`right_minima`] for `u16` in NEON, 8 lanes at a time (`c < m` by `vcltq_u16`, the `k`
+/// picked by `vbslq_u16`), the scalar one for the last partial chunk.
+#[cfg(target_arch = "aarch64")]
+fn right_minima_u16_neon(t: &[u16], m: &mut [u16], a: &mut [u16]) {
+    use std::arch::aarch64::*;
+    const IOTA: [u16; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
+    let n = t.len().min(m.len()).min(a.len());
+    let full = n / 8 * 8;
+    let (tp, mp, ap) = (t.as_ptr(), m.as_mut_ptr(), a.as_mut_ptr());
+    // SAFETY: `IOTA` holds 8 `u16`.
+    let iota = unsafe { vld1q_u16(IOTA.as_ptr()) };
+    for k in (0..full).step_by(8) {
+        // SAFETY: `k + 8 <= n`, inside all three slices; unaligned loads and stores.
+        unsafe {
+            let c = vld1q_u16(tp.add(k));
+            let old = vld1q_u16(mp.add(k));
+            let lower = vcltq_u16(c, old);
+            let kv = vaddq_u16(iota, vdupq_n_u16(k as u16));
+            let av = vbslq_u16(lower, kv, vld1q_u16(ap.add(k)));
+            vst1q_u16(mp.add(k), vminq_u16(c, old));
+            vst1q_u16(ap.add(k), av);
+        }
+    }
+    right_minima(&t[full..n], &mut m[full..n], &mut a[full..n], full);
+}
+
+/// [`right_minima`] for `u32` in NEON, 4 lanes at a time, as [`right_minima_u16_neon`].
+#[cfg(target_arch = "aarch64")]
+fn right_minima_u32_neon(t: &[u32], m: &mut [u32], a: &mut [u32]) {
+    use std::arch::aarch64::*;
+    const IOTA: [u32; 4] = [0, 1, 2, 3];
+    let n = t.len().min(m.len()).min(a.len());
+    let full = n / 4 * 4;
+    let (tp, mp, ap) = (t.as_ptr(), m.as_mut_ptr(), a.as_mut_ptr());
+    // SAFETY: `IOTA` holds 4 `u32`.
+    let iota = unsafe { vld1q_u32(IOTA.as_ptr()) };
+    for k in (0..full).step_by(4) {
+        // SAFETY: `k + 4 <= n`, inside all three slices; unaligned loads and stores.
+        unsafe {
+            let c = vld1q_u32(tp.add(k));
+            let old = vld1q_u32(mp.add(k));
+            let lower = vcltq_u32(c, old);
+            let kv = vaddq_u32(iota, vdupq_n_u32(k as u32));
+            let av = vbslq_u32(lower, kv, vld1q_u32(ap.add(k)));
+            vst1q_u32(mp.add(k), vminq_u32(c, old));
+            vst1q_u32(ap.add(k), av);
         }
     }
     right_minima(&t[full..n], &mut m[full..n], &mut a[full..n], full);
@@ -1188,7 +1260,8 @@ fn dense_row<const AVX: bool>(
     }
     if let Some(tol) = p.post.lr_check {
         // Unsearched costs are UNSEARCHED, which never wins: every pixel passes all `nd`.
-        lr_check_rows::<u32, AVX>(ctx, tol, &s.rowcost, nd, |_| nd, rs, row);
+        let neon = s.neon;
+        lr_check_rows::<u32, AVX>(ctx, tol, &s.rowcost, nd, |_| nd, rs, row, neon);
     }
 }
 
