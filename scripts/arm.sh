@@ -8,8 +8,8 @@ cargo build -q
 host=./target/debug/stereopilot
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-# 16 and 64 disparities: x86-64 runs its AVX2 register kernels on multiples of 16, ARM the
-# portable ones.
+# 16 and 64 disparities: x86-64 runs its AVX2 register kernels on multiples of 16, aarch64
+# its NEON ones, armv7 the portable ones (auto-vectorised with NEON).
 methods=("--max-disp 16 --cost sad" "--max-disp 16 --preset fast" "--max-disp 16 --preset balanced"
   "--max-disp 16 --preset balanced --cost zncc --prefilter xsobel" "--max-disp 16 --preset quality"
   "--max-disp 64 --cost sad" "--max-disp 64 --cost census --census 5x5" "--max-disp 64 --mode grid"

@@ -233,12 +233,13 @@ impl RowSgm {
         self.narrow.fused = false;
         // The narrow kernel: AVX2 on x86-64, NEON on aarch64.
         #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
-        if (if cfg!(target_arch = "x86_64") {
+        let vector = if cfg!(target_arch = "x86_64") {
             AVX2
         } else {
             NEON
-        }) && self.narrow_fits(params)
-        {
+        };
+        #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+        if vector && self.narrow_fits(params) {
             let Narrow {
                 tail,
                 rows,
