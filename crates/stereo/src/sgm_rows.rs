@@ -27,10 +27,11 @@
 //! The kernels, each bit-exact with the portable one (`start` / `step` over chunks, which the
 //! compiler vectorises):
 //!
-//! * **narrow** (x86-64 AVX2, see [`RowSgm::narrow_fits`]): with the default penalties every
-//!   `L` fits a byte, so the states run in `u8` lanes, 32 disparities per vector; the
-//!   horizontal path, a chain from pixel to pixel, keeps its state in registers; the
-//!   backward pass finds each pixel's winner on the way ([`RowSgm::winners`]);
+//! * **narrow** (x86-64 AVX2, aarch64 NEON; see [`RowSgm::narrow_fits`]): with the default
+//!   penalties every `L` fits a byte, so the states run in `u8` lanes, 32 disparities per
+//!   AVX2 vector; the horizontal path, a chain from pixel to pixel, keeps its state in
+//!   registers; the backward pass finds each pixel's winner on the way
+//!   ([`RowSgm::winners`]);
 //! * **wide** `u16` kernels for other penalties and shapes: x86-64 AVX2 (`x86`) and aarch64
 //!   NEON ([`crate::sgm_neon`]), both paths of a 4-path pass in one sweep, or one path at a
 //!   time for 8 paths.
