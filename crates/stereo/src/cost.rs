@@ -181,17 +181,11 @@ impl PixelCost for Hamming {
     unsafe fn cost16_avx2(a: u64, b: &[u64; 16]) -> std::arch::x86_64::__m256i {
         use std::arch::x86_64::*;
         let av = _mm256_set1_epi64x(a as i64);
-        let lut = _mm256_setr_epi8(
-            0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2,
-            3, 3, 4,
-        );
-        let low = _mm256_set1_epi8(0x0f);
         let count = |i: usize| {
             // SAFETY: `i <= 12`, so `b[i..i + 4]` are 4 codes, 32 readable bytes.
             let x = _mm256_xor_si256(av, unsafe { _mm256_loadu_si256(b[i..].as_ptr().cast()) });
-            let lo = _mm256_shuffle_epi8(lut, _mm256_and_si256(x, low));
-            let hi = _mm256_shuffle_epi8(lut, _mm256_and_si256(_mm256_srli_epi16::<4>(x), low));
-            _mm256_sad_epu8(_mm256_add_epi8(lo, hi), _mm256_setzero_si256())
+            // SAFETY: AVX2, by this function's contract.
+            _mm256_sad_epu8(unsafe { byte_counts_avx2(x) }, _mm256_setzero_si256())
         };
         // Counts c0..c15: the packs give 32-bit pairs (c0 c1)(c4 c5)(c8 c9)(c12 c13) in the
         // low half and (c2 c3)(c6 c7)(c10 c11)(c14 c15) in the high one.
@@ -200,6 +194,26 @@ impl PixelCost for Hamming {
         let p = _mm256_packus_epi32(p01, p23);
         _mm256_permutevar8x32_epi32(p, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7))
     }
+}
+
+/// Each byte's popcount: a nibble lookup (`vpshufb`) for the low and the high four bits.
+///
+/// # Safety
+///
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn byte_counts_avx2(x: std::arch::x86_64::__m256i) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    let lut = _mm256_setr_epi8(
+        0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3,
+        3, 4,
+    );
+    let low = _mm256_set1_epi8(0x0f);
+    let lo = _mm256_shuffle_epi8(lut, _mm256_and_si256(x, low));
+    let hi = _mm256_shuffle_epi8(lut, _mm256_and_si256(_mm256_srli_epi16::<4>(x), low));
+    _mm256_add_epi8(lo, hi)
 }
 
 /// 16 census counts from the `vcntq_u8` byte counts in `c[..n]` (the codes in order, `16 /
@@ -294,17 +308,11 @@ impl PixelCost for Hamming32 {
     unsafe fn cost16_avx2(a: u32, b: &[u32; 16]) -> std::arch::x86_64::__m256i {
         use std::arch::x86_64::*;
         let av = _mm256_set1_epi32(a as i32);
-        let lut = _mm256_setr_epi8(
-            0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2,
-            3, 3, 4,
-        );
-        let low = _mm256_set1_epi8(0x0f);
         let count = |p: *const u32| {
             // SAFETY: `p` points at 8 of `b`'s 16 codes, 32 readable bytes.
             let x = _mm256_xor_si256(av, unsafe { _mm256_loadu_si256(p.cast()) });
-            let lo = _mm256_shuffle_epi8(lut, _mm256_and_si256(x, low));
-            let hi = _mm256_shuffle_epi8(lut, _mm256_and_si256(_mm256_srli_epi16::<4>(x), low));
-            let bytes = _mm256_add_epi8(lo, hi);
+            // SAFETY: AVX2, by this function's contract.
+            let bytes = unsafe { byte_counts_avx2(x) };
             let pairs = _mm256_maddubs_epi16(bytes, _mm256_set1_epi8(1));
             _mm256_madd_epi16(pairs, _mm256_set1_epi16(1))
         };

@@ -931,21 +931,9 @@ fn sgm_backward<const AVX: bool>(
         }
     }
     if let Some(tol) = p.post.lr_check {
-        // Totals below `u16::MAX` (the bound with room to spare) let the right pixels'
-        // minima start at it.
-        if p.sgm.paths.count() as u32 * (select::SGM_MAX_COST + p.sgm.p2) as u32 >= u16::MAX as u32
-        {
-            let cost = |x: usize, k: usize| {
-                if k < searched(x) {
-                    total[x * np + k] as u32
-                } else {
-                    UNSEARCHED
-                }
-            };
-            lr_check(ctx, tol, cost, &rs.best_k, &mut rs.right_k, row);
-        } else {
-            lr_check_rows::<u16, AVX>(ctx, tol, total, np, searched, rs, row, s.neon);
-        }
+        // The bound checked when the matcher is built, `paths * (63 + p2) <= u16::MAX`, with
+        // an even number of paths keeps every total below `u16::MAX`, the lanes' "none".
+        lr_check_rows::<u16, AVX>(ctx, tol, total, np, searched, rs, row, s.neon);
     }
 }
 
@@ -1016,12 +1004,14 @@ impl LrLane for u32 {
     }
 }
 
-/// [`lr_check`] over a row of costs (`[x][stride]`, [`LrLane::NONE`] or above where not
-/// searched), in one pass: pixel `x`'s costs at `k = 0, 1, ..` belong to the right pixels
+/// The left-right check of one row: a pixel whose match disagrees with the right image's
+/// own winner becomes invalid, the right pixel `xr` taking the best `k` over the left pixels
+/// `xr + dmin + k` that see it (ties to the smallest `k`, as [`crate::reference`] does).
+/// From a row of costs (`[x][stride]`, [`LrLane::NONE`] or above where not searched), in
+/// one pass: pixel `x`'s costs at `k = 0, 1, ..` belong to the right pixels
 /// `xr = x - dmin - k`, so with the right pixels' minima stored reversed (`j = w - 1 - xr`)
 /// they update the contiguous `j0 + k`. Taking a cost only where it is strictly lower, in
-/// increasing `x` (increasing `k` for each `xr`), keeps the smallest `k` of a tie, as
-/// [`lr_check`] does. With `AVX` (only inside AVX2 code) by the AVX2 kernels, with `neon`
+/// increasing `x` (increasing `k` for each `xr`), keeps the smallest `k` of a tie. With `AVX` (only inside AVX2 code) by the AVX2 kernels, with `neon`
 /// (aarch64 only, unless the portable kernels were asked for) by the NEON ones.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -1272,30 +1262,6 @@ fn dense_row<const AVX: bool>(
         let neon = s.neon;
         lr_check_rows::<u32, AVX>(ctx, tol, &s.rowcost, nd, |_| nd, rs, row, neon);
     }
-}
-
-/// Invalidates pixels whose match disagrees with the right image's own winner: the right
-/// pixel `xr` takes the best `k` over the left pixels `xr + min + k` that see it.
-fn lr_check(
-    ctx: &Ctx,
-    tol: u32,
-    cost: impl Fn(usize, usize) -> u32,
-    best_k: &[u32],
-    right_k: &mut [u32],
-    row: &mut [f32],
-) {
-    let (w, nd, dmin) = (ctx.w, ctx.p.range.count(), ctx.dmin());
-    for (xr, rk) in right_k.iter_mut().enumerate() {
-        let mut best = (UNSEARCHED, u32::MAX);
-        for k in (0..nd).take_while(|k| xr + dmin + k < w) {
-            let c = cost(xr + dmin + k, k);
-            if c < best.0 {
-                best = (c, k as u32);
-            }
-        }
-        *rk = best.1;
-    }
-    invalidate_mismatches(dmin, tol, best_k, right_k, row);
 }
 
 /// The left-right check's verdict: a valid pixel whose right pixel picked a `k` more than

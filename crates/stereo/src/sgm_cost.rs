@@ -146,15 +146,13 @@ unsafe fn row_avx2<C: PixelCost>(
             unsafe { _mm_storeu_si128(dst.as_mut_ptr().cast(), _mm256_castsi256_si128(b)) };
         }
         if full < np {
-            let tail = &mut o[full..];
-            let (ts, tu) = tail.split_at_mut(nd - full);
-            let s = searched.saturating_sub(full);
-            let (tss, tsu) = ts.split_at_mut(s);
-            for (o, &r) in tss.iter_mut().zip(&r[full..]) {
-                *o = unit.apply(C::cost(l, r));
-            }
-            tsu.fill(SGM_MAX_COST as u8);
-            tu.fill(0);
+            pixel::<C>(
+                l,
+                &r[full..],
+                searched.saturating_sub(full),
+                unit,
+                &mut o[full..],
+            );
         }
     }
 }
@@ -212,14 +210,7 @@ fn row_neon<C: PixelCost>(
             unsafe { vst1q_u8(dst.as_mut_ptr(), v) };
         }
         if full < np {
-            let (ts, tu) = ot.split_at_mut(nd - full);
-            let s = searched.saturating_sub(full);
-            let (tss, tsu) = ts.split_at_mut(s);
-            for (o, &r) in tss.iter_mut().zip(&r[full..]) {
-                *o = unit.apply(C::cost(l, r));
-            }
-            tsu.fill(SGM_MAX_COST as u8);
-            tu.fill(0);
+            pixel::<C>(l, &r[full..], searched.saturating_sub(full), unit, ot);
         }
     }
 }
@@ -263,6 +254,7 @@ unsafe fn row_codes_avx2(
     out: &mut [u8],
     nibbles: &mut [u64],
 ) {
+    use crate::cost::Hamming;
     use std::arch::x86_64::*;
     let w = left.len();
     let full = nd / 16 * 16;
@@ -334,12 +326,7 @@ unsafe fn row_codes_avx2(
                 unsafe { _mm_storeu_si128(dst.as_mut_ptr().cast(), b) };
             }
             if full < np {
-                let r = &rev[base + full..base + nd];
-                let (ts, tu) = ot.split_at_mut(nd - full);
-                for (o, &r) in ts.iter_mut().zip(r) {
-                    *o = unit.apply((l ^ r).count_ones());
-                }
-                tu.fill(0);
+                pixel::<Hamming>(l, &rev[base + full..base + nd], nd - full, unit, ot);
             }
             continue;
         }
@@ -355,15 +342,8 @@ unsafe fn row_codes_avx2(
             unsafe { _mm_storeu_si128(dst.as_mut_ptr().cast(), b) };
         }
         if full < np {
-            let r = &rev[base..base + nd];
-            let (ts, tu) = ot.split_at_mut(nd - full);
-            let s = searched.saturating_sub(full);
-            let (tss, tsu) = ts.split_at_mut(s);
-            for (o, &r) in tss.iter_mut().zip(&r[full..]) {
-                *o = unit.apply((l ^ r).count_ones());
-            }
-            tsu.fill(SGM_MAX_COST as u8);
-            tu.fill(0);
+            let r = &rev[base + full..base + nd];
+            pixel::<Hamming>(l, r, searched.saturating_sub(full), unit, ot);
         }
     }
 }
