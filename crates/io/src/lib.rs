@@ -19,7 +19,10 @@ mod scene;
 
 pub use atomic::write_atomic;
 pub use error::IoError;
-pub use image_file::{decode_gray, read_gray, write_png_gray, write_png_rgb};
+pub use image_file::{
+    DEFAULT_IMAGE_BUDGET, decode_gray, decode_gray_limited, read_gray, read_gray_limited,
+    write_png_gray, write_png_rgb,
+};
 pub use metrics::{Metrics, THRESHOLDS, evaluate};
 pub use pfm::{Pfm, decode_pfm, encode_pfm, read_pfm, read_pfm_disparity, write_pfm};
 pub use picture::{RgbImage, colorize, grayscale, side_by_side};

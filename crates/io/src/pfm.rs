@@ -2,9 +2,9 @@
 //!
 //! Header: `Pf` (grey) or `PF` (colour), then width and height, then a scale whose sign gives
 //! the byte order (negative: little-endian), each separated by whitespace, then exactly one
-//! whitespace byte and the samples, rows stored bottom to top. In MiddEval3 files `inf`
-//! marks an unknown disparity; [`read_pfm_disparity`] and [`write_pfm`] convert between that
-//! and [`stereo::INVALID`].
+//! whitespace byte and the samples, rows stored bottom to top, and nothing after them. In
+//! MiddEval3 files `inf` marks an unknown disparity; [`read_pfm_disparity`] and
+//! [`write_pfm`] convert between that and [`stereo::INVALID`].
 
 use std::path::Path;
 
@@ -80,20 +80,34 @@ pub fn decode_pfm(bytes: &[u8]) -> Result<Pfm, IoError> {
         return Err(bad("no data after the header"));
     }
     pos += 1;
-    let samples = width * height * channels;
+    let kind = if channels == 1 { "grey" } else { "colour" };
+    // 65536 x 65536 x 3 samples overflow a 32-bit usize.
+    let samples = width
+        .checked_mul(height)
+        .and_then(|n| n.checked_mul(channels))
+        .filter(|n| n.checked_mul(4).is_some())
+        .ok_or_else(|| bad(format!("a {width}x{height} {kind} PFM is too large")))?;
     let body = &bytes[pos..];
     if body.len() < samples * 4 {
         return Err(bad(format!(
-            "data is {} bytes, a {width}x{height} {} PFM needs {}",
+            "data is {} bytes, a {width}x{height} {kind} PFM needs {}",
             body.len(),
-            if channels == 1 { "grey" } else { "colour" },
+            samples * 4
+        )));
+    }
+    // Bytes after the samples mean the header does not describe the file (a wrong size, or
+    // two files run together): refuse rather than guess.
+    if body.len() > samples * 4 {
+        return Err(bad(format!(
+            "data is {} bytes, a {width}x{height} {kind} PFM has {} (nothing may follow the samples)",
+            body.len(),
             samples * 4
         )));
     }
     let little = scale < 0.0;
     let mut data = vec![0f32; samples];
     let row_len = width * channels;
-    for (file_row, chunk) in body[..samples * 4].chunks_exact(row_len * 4).enumerate() {
+    for (file_row, chunk) in body.chunks_exact(row_len * 4).enumerate() {
         let y = height - 1 - file_row;
         for (i, b) in chunk.chunks_exact(4).enumerate() {
             let b = [b[0], b[1], b[2], b[3]];
@@ -213,6 +227,17 @@ mod tests {
             let e = decode_pfm(bytes).unwrap_err().to_string();
             assert!(e.contains(want), "{e:?} should mention {want:?}");
         }
+        let mut long = encode_raw(2, 1, "Pf", true, &[1.0, 2.0]);
+        long.push(b'\n');
+        let e = decode_pfm(&long).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "<bytes>: bad PFM: data is 9 bytes, a 2x1 grey PFM has 8 (nothing may follow the samples)"
+        );
+        long.truncate(long.len() - 1);
+        long.extend_from_slice(&3f32.to_le_bytes());
+        let e = decode_pfm(&long).unwrap_err().to_string();
+        assert!(e.contains("data is 12 bytes"), "{e}");
         let colour = encode_raw(1, 1, "PF", true, &[1.0, 2.0, 3.0]);
         let e = pfm_to_disparity(decode_pfm(&colour).unwrap()).unwrap_err();
         assert!(e.to_string().contains("colour"));
