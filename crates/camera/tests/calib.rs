@@ -269,6 +269,24 @@ fn malformed_calibrations_name_the_key() {
 }
 
 #[test]
+fn a_calibration_nested_50000_deep_is_one_line_of_error() {
+    // It used to overflow the stack of `run --calib`.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("deep.yaml");
+    let n = 50_000;
+    std::fs::write(
+        &path,
+        format!("%YAML:1.0\nK1: {}{}\n", "[".repeat(n), "]".repeat(n)),
+    )
+    .unwrap();
+    let e = StereoCalibration::load(&[&path]).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!("{}: line 2: nested deeper than 64 levels", path.display())
+    );
+}
+
+#[test]
 fn malformed_ros_files_name_the_file_and_key() {
     let left = std::fs::read_to_string(fixture("ros_left.yaml")).unwrap();
     let right = std::fs::read_to_string(fixture("ros_right.yaml")).unwrap();

@@ -6,8 +6,16 @@
 //! (`[ 1., 0., ... ]`, possibly over several lines). This parser reads exactly that,
 //! ignores tags and comments, and refuses anything else (block sequences, anchors,
 //! multi-line scalars) with the line number, rather than guessing.
+//!
+//! The parser recurses once per level of nesting, so the depth is capped at
+//! [`MAX_DEPTH`]: a calibration needs three levels, and a file nested 50000 deep must be an
+//! error, not a stack overflow. Work is linear in the size of the text.
 
+use std::collections::HashSet;
 use std::fmt;
+
+/// The deepest nesting of mappings and sequences accepted.
+pub const MAX_DEPTH: usize = 64;
 
 /// A parsed value.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,7 +95,7 @@ pub fn parse(text: &str) -> Result<Node, YamlError> {
     }
     let mut pos = 0;
     let indent = lines.first().map(|l| l.indent).unwrap_or(0);
-    let node = parse_block(&lines, &mut pos, indent)?;
+    let node = parse_block(&lines, &mut pos, indent, 1)?;
     if let Some(l) = lines.get(pos) {
         return Err(YamlError {
             line: l.number,
@@ -113,8 +121,25 @@ fn strip_comment(line: &str) -> &str {
     line
 }
 
-fn parse_block(lines: &[Line<'_>], pos: &mut usize, indent: usize) -> Result<Node, YamlError> {
+fn too_deep(line: usize) -> YamlError {
+    YamlError {
+        line,
+        reason: format!("nested deeper than {MAX_DEPTH} levels"),
+    }
+}
+
+/// The mapping indented by `indent`, itself at nesting level `depth` (the top is 1).
+fn parse_block(
+    lines: &[Line<'_>],
+    pos: &mut usize,
+    indent: usize,
+    depth: usize,
+) -> Result<Node, YamlError> {
+    if depth > MAX_DEPTH {
+        return Err(too_deep(lines[*pos].number));
+    }
     let mut entries: Vec<(String, Node)> = Vec::new();
+    let mut keys = HashSet::new();
     while let Some(line) = lines.get(*pos) {
         if line.indent < indent {
             break;
@@ -135,31 +160,37 @@ fn parse_block(lines: &[Line<'_>], pos: &mut usize, indent: usize) -> Result<Nod
             ));
         }
         let (key, rest) = split_key(line.text).ok_or_else(|| err("expected `key: value`"))?;
-        if entries.iter().any(|(k, _)| *k == key) {
+        if !keys.insert(key.clone()) {
             return Err(err(&format!("key `{key}` appears twice")));
         }
         *pos += 1;
         let rest = strip_tags(rest);
         let value = if rest.is_empty() {
             match lines.get(*pos) {
-                Some(next) if next.indent > indent => parse_block(lines, pos, next.indent)?,
+                Some(next) if next.indent > indent => {
+                    parse_block(lines, pos, next.indent, depth + 1)?
+                }
                 _ => Node::Scalar(String::new()),
             }
         } else if rest.starts_with('[') || rest.starts_with('{') {
             // A flow collection may continue on the following lines until it closes.
             let mut text = rest.to_string();
-            while !balanced(&text) {
+            let mut balance = Balance::default();
+            balance.feed(rest);
+            while !balance.closed() {
                 let next = lines
                     .get(*pos)
                     .ok_or_else(|| err(&format!("`{key}`: unclosed `{}`", &rest[..1])))?;
                 text.push(' ');
                 text.push_str(next.text);
+                balance.feed(next.text);
                 *pos += 1;
             }
             let mut chars = Flow {
                 s: text.as_bytes(),
                 i: 0,
                 line: line.number,
+                depth,
             };
             let v = chars.value()?;
             chars.skip_ws();
@@ -212,19 +243,29 @@ fn strip_tags(mut rest: &str) -> &str {
     rest
 }
 
-fn balanced(text: &str) -> bool {
-    let mut depth = 0i32;
-    let mut quote = None;
-    for c in text.chars() {
-        match (quote, c) {
-            (None, '"') | (None, '\'') => quote = Some(c),
-            (Some(q), c) if c == q => quote = None,
-            (None, '[') | (None, '{') => depth += 1,
-            (None, ']') | (None, '}') => depth -= 1,
-            _ => {}
+/// Whether a flow collection fed to it line by line has closed (each line is read once).
+#[derive(Default)]
+struct Balance {
+    depth: i64,
+    quote: Option<char>,
+}
+
+impl Balance {
+    fn feed(&mut self, text: &str) {
+        for c in text.chars() {
+            match (self.quote, c) {
+                (None, '"') | (None, '\'') => self.quote = Some(c),
+                (Some(q), c) if c == q => self.quote = None,
+                (None, '[') | (None, '{') => self.depth += 1,
+                (None, ']') | (None, '}') => self.depth -= 1,
+                _ => {}
+            }
         }
     }
-    depth <= 0 && quote.is_none()
+
+    fn closed(&self) -> bool {
+        self.depth <= 0 && self.quote.is_none()
+    }
 }
 
 fn unquote(s: &str) -> Result<String, String> {
@@ -244,6 +285,8 @@ struct Flow<'a> {
     s: &'a [u8],
     i: usize,
     line: usize,
+    /// The nesting level of the value being read.
+    depth: usize,
 }
 
 impl Flow<'_> {
@@ -260,8 +303,26 @@ impl Flow<'_> {
         }
     }
 
+    /// One value at the next nesting level.
     fn value(&mut self) -> Result<Node, YamlError> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            return Err(too_deep(self.line));
+        }
+        let v = self.value_here();
+        self.depth -= 1;
+        v
+    }
+
+    fn value_here(&mut self) -> Result<Node, YamlError> {
         self.skip_ws();
+        // Tags (`!!opencv-matrix`) are skipped.
+        while self.s.get(self.i) == Some(&b'!') {
+            while self.i < self.s.len() && !self.s[self.i].is_ascii_whitespace() {
+                self.i += 1;
+            }
+            self.skip_ws();
+        }
         match self.s.get(self.i) {
             Some(b'[') => {
                 self.i += 1;
@@ -305,12 +366,6 @@ impl Flow<'_> {
                         _ => return Err(self.err("expected `,` or `}` in a mapping")),
                     }
                 }
-            }
-            Some(b'!') => {
-                while self.i < self.s.len() && !self.s[self.i].is_ascii_whitespace() {
-                    self.i += 1;
-                }
-                self.value()
             }
             Some(_) => Ok(Node::Scalar(self.scalar(false)?)),
             None => Err(self.err("missing value")),
@@ -375,6 +430,41 @@ mod tests {
         );
         assert_eq!(n.get("b").unwrap().as_scalar(), Some(""));
         assert_eq!(n.get("c").unwrap(), &Node::Seq(vec![]));
+    }
+
+    #[test]
+    fn nesting_is_capped_without_exhausting_the_stack() {
+        let flow = |open: &str, close: &str, n: usize| {
+            format!("x: 1\nK1: {}{}\n", open.repeat(n), close.repeat(n))
+        };
+        for doc in [
+            flow("[", "]", 50_000),
+            flow("{a: ", "}", 50_000),
+            flow("!!t [", "]", 50_000),
+            flow("[", "]", 64),
+        ] {
+            let err = parse(&doc).unwrap_err();
+            assert_eq!(err.to_string(), "line 2: nested deeper than 64 levels");
+        }
+        // The top mapping is level 1, so a key's value may open 63 more.
+        assert!(parse(&flow("[", "]", 63)).is_ok());
+        let block =
+            |n: usize| -> String { (0..n).map(|i| format!("{}k:\n", " ".repeat(i))).collect() };
+        assert!(parse(&block(64)).is_ok());
+        let err = parse(&block(65)).unwrap_err();
+        assert_eq!(err.to_string(), "line 65: nested deeper than 64 levels");
+    }
+
+    #[test]
+    fn a_long_flow_sequence_over_many_lines_is_read_in_linear_time() {
+        let n = 200_000;
+        let doc = format!("data: [\n{}0 ]\n", "0,\n".repeat(n));
+        let start = std::time::Instant::now();
+        match parse(&doc).unwrap().get("data").unwrap() {
+            Node::Seq(items) => assert_eq!(items.len(), n + 1),
+            other => panic!("{other:?}"),
+        }
+        assert!(start.elapsed().as_secs() < 5, "{:?}", start.elapsed());
     }
 
     #[test]
