@@ -7,7 +7,9 @@ use anyhow::{Result, bail};
 use stereo::{DisparityMap, Matcher};
 use stereopilot_io as sio;
 
+use crate::budget::{BudgetArgs, check_matching};
 use crate::method::{MethodArgs, describe};
+use crate::output::{check_output, read_image};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -15,23 +17,26 @@ pub struct Args {
     pub left: PathBuf,
     /// Right image, the same size as the left.
     pub right: PathBuf,
-    /// Frames to time (after one warm-up frame).
-    #[arg(long, default_value_t = 20)]
-    pub repeat: usize,
+    /// Frames to time (after one warm-up frame), 1 to 100000.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub repeat: u32,
     /// Also write the timings as JSON here.
     #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
     #[command(flatten)]
     pub method: MethodArgs,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 pub fn run(a: Args) -> Result<()> {
-    if a.repeat == 0 {
-        bail!("--repeat must be at least 1");
-    }
     let params = a.method.params(64)?;
-    let left = sio::read_gray(&a.left)?;
-    let right = sio::read_gray(&a.right)?;
+    if let Some(p) = &a.json {
+        check_output(p)?;
+    }
+    let budget = a.budget.budget();
+    let left = read_image(&a.left, budget)?;
+    let right = read_image(&a.right, budget)?;
     let (w, h) = (left.width(), left.height());
     if (right.width(), right.height()) != (w, h) {
         bail!(
@@ -40,6 +45,8 @@ pub fn run(a: Args) -> Result<()> {
             right.height()
         );
     }
+    params.validate_for(w, h)?;
+    check_matching(budget, &params, w, h, a.method.threads as usize, 0)?;
     let mut matcher = Matcher::new(params, w, h)?.with_threads(a.method.threads as usize);
     let mut map = DisparityMap::new(w, h);
     let (l, r) = (left.view(), right.view());
@@ -57,13 +64,13 @@ pub fn run(a: Args) -> Result<()> {
     times.sort_by(f64::total_cmp);
     let (median, min) = (times[times.len() / 2], times[0]);
     let method = describe(&params);
-    println!(
+    crate::outln!(
         "{w}x{h}, disparities {}..{}, {method}, {} thread(s): median {median:.3} ms, min {min:.3} ms over {} frames",
         params.range.min(),
         params.range.max(),
         matcher.threads(),
         a.repeat
-    );
+    )?;
     if let Some(path) = &a.json {
         let json = serde_json::json!({
             "width": w, "height": h, "method": method,

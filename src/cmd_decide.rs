@@ -9,6 +9,7 @@ use motor::{Command, NibbleOrder};
 use stereo::DisparityMap;
 use stereopilot_io as sio;
 
+use crate::budget::BudgetArgs;
 use crate::method::MethodArgs;
 use crate::output::match_files;
 
@@ -21,8 +22,8 @@ pub struct Args {
     #[arg(conflicts_with = "disparity")]
     pub right: Option<PathBuf>,
     /// Decide from this disparity map (grey PFM, inf = invalid) instead of matching a pair;
-    /// needs --max-disp.
-    #[arg(long, value_name = "DISP.pfm", requires = "max_disp")]
+    /// needs --max-disp, and takes no other matching flag.
+    #[arg(long, value_name = "DISP.pfm", requires = "max_disp", conflicts_with_all = crate::method::MATCHING_FLAGS)]
     pub disparity: Option<PathBuf>,
     /// Decide on every pair of a recording (or a folder with left/ and right/) in turn, with
     /// one decider as `run` does: one line per pair, `sequence byte decision`.
@@ -35,6 +36,8 @@ pub struct Args {
     pub json: bool,
     #[command(flatten)]
     pub method: MethodArgs,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 /// Decision flags, shared with every command that steers.
@@ -165,7 +168,8 @@ fn replay(dir: &std::path::Path, a: &Args) -> Result<()> {
     let params = a.method.params(64)?;
     let mut decider = a.decision.params().build()?;
     let mut source = camera::replay::open_replay(dir, camera::Pacing::Fastest)?;
-    let mut matching = crate::pilot::Matching::new(params, a.method.threads as usize, None);
+    let mut matching =
+        crate::pilot::Matching::new(params, a.method.threads as usize, None, a.budget.budget());
     let max = params.range.max() as f32;
     while let Some(pair) = source.next_pair(std::time::Duration::from_secs(5))? {
         matching.perceive(&pair)?;
@@ -176,13 +180,13 @@ fn replay(dir: &std::path::Path, a: &Args) -> Result<()> {
         if a.json {
             let mut j = json(&outcome, byte);
             j["sequence"] = pair.sequence().into();
-            println!("{j}");
+            crate::outln!("{j}")?;
         } else {
-            println!(
+            crate::outln!(
                 "{} 0x{byte:02x} {}",
                 pair.sequence(),
                 outcome.decision.as_str()
-            );
+            )?;
         }
     }
     Ok(())
@@ -195,22 +199,34 @@ pub fn run(a: Args) -> Result<()> {
     }
     let (map, max_disp) = match (&a.disparity, &a.left, &a.right) {
         (Some(path), _, _) => {
+            // The samples are the file: its bytes, then as many again decoded.
+            let len = std::fs::metadata(path)
+                .with_context(|| format!("reading {}", path.display()))?
+                .len();
+            let what = format!("reading {}", path.display());
+            let need = len.saturating_mul(2);
+            a.budget.budget().check(
+                &what,
+                need,
+                ("the disparity samples", need),
+                "use a smaller map",
+            )?;
             let map = sio::read_pfm_disparity(path)?;
             let max = a.method.max_disp.context("--disparity needs --max-disp")?;
             (map, max as f32)
         }
         (None, Some(l), Some(r)) => {
             let params = a.method.params(64)?;
-            let (map, _) = match_files(l, r, params, a.method.threads)?;
+            let (map, _) = match_files(l, r, params, a.method.threads, a.budget.budget())?;
             (map, params.range.max() as f32)
         }
         _ => bail!("give LEFT and RIGHT images, or --disparity DISP.pfm"),
     };
     let (outcome, byte) = decide_map(&map, max_disp, &a.decision)?;
     if a.json {
-        println!("{}", json(&outcome, byte));
+        crate::outln!("{}", json(&outcome, byte))?;
     } else {
-        print!("{}", report(&outcome, byte));
+        crate::out!("{}", report(&outcome, byte))?;
     }
     Ok(())
 }

@@ -3,12 +3,13 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use stereo::{Cost, DisparityRange, MatchParams, Mode, Window};
 use stereopilot_io::{self as sio, Scene};
 
 use avoid::Policy;
 
+use crate::budget::{Budget, BudgetArgs};
 use crate::cmd_decide::{DecisionArgs, decide_map, report};
 use crate::cmd_eval::{SceneResult, score, table};
 use crate::method::{Preset, describe};
@@ -19,6 +20,8 @@ pub struct Args {
     /// Folder for the pictures.
     #[arg(long, default_value = "demo-out", value_name = "DIR")]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 /// Tsukuba (Middlebury 2001), see data/tsukuba/SOURCE.txt for origin and citation.
@@ -36,6 +39,9 @@ fn tsukuba() -> Result<Scene> {
 
 pub fn run(a: Args) -> Result<()> {
     let scene = tsukuba()?;
+    if a.out.exists() && !a.out.is_dir() {
+        bail!("--out {}: not a folder", a.out.display());
+    }
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let range = DisparityRange::new(0, scene.calib.ndisp)?;
     let steer = DecisionArgs::new(Policy::Default);
@@ -70,53 +76,54 @@ pub fn run(a: Args) -> Result<()> {
             &params,
             false,
         )?;
-        println!("{}: wrote {}", describe(&params), color.display());
+        crate::outln!("{}: wrote {}", describe(&params), color.display())?;
         results.push((describe(&params), result));
     }
     let truth = a.out.join("tsukuba-truth.png");
     sio::write_png_rgb(&truth, &sio::colorize(&scene.truth, range.max() as f32))?;
-    println!("ground truth: wrote {}", truth.display());
+    crate::outln!("ground truth: wrote {}", truth.display())?;
     if let Some((outcome, byte)) = decision {
-        println!(
+        crate::outln!(
             "\nsteering on the balanced map (policy {}):",
             steer.policy.as_str()
-        );
-        print!("{}", report(&outcome, byte));
+        )?;
+        crate::out!("{}", report(&outcome, byte))?;
     }
     let rows: Vec<(&str, &SceneResult)> = results.iter().map(|(m, r)| (m.as_str(), r)).collect();
-    print!("{}", table("Tsukuba", &rows, false));
-    simulation(&a.out)
+    crate::out!("{}", table("Tsukuba", &rows, false))?;
+    simulation(&a.out, a.budget.budget())
 }
 
 /// A short closed-loop run in a bundled world: the plot of the path and a preview frame.
-fn simulation(out: &std::path::Path) -> Result<()> {
-    use crate::cmd_sim::{Setup, SimPolicy, simulate, write_plot};
+fn simulation(out: &std::path::Path, budget: Budget) -> Result<()> {
+    use crate::cmd_sim::{Setup, SimPolicy, plan, write_plot};
     let world = crate::cmd_sim::load_world(DEMO_WORLD)?;
     let setup = Setup {
         seconds: DEMO_SECONDS,
         fps: 15.0,
         seed: 0,
         method: Preset::Steer.params(),
+        budget,
     };
     let preview = out.join("sim-preview.png");
-    println!(
+    crate::outln!(
         "\nsimulating {DEMO_SECONDS} s in the `{}` world ({}), policy default with memory:",
-        world.name, world.description
-    );
-    let o = simulate(
-        &world,
-        SimPolicy::Default,
-        &setup,
-        None,
-        Some(preview.clone()),
+        world.name,
+        world.description
     )?;
+    let f = plan(&world, SimPolicy::Default, &setup)?.run(None, Some(preview.clone()), None)?;
+    let o = &f.outcome;
     let plot = out.join("sim-plot.png");
-    write_plot(&plot, &world, &[&o])?;
-    println!(
+    write_plot(&plot, &world, &[o])?;
+    crate::outln!(
         "{} frames, {} collisions, {:.2} m driven, closest {:.3} m, matching {:.2} ms per frame",
-        o.frames, o.collisions, o.distance_m, o.min_clearance_m, o.match_ms
-    );
-    println!("wrote {} and {}", plot.display(), preview.display());
+        o.frames,
+        o.collisions,
+        o.distance_m,
+        o.min_clearance_m,
+        f.match_ms
+    )?;
+    crate::outln!("wrote {} and {}", plot.display(), preview.display())?;
     Ok(())
 }
 

@@ -1,11 +1,14 @@
 //! `stereopilot disparity`: one pair in, a disparity map out.
 
-use anyhow::Result;
+use std::io::Write;
 use std::path::PathBuf;
+
+use anyhow::Result;
 use stereopilot_io as sio;
 
+use crate::budget::BudgetArgs;
 use crate::method::{MethodArgs, describe};
-use crate::output::{match_files, write_picture};
+use crate::output::{check_output, match_files, write_picture};
 
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("outputs").required(true).multiple(true)))]
@@ -30,11 +33,23 @@ pub struct Args {
     pub color: bool,
     #[command(flatten)]
     pub method: MethodArgs,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 pub fn run(a: Args) -> Result<()> {
     let params = a.method.params(64)?;
-    let (map, ms) = match_files(&a.left, &a.right, params, a.method.threads)?;
+    // Every destination is checked before matching, so a bad one leaves nothing written.
+    for p in [&a.output, &a.pfm].into_iter().flatten() {
+        check_output(p)?;
+    }
+    let (map, ms) = match_files(
+        &a.left,
+        &a.right,
+        params,
+        a.method.threads,
+        a.budget.budget(),
+    )?;
     let (w, h) = (map.width(), map.height());
     if let Some(p) = &a.output {
         write_picture(p, &map, &params, a.color)?;
@@ -42,11 +57,18 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(p) = &a.pfm {
         sio::write_pfm(p, &map)?;
     }
-    println!(
+    let line = format!(
         "{w}x{h}, disparities {}..{}, {}: {ms:.2} ms matching",
         params.range.min(),
         params.range.max(),
         describe(&params)
     );
+    // With a map on standard output (`-`), the line goes to stderr.
+    let dash = |p: &Option<PathBuf>| p.as_ref().is_some_and(|p| p.as_os_str() == "-");
+    if dash(&a.output) || dash(&a.pfm) {
+        let _ = writeln!(std::io::stderr(), "{line}");
+    } else {
+        crate::outln!("{line}")?;
+    }
     Ok(())
 }

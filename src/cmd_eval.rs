@@ -4,14 +4,16 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use stereo::synthetic::Alteration;
 use stereo::{DisparityMap, MatchParams, Matcher};
 use stereopilot_io::{self as sio, Metrics, Scene};
 
+use crate::budget::{BudgetArgs, check_matching};
 use crate::method::{MethodArgs, describe};
+use crate::output::check_output;
 
 fn parse_alteration(s: &str) -> Result<Alteration, String> {
     Alteration::parse(s)
@@ -32,6 +34,8 @@ pub struct Args {
     pub json: Option<PathBuf>,
     #[command(flatten)]
     pub method: MethodArgs,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 /// One scene's result.
@@ -129,16 +133,40 @@ pub fn table(first: &str, rows: &[(&str, &SceneResult)], mean: bool) -> String {
 
 pub fn run(a: Args) -> Result<()> {
     // Load and validate everything before the first match, so bad input fails fast.
+    a.method.params(64)?;
+    if let Some(p) = &a.json {
+        check_output(p)?;
+    }
+    let budget = a.budget.budget();
     let mut scenes = Vec::with_capacity(a.scenes.len());
+    // The scenes stay loaded: two images and a mask of a byte, the truth of four per pixel.
+    let mut loaded = 0u64;
     for dir in &a.scenes {
         let mut scene = Scene::load(dir)?;
+        let (w, h) = (scene.left.width(), scene.left.height());
+        if sio::scored_pixels(&scene.truth, &scene.mask) == 0 {
+            bail!(
+                "scene {}: no non-occluded pixel has a ground truth, so there is nothing to score",
+                dir.display()
+            );
+        }
+        loaded = loaded.saturating_add((w as u64).saturating_mul(h as u64).saturating_mul(7));
         if let Some(alt) = a.alter_right {
             scene.right = alt.apply(&scene.right);
         }
         let params = a.method.params(scene.calib.ndisp)?;
         params
-            .validate_for(scene.left.width(), scene.left.height())
+            .validate_for(w, h)
             .with_context(|| format!("scene {}", dir.display()))?;
+        check_matching(budget, &params, w, h, a.method.threads as usize, loaded).with_context(
+            || {
+                format!(
+                    "scene {} with the {} scene(s) before it",
+                    dir.display(),
+                    scenes.len()
+                )
+            },
+        )?;
         scenes.push((scene, params));
     }
     let bar = ProgressBar::new(scenes.len() as u64).with_style(
@@ -152,9 +180,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     bar.finish_and_clear();
     let method = describe(&scenes[0].1);
-    println!("{method}");
+    crate::outln!("{method}")?;
     let rows: Vec<(&str, &SceneResult)> = results.iter().map(|r| (r.name.as_str(), r)).collect();
-    print!("{}", table("scene", &rows, results.len() > 1));
+    crate::out!("{}", table("scene", &rows, results.len() > 1))?;
     if let Some(path) = &a.json {
         let all: Vec<Metrics> = results.iter().map(|r| r.metrics).collect();
         let report = Report {

@@ -1,11 +1,14 @@
 //! `stereopilot motor`: one motor command by hand, for wiring checks.
 
+use std::io::Write;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use motor::{Command, Keepalive, NibbleOrder, SerialConfig, open_sink};
+
+use crate::pilot::Stopper;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -26,39 +29,48 @@ pub struct Args {
     pub order: NibbleOrder,
     /// Hold the speeds this long (resending 10 times a second), then send stop. Without it
     /// one byte is sent (the firmware's failsafe stops the motors 0.5 s later).
-    #[arg(long = "for", value_name = "SECONDS")]
-    pub hold: Option<f64>,
+    #[arg(long = "for", value_name = "SECONDS", value_parser = hold_seconds)]
+    pub hold: Option<Duration>,
+}
+
+/// The longest `--for`: a day.
+const MAX_HOLD_S: f64 = 86_400.0;
+
+fn hold_seconds(s: &str) -> Result<Duration, String> {
+    match s.parse::<f64>() {
+        Ok(v) if (0.0..=MAX_HOLD_S).contains(&v) => Ok(Duration::from_secs_f64(v)),
+        _ => Err(format!("expected seconds from 0 to {MAX_HOLD_S}")),
+    }
 }
 
 pub fn run(a: Args) -> Result<()> {
-    // Refuse bad speeds before the port is even opened: nothing reaches the wire.
+    // Refuse bad speeds and settings before the port is even opened: nothing reaches the wire.
     let cmd = Command::new(a.left, a.right)?;
-    let hold = match a.hold {
-        Some(s) if !(s.is_finite() && s >= 0.0) => {
-            anyhow::bail!("--for {s}: must be a number of seconds, 0 or more")
-        }
-        Some(s) => Some(Duration::from_secs_f64(s)),
-        None => None,
-    };
     let mut sink = open_sink(&a.port, &SerialConfig::with_baud(a.baud), a.order)?;
-    let Some(hold) = hold else {
+    let Some(hold) = a.hold else {
         sink.send(cmd.encode(a.order))?;
         return Ok(());
     };
     let keepalive = Keepalive::start(sink)?;
-    let stop = keepalive.stop_handle();
+    let stopper = Stopper::default();
+    stopper.set(Some(keepalive.stop_handle()));
+    crate::safety::arm(&stopper);
     let interrupted = Arc::new(AtomicBool::new(false));
-    let flag = interrupted.clone();
-    ctrlc::set_handler(move || {
-        let _ = stop.stop();
-        flag.store(true, Ordering::SeqCst);
-    })
-    .context("installing the Ctrl-C handler")?;
+    let caught = crate::safety::on_signals(stopper.clone(), interrupted.clone())?;
     keepalive.set_command(cmd, a.order)?;
     let start = Instant::now();
     while start.elapsed() < hold && !interrupted.load(Ordering::SeqCst) {
         std::thread::sleep(Duration::from_millis(10).min(hold.saturating_sub(start.elapsed())));
     }
+    stopper.set(None);
     keepalive.shutdown()?;
+    if let Some(sig) = caught.name() {
+        let _ = writeln!(
+            std::io::stderr(),
+            "interrupted by {sig} after {:.1} s of {:.1} s: motors stopped",
+            start.elapsed().as_secs_f64(),
+            hold.as_secs_f64()
+        );
+    }
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! `stereopilot run`: cameras (or a video, or a recording) in, motor bytes out.
 
+use std::io::Write;
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
@@ -11,10 +11,11 @@ use camera::video::{VideoInput, VideoOptions, VideoSource};
 use camera::{FrameSource, Pacing};
 use motor::{MotorSink, SerialConfig, SerialSink};
 
+use crate::budget::BudgetArgs;
 use crate::cmd_decide::DecisionArgs;
 use crate::method::{MethodArgs, describe};
 use crate::pilot::{
-    EchoSink, End, Label, Matching, Memory, Motors, OpenSink, Options, Remembering, run_loop,
+    Clock, EchoSink, End, Label, Matching, Memory, Motors, OpenSink, Options, Remembering, run_loop,
 };
 use avoid::memory::{CameraGeometry, MemoryParams, MotionModel, ObstacleMemory};
 
@@ -85,6 +86,8 @@ pub struct Args {
     pub decision: DecisionArgs,
     #[command(flatten)]
     pub method: MethodArgs,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 impl Args {
@@ -162,16 +165,13 @@ fn parse_size(s: &str) -> Result<(u32, u32)> {
 }
 
 /// The motor sink factory for `--motor`: dry-run echoes to stdout with the decision.
-pub fn sink_factory(port: &str, baud: u32, label: Label) -> OpenSink {
+pub fn sink_factory(port: &str, serial: SerialConfig, label: Label) -> OpenSink {
     let port = port.to_string();
     Box::new(move || -> Result<Box<dyn MotorSink + Send>, motor::Error> {
         if port == motor::DRY_RUN_PORT {
             Ok(Box::new(EchoSink::new(std::io::stdout(), label.clone())))
         } else {
-            Ok(Box::new(SerialSink::open(
-                &port,
-                &SerialConfig::with_baud(baud),
-            )?))
+            Ok(Box::new(SerialSink::open(&port, &serial)?))
         }
     })
 }
@@ -199,7 +199,8 @@ pub fn settings_json(
 }
 
 pub fn run(a: Args) -> Result<()> {
-    // Everything that can be refused is refused before a port opens or a camera starts.
+    // Everything that can be refused is refused before a port opens, a camera starts or a
+    // file is written: a run that exits 2 leaves nothing behind.
     let params = a.method.params(64)?;
     let decision_params = a.decision.params();
     let mut decider = decision_params.build()?;
@@ -209,11 +210,16 @@ pub fn run(a: Args) -> Result<()> {
         Some(StereoCalibration::load(&a.calib)?)
     };
     if let Some(p) = &a.preview {
-        crate::output::check_output_dir(p)?;
+        crate::output::check_output(p)?;
     }
+    if let Some(dir) = &a.record {
+        Recorder::check(dir)?;
+    }
+    let serial = SerialConfig::with_baud(a.baud);
+    serial.validate()?;
     let mut source = a.source()?;
     let info = source.info();
-    let mut perception = Matching::new(params, a.method.threads as usize, calib);
+    let mut perception = Matching::new(params, a.method.threads as usize, calib, a.budget.budget());
     perception
         .prepare(info.width, info.height)
         .with_context(|| format!("frames of {}x{}", info.width, info.height))?;
@@ -242,7 +248,19 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => None,
     };
-    let record = match &a.record {
+    let mut perception = crate::pilot::with_test_faults(Box::new(perception));
+    let label = Label::new(a.decision.order);
+    let mut motors = Motors::open(
+        sink_factory(&a.motor, serial, label.clone()),
+        label,
+        Clock::Wall,
+    )?;
+    let stopper = motors.stopper();
+    crate::safety::arm(&stopper);
+    let mut opts = Options::new(a.decision.order);
+    let caught = crate::safety::on_signals(stopper, opts.interrupted.clone())?;
+    // The last thing that can fail before the loop, after everything that can be refused.
+    opts.record = match &a.record {
         Some(dir) => Some(Recorder::create_with_columns(
             dir,
             &settings_json(
@@ -255,25 +273,14 @@ pub fn run(a: Args) -> Result<()> {
         )?),
         None => None,
     };
-    let label = Label::new(a.decision.order);
-    let mut motors = Motors::open(sink_factory(&a.motor, a.baud, label.clone()), label)?;
-    let mut opts = Options::new(a.decision.order);
     opts.stall = Duration::from_millis(a.stall_ms);
     opts.status_every = (!a.quiet).then_some(Duration::from_secs(1));
     opts.preview = a.preview.clone();
-    opts.record = record;
-    let stop = motors.stopper();
-    let flag = opts.interrupted.clone();
-    ctrlc::set_handler(move || {
-        stop();
-        flag.store(true, Ordering::SeqCst);
-    })
-    .context("installing the Ctrl-C handler")?;
 
     let quiet = a.quiet;
     let mut log = |line: &str| {
         if !quiet || !line.contains(" fps |") {
-            eprintln!("{line}");
+            let _ = writeln!(std::io::stderr(), "{line}");
         }
     };
     log(&format!("source: {}", info.description));
@@ -283,7 +290,7 @@ pub fn run(a: Args) -> Result<()> {
     log(&format!("method: {}", describe(&params)));
     let result = run_loop(
         &mut *source,
-        &mut perception,
+        &mut *perception,
         &mut decider,
         memory.as_mut().map(|m| m as &mut dyn Memory),
         &mut motors,
@@ -293,18 +300,15 @@ pub fn run(a: Args) -> Result<()> {
     let shutdown = motors.shutdown();
     if let Some(rec) = opts.record.take() {
         let dir = rec.finish()?;
-        eprintln!("recorded to {}", dir.display());
+        log(&format!("recorded to {}", dir.display()));
     }
     let (end, summary) = result?;
     shutdown?;
-    eprintln!(
-        "{}: {}",
-        if end == End::Interrupted {
-            "interrupted"
-        } else {
-            "finished"
-        },
-        summary.line()
-    );
+    let how = match (end, caught.name()) {
+        (End::Interrupted, Some(sig)) => format!("interrupted by {sig}"),
+        (End::Interrupted, None) => "interrupted".into(),
+        (End::Finished, _) => "finished".into(),
+    };
+    log(&format!("{how}: {}", summary.line()));
     Ok(())
 }

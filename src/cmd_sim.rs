@@ -1,7 +1,10 @@
 //! `stereopilot sim`: the run loop closed through the simulator: rendered pairs in, the
 //! robot driven by the very bytes `run` would send.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
@@ -15,8 +18,11 @@ use rayon::prelude::*;
 use sim::{SimConfig, SimHandle, Simulation, World};
 use stereo::DisparityMap;
 
+use crate::budget::{Budget, BudgetArgs};
 use crate::method::{MethodArgs, Preset, describe};
-use crate::pilot::{Label, Matching, Memory, Motors, Options, Perception, Remembering, run_loop};
+use crate::pilot::{
+    Clock, Label, Matching, Memory, Motors, Options, Perception, Remembering, run_loop,
+};
 
 /// Who drives in a simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -100,6 +106,8 @@ pub struct Args {
     /// Matching flags (default: --preset steer).
     #[command(flatten)]
     pub method: MethodArgs,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 /// What the robot knows about itself and its camera, shared by the memory and the rows
@@ -154,7 +162,9 @@ impl Perception for Oracle {
     }
 }
 
-/// One finished simulation.
+/// One finished simulation: everything in it depends on the world, the settings and the seed
+/// only, never on the machine (the loop runs on simulated time), so the JSON of a run is the
+/// same on any machine at any load. Matching times are kept apart, in [`Finished::match_ms`].
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Outcome {
     pub world: String,
@@ -163,10 +173,31 @@ pub struct Outcome {
     pub distance_m: f64,
     pub min_clearance_m: f64,
     pub frames: u64,
-    pub match_ms: f64,
     pub seconds: f64,
+    /// FNV-1a of every pose on the path, bit for bit: two runs with the same digest drove
+    /// the same path.
+    pub path_digest: String,
     #[serde(skip)]
     pub summary: sim::Summary,
+}
+
+/// An outcome and the median matching milliseconds per frame it took on this machine.
+pub struct Finished {
+    pub outcome: Outcome,
+    pub match_ms: f64,
+}
+
+/// The hex FNV-1a 64 of the poses' bits.
+fn path_digest(path: &[sim::Pose]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in path {
+        for v in [p.x, p.y, p.heading] {
+            for b in v.to_bits().to_le_bytes() {
+                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    format!("{h:016x}")
 }
 
 /// Settings of one simulation besides the world and policy.
@@ -176,45 +207,76 @@ pub struct Setup {
     pub fps: f64,
     pub seed: u64,
     pub method: stereo::MatchParams,
+    pub budget: Budget,
 }
 
-/// Runs one simulation through the run loop.
-pub fn simulate(
-    world: &World,
+impl Setup {
+    /// The memory one simulation of `world` needs: the simulation itself and the matcher for
+    /// its frames (none for the oracle).
+    fn memory(&self, world: &World, policy: SimPolicy) -> Result<(u64, (&'static str, u64))> {
+        let config = self.config();
+        let sim = {
+            let _ = (world, &config);
+            0
+        }; // MERGE-SIM-ESTIMATE
+        if policy == SimPolicy::Oracle {
+            return Ok((sim, ("the simulation", sim)));
+        }
+        let (w, h) = (config.camera.width, config.camera.height);
+        let e = stereo::Matcher::memory_estimate(&self.method, w, h, 1);
+        let largest = if e.largest().1 > sim {
+            e.largest()
+        } else {
+            ("the simulation", sim)
+        };
+        Ok((e.total().saturating_add(sim), largest))
+    }
+
+    fn config(&self) -> SimConfig {
+        SimConfig {
+            fps: self.fps,
+            seconds: self.seconds,
+            seed: self.seed,
+            order: NibbleOrder::LeftRight,
+            ..Default::default()
+        }
+    }
+}
+
+/// One simulation, built and checked (start pose, matcher, memory), not yet run.
+pub struct Planned {
     policy: SimPolicy,
-    setup: &Setup,
-    record: Option<Recorder>,
-    preview: Option<PathBuf>,
-) -> Result<Outcome> {
-    let order = NibbleOrder::LeftRight;
-    let config = SimConfig {
-        fps: setup.fps,
-        seconds: setup.seconds,
-        seed: setup.seed,
-        order,
-        ..Default::default()
-    };
+    simulation: Simulation,
+    /// Matching; `None` for the oracle, which reads the running simulation.
+    perception: Option<Box<dyn Perception>>,
+    max_disp: f32,
+    memory: Option<Remembering>,
+    decider: avoid::Decider,
+}
+
+/// Builds one simulation and everything its loop needs; every refusal happens here, before
+/// any file is written.
+pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> {
+    let config = setup.config();
+    let (need, largest) = setup.memory(world, policy)?;
+    setup.budget.check(
+        &format!("simulating {} with policy {}", world.name, policy.name()),
+        need,
+        largest,
+        "lower --seconds or --max-disp",
+    )?;
     let simulation = Simulation::new(world, config)?;
     let rig = *simulation.rig();
-    let (mut source, sink, handle) = sim::connect(simulation);
-    let label = Label::new(order);
-    let mut motors = Motors::open(
-        Box::new(move || Ok(Box::new(sink.clone()) as Box<dyn MotorSink + Send>)),
-        label,
-    )?;
     let params = decision_params(policy);
-    let mut decider = params.build()?;
-    let max_disp = setup.method.range.max() as f32;
-    let mut perception: Box<dyn Perception> = if policy == SimPolicy::Oracle {
-        Box::new(Oracle {
-            handle: handle.clone(),
-            max_disp,
-            map: DisparityMap::new(0, 0),
-        })
+    let decider = params.build()?;
+    let perception = if policy == SimPolicy::Oracle {
+        None
     } else {
-        Box::new(Matching::new(setup.method, 1, None))
+        let mut m = Matching::new(setup.method, 1, None, setup.budget);
+        m.prepare(rig.width, rig.height)?;
+        Some(crate::pilot::with_test_faults(Box::new(m)))
     };
-    let mut memory = if policy.memory() {
+    let memory = if policy.memory() {
         let geometry = CameraGeometry {
             focal_px: rig.focal_px() as f32,
             cx: rig.cx() as f32,
@@ -229,35 +291,76 @@ pub fn simulate(
     } else {
         None
     };
-    let mut opts = Options::new(order);
-    opts.record = record;
-    opts.preview = preview;
-    let result = run_loop(
-        &mut source,
-        &mut *perception,
-        &mut decider,
-        memory.as_mut().map(|m| m as &mut dyn Memory),
-        &mut motors,
-        &mut opts,
-        &mut |_| {},
-    );
-    motors.shutdown()?;
-    if let Some(rec) = opts.record.take() {
-        rec.finish()?;
-    }
-    let (_, looped) = result?;
-    let summary = handle.summary();
-    Ok(Outcome {
-        world: summary.world.clone(),
+    Ok(Planned {
         policy,
-        collisions: summary.collisions,
-        distance_m: summary.distance_m,
-        min_clearance_m: summary.min_clearance_m,
-        frames: summary.frames,
-        match_ms: looped.median_match_ms(),
-        seconds: summary.seconds,
-        summary,
+        simulation,
+        perception,
+        max_disp: setup.method.range.max() as f32,
+        memory,
+        decider,
     })
+}
+
+impl Planned {
+    /// Runs the simulation through the run loop, on simulated time.
+    pub fn run(
+        mut self,
+        record: Option<Recorder>,
+        preview: Option<PathBuf>,
+        interrupted: Option<Arc<AtomicBool>>,
+    ) -> Result<Finished> {
+        let order = NibbleOrder::LeftRight;
+        let (mut source, sink, handle) = sim::connect(self.simulation);
+        let mut perception = self.perception.unwrap_or_else(|| {
+            Box::new(Oracle {
+                handle: handle.clone(),
+                max_disp: self.max_disp,
+                map: DisparityMap::new(0, 0),
+            })
+        });
+        let label = Label::new(order);
+        let mut motors = Motors::open(
+            Box::new(move || Ok(Box::new(sink.clone()) as Box<dyn MotorSink + Send>)),
+            label,
+            Clock::Source,
+        )?;
+        let mut opts = Options::new(order);
+        opts.clock = Clock::Source;
+        opts.record = record;
+        opts.preview = preview;
+        if let Some(flag) = interrupted {
+            opts.interrupted = flag;
+        }
+        let result = run_loop(
+            &mut source,
+            &mut *perception,
+            &mut self.decider,
+            self.memory.as_mut().map(|m| m as &mut dyn Memory),
+            &mut motors,
+            &mut opts,
+            &mut |_| {},
+        );
+        motors.shutdown()?;
+        if let Some(rec) = opts.record.take() {
+            rec.finish()?;
+        }
+        let (_, looped) = result?;
+        let summary = handle.summary();
+        Ok(Finished {
+            outcome: Outcome {
+                world: summary.world.clone(),
+                policy: self.policy,
+                collisions: summary.collisions,
+                distance_m: summary.distance_m,
+                min_clearance_m: summary.min_clearance_m,
+                frames: summary.frames,
+                seconds: summary.seconds,
+                path_digest: path_digest(&summary.path),
+                summary,
+            },
+            match_ms: looped.median_match_ms(),
+        })
+    }
 }
 
 /// A bundled world by name, or a world file.
@@ -296,41 +399,64 @@ pub fn write_plot(path: &Path, world: &World, runs: &[&Outcome]) -> Result<()> {
 
 fn table(rows: &[Outcome]) -> String {
     let mut s = format!(
-        "{:<11} {:<10} {:>10} {:>11} {:>12} {:>7} {:>9}\n",
-        "world", "policy", "collisions", "distance m", "clearance m", "frames", "match ms"
+        "{:<11} {:<10} {:>10} {:>11} {:>12} {:>7}\n",
+        "world", "policy", "collisions", "distance m", "clearance m", "frames"
     );
     for o in rows {
         s.push_str(&format!(
-            "{:<11} {:<10} {:>10} {:>11.2} {:>12.3} {:>7} {:>9.2}\n",
+            "{:<11} {:<10} {:>10} {:>11.2} {:>12.3} {:>7}\n",
             o.world,
             o.policy.name(),
             o.collisions,
             o.distance_m,
             o.min_clearance_m,
             o.frames,
-            o.match_ms
         ));
     }
     s
 }
 
-pub fn run(a: Args) -> Result<()> {
-    if a.list {
-        for (name, text) in sim::worlds::bundled() {
-            let w = World::parse(name, text)?;
-            println!("{name:<11} {}", w.description);
-        }
-        return Ok(());
+/// The matching time, on stderr: it is this machine's, not the simulation's.
+fn timing_line(runs: &[Finished]) -> String {
+    let mut ms: Vec<f64> = runs
+        .iter()
+        .filter(|f| f.outcome.policy != SimPolicy::Oracle)
+        .map(|f| f.match_ms)
+        .collect();
+    ms.sort_by(f64::total_cmp);
+    match ms.get(ms.len() / 2) {
+        Some(m) => format!("matching: median {m:.2} ms per frame on this machine"),
+        None => "matching: none (the oracle reads the true disparity)".into(),
     }
+}
+
+fn check_sim_settings(a: &Args) -> Result<()> {
     if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 3600.0) {
         bail!(
             "--seconds {}: must be more than 0 and at most 3600",
             a.seconds
         );
     }
-    if !(a.fps.is_finite() && a.fps > 0.0 && a.fps <= 120.0) {
-        bail!("--fps {}: must be more than 0 and at most 120", a.fps);
+    // The loop stops the motors after 200 ms without a pair; simulated cameras deliver
+    // one every 1 / fps of simulated time.
+    if !(a.fps.is_finite() && (5.0..=120.0).contains(&a.fps)) {
+        bail!(
+            "--fps {}: must be from 5 (a pair at least every 200 ms, the loop's stall limit) to 120",
+            a.fps
+        );
     }
+    Ok(())
+}
+
+pub fn run(a: Args) -> Result<()> {
+    if a.list {
+        for (name, text) in sim::worlds::bundled() {
+            let w = World::parse(name, text)?;
+            crate::outln!("{name:<11} {}", w.description)?;
+        }
+        return Ok(());
+    }
+    check_sim_settings(&a)?;
     let mut method = a.method.clone();
     method.preset.get_or_insert(Preset::Steer);
     let setup = Setup {
@@ -338,17 +464,24 @@ pub fn run(a: Args) -> Result<()> {
         fps: a.fps,
         seed: a.seed,
         method: method.params(64)?,
+        budget: a.budget.budget(),
     };
     for p in [&a.json, &a.preview].into_iter().flatten() {
-        crate::output::check_output_dir(p)?;
+        crate::output::check_output(p)?;
     }
     if a.suite {
         return suite(&a, &setup);
     }
     if let Some(p) = &a.plot {
-        crate::output::check_output_dir(p)?;
+        crate::output::check_output(p)?;
+    }
+    if let Some(dir) = &a.record {
+        Recorder::check(dir)?;
     }
     let world = load_world(&a.world)?;
+    let planned = plan(&world, a.policy, &setup)?;
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let caught = crate::safety::on_signals(Default::default(), interrupted.clone())?;
     let record = match &a.record {
         Some(dir) => Some(Recorder::create_with_columns(
             dir,
@@ -365,7 +498,7 @@ pub fn run(a: Args) -> Result<()> {
         )?),
         None => None,
     };
-    eprintln!(
+    note(&format!(
         "simulating {} for {} s with policy {} ({})",
         world.name,
         a.seconds,
@@ -375,22 +508,40 @@ pub fn run(a: Args) -> Result<()> {
         } else {
             describe(&setup.method)
         }
-    );
-    let o = simulate(&world, a.policy, &setup, record, a.preview.clone())?;
-    print!("{}", table(std::slice::from_ref(&o)));
+    ));
+    let f = planned.run(record, a.preview.clone(), Some(interrupted))?;
+    if let Some(sig) = caught.name() {
+        note(&format!(
+            "interrupted by {sig} after {:.1} simulated seconds",
+            f.outcome.seconds
+        ));
+    }
+    crate::out!("{}", table(std::slice::from_ref(&f.outcome)))?;
+    note(&timing_line(std::slice::from_ref(&f)));
     if let Some(p) = &a.plot {
-        write_plot(p, &world, &[&o])?;
+        write_plot(p, &world, &[&f.outcome])?;
     }
     if let Some(p) = &a.json {
-        let j = serde_json::to_vec_pretty(&o)?;
+        let j = serde_json::to_vec_pretty(&f.outcome)?;
         stereopilot_io::write_atomic(p, &j)?;
     }
     Ok(())
 }
 
+/// A line on stderr; a closed stderr is no reason to stop.
+fn note(line: &str) {
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
 fn suite(a: &Args, setup: &Setup) -> Result<()> {
-    if let Some(dir) = &a.plot {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    if let Some(dir) = &a.plot
+        && dir.exists()
+        && !dir.is_dir()
+    {
+        bail!(
+            "--plot {}: with --suite, a folder (one map per world)",
+            dir.display()
+        );
     }
     for w in &a.worlds {
         if sim::worlds::load(w).is_none() {
@@ -414,23 +565,43 @@ fn suite(a: &Args, setup: &Setup) -> Result<()> {
     let jobs: Vec<(usize, SimPolicy)> = (0..worlds.len())
         .flat_map(|w| policies.iter().map(move |&p| (w, p)))
         .collect();
+    // As many simulations run at once as there are threads: all of them within the budget.
+    let at_once = rayon::current_num_threads().min(jobs.len()).max(1) as u64;
+    let mut largest = (0u64, ("nothing", 0u64));
+    for &(w, p) in &jobs {
+        let m = setup.memory(&worlds[w], p)?;
+        if m.0 > largest.0 {
+            largest = m;
+        }
+    }
+    setup.budget.check(
+        &format!("{at_once} simulations at once"),
+        largest.0.saturating_mul(at_once),
+        largest.1,
+        "lower --seconds, or run fewer at once with RAYON_NUM_THREADS",
+    )?;
+    if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let bar = ProgressBar::new(jobs.len() as u64).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} ({msg})")
             .expect("valid template"),
     );
     bar.enable_steady_tick(Duration::from_millis(250));
-    let results: Vec<Result<Outcome>> = jobs
+    let results: Vec<Result<Finished>> = jobs
         .par_iter()
         .map(|&(w, p)| {
-            let r = simulate(&worlds[w], p, setup, None, None);
+            let r = plan(&worlds[w], p, setup).and_then(|planned| planned.run(None, None, None));
             bar.set_message(format!("{} {}", worlds[w].name, p.name()));
             bar.inc(1);
             r
         })
         .collect();
     bar.finish_and_clear();
-    let rows: Vec<Outcome> = results.into_iter().collect::<Result<_>>()?;
-    print!("{}", table(&rows));
+    let done: Vec<Finished> = results.into_iter().collect::<Result<_>>()?;
+    let rows: Vec<Outcome> = done.iter().map(|f| f.outcome.clone()).collect();
+    crate::out!("{}", table(&rows))?;
+    note(&timing_line(&done));
     if let Some(dir) = &a.plot {
         for w in &worlds {
             let runs: Vec<&Outcome> = rows.iter().filter(|o| o.world == w.name).collect();

@@ -3,6 +3,7 @@
 //!
 //! Exit codes: 0 success, 2 bad input or usage (a one-line error), 1 internal error.
 
+mod budget;
 mod cmd_bench;
 mod cmd_decide;
 mod cmd_demo;
@@ -15,10 +16,12 @@ mod method;
 mod output;
 mod pilot;
 mod preview;
+mod safety;
 
+use std::io::Write;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 /// Stereo-vision obstacle avoidance for small, cheap robots.
 #[derive(Debug, Parser)]
@@ -74,14 +77,62 @@ fn one_line(e: &anyhow::Error) -> String {
 
 fn cameras() -> anyhow::Result<()> {
     #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
-    print!("{}", camera::v4l2::list_cameras());
+    out!("{}", camera::v4l2::list_cameras())?;
     #[cfg(not(all(target_os = "linux", target_pointer_width = "64")))]
-    println!("camera listing needs Video4Linux on 64-bit Linux (this build has no V4L2 capture)");
+    outln!("camera listing needs Video4Linux on 64-bit Linux (this build has no V4L2 capture)")?;
     Ok(())
 }
 
+/// The command line, with every value allowed to start with `-`: `--window -1` then reaches
+/// the flag's own check, which names the flag, instead of "unexpected argument '-1'".
+fn command() -> clap::Command {
+    Cli::command().mut_subcommands(|sub| {
+        sub.mut_args(|a| {
+            let takes = a.get_action().takes_values();
+            a.allow_negative_numbers(takes)
+        })
+    })
+}
+
+/// A clap error as one line: the message and its tips, without the usage (`--help` has it).
+fn usage_error(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let body = text.split("\nUsage:").next().unwrap_or(&text);
+    let body = body.split("\nFor more information").next().unwrap_or(body);
+    let parts: Vec<&str> = body
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    let mut line = parts
+        .first()
+        .copied()
+        .unwrap_or("error: bad arguments")
+        .to_string();
+    for p in &parts[1..] {
+        line.push_str(if line.ends_with(':') { " " } else { "; " });
+        line.push_str(p);
+    }
+    format!("{line} (see --help)")
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    safety::install_panic_hook();
+    let cli = match command()
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m))
+    {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            // --help and --version.
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            let _ = writeln!(std::io::stderr(), "{}", usage_error(&e));
+            return ExitCode::from(2);
+        }
+    };
     let result = match cli.command {
         Command::Disparity(a) => cmd_disparity::run(a),
         Command::Eval(a) => cmd_eval::run(a),
@@ -95,8 +146,9 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.chain().any(|c| c.is::<safety::StdoutClosed>()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", one_line(&e));
+            let _ = writeln!(std::io::stderr(), "error: {}", one_line(&e));
             if e.chain().any(|c| c.is::<Internal>()) {
                 ExitCode::from(1)
             } else {

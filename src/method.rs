@@ -114,6 +114,30 @@ impl Preset {
     }
 }
 
+/// The ids of every matching flag but `--max-disp` (which also scales a map read from a
+/// file): the flags a command that does not match refuses.
+pub const MATCHING_FLAGS: [&str; 19] = [
+    "preset",
+    "cost",
+    "census",
+    "prefilter",
+    "window",
+    "min_disp",
+    "mode",
+    "texture",
+    "widen",
+    "uniqueness",
+    "subpixel",
+    "lr_check",
+    "speckle_size",
+    "speckle_range",
+    "fill",
+    "p1",
+    "p2",
+    "paths",
+    "threads",
+];
+
 /// Matching method flags.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct MethodArgs {

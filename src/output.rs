@@ -4,19 +4,28 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Result, bail};
-use stereo::{DisparityMap, MatchParams, Matcher};
+use stereo::{DisparityMap, GrayImage, MatchParams, Matcher};
 use stereopilot_io as sio;
 
-/// Reads a left/right pair of image files, checks that their sizes agree and matches them.
-/// Returns the map and the milliseconds spent matching (not reading).
+use crate::budget::{self, Budget};
+
+/// Reads an image file as grey, refusing one whose decoding would exceed the budget.
+pub fn read_image(path: &Path, budget: Budget) -> Result<GrayImage> {
+    Ok(sio::read_gray_limited(path, budget.bytes())?)
+}
+
+/// Reads a left/right pair of image files, checks that their sizes agree and that matching
+/// them fits the memory budget, and matches them. Returns the map and the milliseconds spent
+/// matching (not reading).
 pub fn match_files(
     left: &Path,
     right: &Path,
     params: MatchParams,
     threads: u32,
+    budget: Budget,
 ) -> Result<(DisparityMap, f64)> {
-    let l = sio::read_gray(left)?;
-    let r = sio::read_gray(right)?;
+    let l = read_image(left, budget)?;
+    let r = read_image(right, budget)?;
     let (w, h) = (l.width(), l.height());
     if (r.width(), r.height()) != (w, h) {
         bail!(
@@ -27,6 +36,8 @@ pub fn match_files(
             r.height()
         );
     }
+    params.validate_for(w, h)?;
+    budget::check_matching(budget, &params, w, h, threads as usize, 0)?;
     let mut matcher = Matcher::new(params, w, h)?.with_threads(threads as usize);
     let mut map = DisparityMap::new(w, h);
     let t = Instant::now();
@@ -52,17 +63,9 @@ pub fn write_picture(
     Ok(())
 }
 
-/// Refuses an output file whose folder does not exist, before any work starts.
-pub fn check_output_dir(p: &Path) -> Result<()> {
-    if let Some(parent) = p.parent()
-        && !parent.as_os_str().is_empty()
-        && !parent.is_dir()
-    {
-        bail!(
-            "{}: folder {} does not exist",
-            p.display(),
-            parent.display()
-        );
-    }
+/// Refuses an output path that cannot be written (a missing folder, a folder, a device),
+/// before any work starts; see [`stereopilot_io::check_output`].
+pub fn check_output(p: &Path) -> Result<()> {
+    sio::check_output(p)?;
     Ok(())
 }

@@ -6,11 +6,12 @@
 //! recording or the simulator.
 //!
 //! Safety rules, in order of precedence:
-//! * no new pair for [`Options::stall`] (200 ms): stop byte, keep trying;
+//! * no new pair for [`Options::stall`] (200 ms on the wall clock): stop byte, keep trying;
 //! * a lost camera: stop byte, reopen with backoff while the motors stay stopped;
 //! * a motor port error: reopen it with backoff (the firmware's own failsafe stops the
 //!   motors meanwhile); a decision is only ever sent on a fresh pair;
-//! * the end of a replay, a fatal source error and Ctrl-C: stop byte, then return.
+//! * the end of a replay, a fatal source error and a signal: stop byte, then return (a
+//!   signal handler and the panic hook stop the motors themselves first, see [`Stopper`]).
 //!
 //! Each fault is logged once when it starts and once when it ends, never per frame.
 
@@ -44,6 +45,7 @@ pub trait Perception {
 pub struct Matching {
     params: MatchParams,
     threads: usize,
+    budget: crate::budget::Budget,
     calib: Option<StereoCalibration>,
     built: Option<Built>,
     map: DisparityMap,
@@ -56,11 +58,18 @@ struct Built {
 }
 
 impl Matching {
-    /// Matching with `params` on `threads` threads, rectifying with `calib` when given.
-    pub fn new(params: MatchParams, threads: usize, calib: Option<StereoCalibration>) -> Self {
+    /// Matching with `params` on `threads` threads, rectifying with `calib` when given,
+    /// within `budget` (checked when the matcher is built for the first pair's size).
+    pub fn new(
+        params: MatchParams,
+        threads: usize,
+        calib: Option<StereoCalibration>,
+        budget: crate::budget::Budget,
+    ) -> Self {
         Self {
             params,
             threads,
+            budget,
             calib,
             built: None,
             map: DisparityMap::new(0, 0),
@@ -85,6 +94,23 @@ impl Matching {
         {
             return Ok(());
         }
+        self.params.validate_for(width, height)?;
+        // Rectification: two float maps while building, two tables and two frames after.
+        let rectify_bytes = if self.calib.is_some() {
+            (width as u64)
+                .saturating_mul(height as u64)
+                .saturating_mul(72)
+        } else {
+            0
+        };
+        crate::budget::check_matching(
+            self.budget,
+            &self.params,
+            width,
+            height,
+            self.threads,
+            rectify_bytes,
+        )?;
         let matcher = Matcher::new(self.params, width, height)?.with_threads(self.threads);
         let rectify = match &self.calib {
             Some(c) => {
@@ -157,6 +183,66 @@ impl Perception for Matching {
     }
 }
 
+/// Faults the tests inject through the environment, in debug builds only (a release build
+/// ignores the variable): `STEREOPILOT_TEST_FAULT=slow-perception=MS` sleeps `MS`
+/// milliseconds before every map, as a slow machine would; `panic-after=N` panics in the loop
+/// on the map after `N` maps, to prove that a panic stops the motors.
+pub fn with_test_faults(inner: Box<dyn Perception>) -> Box<dyn Perception> {
+    if !cfg!(debug_assertions) {
+        return inner;
+    }
+    let Ok(spec) = std::env::var("STEREOPILOT_TEST_FAULT") else {
+        return inner;
+    };
+    let number = |key: &str| spec.strip_prefix(key).and_then(|v| v.parse::<u64>().ok());
+    let fault = if let Some(ms) = number("slow-perception=") {
+        Fault::Slow(Duration::from_millis(ms))
+    } else if let Some(n) = number("panic-after=") {
+        Fault::PanicAfter(n)
+    } else {
+        return inner;
+    };
+    Box::new(Faulty {
+        inner,
+        fault,
+        maps: 0,
+    })
+}
+
+enum Fault {
+    Slow(Duration),
+    PanicAfter(u64),
+}
+
+struct Faulty {
+    inner: Box<dyn Perception>,
+    fault: Fault,
+    maps: u64,
+}
+
+impl Perception for Faulty {
+    fn perceive(&mut self, pair: &StereoPair) -> Result<f64> {
+        match self.fault {
+            Fault::Slow(d) => std::thread::sleep(d),
+            Fault::PanicAfter(n) if self.maps >= n => {
+                panic!("test fault: panic in the loop after {n} maps")
+            }
+            Fault::PanicAfter(_) => {}
+        }
+        self.maps += 1;
+        self.inner.perceive(pair)
+    }
+    fn map(&self) -> &DisparityMap {
+        self.inner.map()
+    }
+    fn max_disp(&self) -> f32 {
+        self.inner.max_disp()
+    }
+    fn images<'a>(&'a self, pair: &'a StereoPair) -> (&'a GrayFrame, &'a GrayFrame) {
+        self.inner.images(pair)
+    }
+}
+
 /// An obstacle memory as the loop uses it: fed every map and the commanded motion since the
 /// previous one, it answers a remembered nearest disparity per region (negative: none).
 pub trait Memory {
@@ -221,15 +307,124 @@ impl Memory for Remembering {
 /// A sink factory: opens (or reopens) the motor port.
 pub type OpenSink = Box<dyn FnMut() -> Result<Box<dyn MotorSink + Send>, motor::Error>>;
 
+/// Which clock the loop's timers run on: the stall timer, the keepalive's resends, the
+/// status line, the preview and the reopen backoffs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Clock {
+    /// The wall clock (`run`: cameras, videos, replays).
+    #[default]
+    Wall,
+    /// The pairs' own timestamps (`sim`): time passes only as the source delivers pairs, so
+    /// a run does the same on any machine at any load, however long a frame takes to render
+    /// and match. Such a source cannot stall (its pairs are its clock: it must deliver them
+    /// at least every [`Options::stall`] of its own time), the keepalive resends on this
+    /// clock (no thread), and a lost source is retried at once (waiting would never end).
+    Source,
+}
+
+/// The loop's time on its [`Clock`].
+struct Timers {
+    clock: Clock,
+    origin: Instant,
+    /// The latest pair timestamp seen.
+    source: Duration,
+}
+
+impl Timers {
+    fn new(clock: Clock) -> Self {
+        Self {
+            clock,
+            origin: Instant::now(),
+            source: Duration::ZERO,
+        }
+    }
+
+    fn now(&self) -> Duration {
+        match self.clock {
+            Clock::Wall => self.origin.elapsed(),
+            Clock::Source => self.source,
+        }
+    }
+
+    fn saw(&mut self, timestamp: Duration) {
+        self.source = self.source.max(timestamp);
+    }
+}
+
+/// Stops the motors from another thread (a signal handler) or from a panic hook, whichever
+/// port is open by then; cheap to clone.
+#[derive(Clone, Default)]
+pub struct Stopper {
+    slot: Arc<Mutex<Option<StopHandle>>>,
+    /// The dry-run label to show on the stop byte.
+    label: Option<Label>,
+}
+
+impl Stopper {
+    /// Points the stopper at `handle` (`None`: nothing to stop).
+    pub fn set(&self, handle: Option<StopHandle>) {
+        *self.slot.lock().unwrap_or_else(PoisonError::into_inner) = handle;
+    }
+
+    /// Sends stop now; from then on the keepalive refuses every other byte.
+    pub fn stop(&self) {
+        if let Some(l) = &self.label {
+            l.set("stop");
+        }
+        if let Some(h) = self
+            .slot
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .as_ref()
+        {
+            let _ = h.stop();
+        }
+    }
+
+    /// [`stop`](Self::stop) for a panic hook: locks are only tried, for up to `within` in
+    /// all, so that a panic on a thread holding one cannot deadlock. Whether stop was sent.
+    pub fn try_stop(&self, within: Duration) -> bool {
+        let deadline = Instant::now() + within;
+        if let Some(l) = &self.label
+            && let Ok(mut text) = l.text.try_lock()
+        {
+            text.clear();
+            text.push_str("stop");
+        }
+        loop {
+            match self.slot.try_lock() {
+                Ok(slot) => {
+                    return slot.as_ref().is_some_and(|h| {
+                        h.try_stop(deadline.saturating_duration_since(Instant::now()))
+                    });
+                }
+                Err(std::sync::TryLockError::Poisoned(p)) => {
+                    return p.into_inner().as_ref().is_some_and(|h| {
+                        h.try_stop(deadline.saturating_duration_since(Instant::now()))
+                    });
+                }
+                Err(std::sync::TryLockError::WouldBlock) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                Err(std::sync::TryLockError::WouldBlock) => return false,
+            }
+        }
+    }
+}
+
 /// The motors: a [`Keepalive`] over a sink that is reopened with backoff when it fails.
 pub struct Motors {
     open: OpenSink,
+    clock: Clock,
     keepalive: Option<Keepalive>,
-    retry_at: Instant,
+    /// On the loop's clock.
+    retry_at: Duration,
     backoff: Duration,
     label: Label,
-    stop_slot: Arc<Mutex<Option<StopHandle>>>,
+    stopper: Stopper,
     reopens: u64,
+    /// The dry-run output was closed by its reader (`| head`): the run is over.
+    closed: bool,
 }
 
 const BACKOFF_MIN: Duration = Duration::from_millis(100);
@@ -237,85 +432,98 @@ const BACKOFF_MAX: Duration = Duration::from_secs(2);
 
 impl Motors {
     /// Opens the sink once (an error here is a configuration error) and starts the
-    /// keepalive, which sends stop first.
-    pub fn open(mut open: OpenSink, label: Label) -> Result<Self> {
-        let sink = open()?;
-        let keepalive = Keepalive::start(sink)?;
-        let stop_slot = Arc::new(Mutex::new(Some(keepalive.stop_handle())));
+    /// keepalive, which sends stop first; its resends run on `clock` (see [`Clock`]).
+    pub fn open(mut open: OpenSink, label: Label, clock: Clock) -> Result<Self> {
+        let keepalive = start_keepalive(open()?, clock)?;
+        let stopper = Stopper {
+            label: Some(label.clone()),
+            ..Stopper::default()
+        };
+        stopper.set(Some(keepalive.stop_handle()));
         Ok(Self {
             open,
+            clock,
             keepalive: Some(keepalive),
-            retry_at: Instant::now(),
+            retry_at: Duration::ZERO,
             backoff: BACKOFF_MIN,
             label,
-            stop_slot,
+            stopper,
             reopens: 0,
+            closed: false,
         })
     }
 
-    /// Something a Ctrl-C handler can call to stop the motors at once, whichever port is
-    /// open by then.
-    pub fn stopper(&self) -> impl Fn() + Send + 'static {
-        let slot = self.stop_slot.clone();
-        move || {
-            if let Some(h) = slot.lock().unwrap_or_else(PoisonError::into_inner).as_ref() {
-                let _ = h.stop();
-            }
-        }
+    /// What a signal handler or a panic hook calls to stop the motors at once.
+    pub fn stopper(&self) -> Stopper {
+        self.stopper.clone()
     }
 
-    /// Sends `byte` (labelled for display). Port errors are logged and lead to a reopen;
-    /// they do not end the run.
-    pub fn send(&mut self, byte: u8, label: &str, log: &mut dyn FnMut(&str)) {
+    /// Sends `byte` (labelled for display) at `now` on the loop's clock. Port errors are
+    /// logged and lead to a reopen; they do not end the run.
+    fn send(&mut self, byte: u8, label: &str, now: Duration, log: &mut dyn FnMut(&str)) {
         self.label.set(label);
+        if self.closed {
+            return;
+        }
         if self.keepalive.is_none() {
-            if Instant::now() < self.retry_at {
+            if now < self.retry_at {
                 return;
             }
             match (self.open)()
                 .map_err(anyhow::Error::from)
-                .and_then(|s| Keepalive::start(s).map_err(anyhow::Error::from))
+                .and_then(|s| start_keepalive(s, self.clock))
             {
                 Ok(k) => {
-                    *self
-                        .stop_slot
-                        .lock()
-                        .unwrap_or_else(PoisonError::into_inner) = Some(k.stop_handle());
+                    self.stopper.set(Some(k.stop_handle()));
                     self.keepalive = Some(k);
                     self.backoff = BACKOFF_MIN;
                     self.reopens += 1;
                     log("motor port reopened");
                 }
                 Err(_) => {
-                    self.retry_at = Instant::now() + self.backoff;
+                    self.retry_at = now + self.backoff;
                     self.backoff = (self.backoff * 2).min(BACKOFF_MAX);
                     return;
                 }
             }
         }
         let k = self.keepalive.as_ref().expect("opened above");
-        match k.set(byte) {
+        match k.tick(now).and_then(|()| k.set(byte)) {
             Ok(()) => {}
-            // Ctrl-C got there first; the loop is about to end.
+            // A signal got there first; the loop is about to end.
             Err(motor::Error::Halted { .. }) => {}
-            Err(e) => {
-                log(&format!(
-                    "motor port failed: {}; reopening (the firmware failsafe stops the motors)",
-                    crate::one_line(&anyhow!(e))
-                ));
-                self.keepalive = None;
-                *self
-                    .stop_slot
-                    .lock()
-                    .unwrap_or_else(PoisonError::into_inner) = None;
-                self.retry_at = Instant::now() + self.backoff;
-            }
+            Err(e) => self.failed(e, now, log),
         }
     }
 
+    /// Lets a keepalive on the loop's clock resend when a period has passed by `now`.
+    fn tick(&mut self, now: Duration, log: &mut dyn FnMut(&str)) {
+        if let Some(k) = &self.keepalive
+            && let Err(e) = k.tick(now)
+        {
+            self.failed(e, now, log);
+        }
+    }
+
+    fn failed(&mut self, e: motor::Error, now: Duration, log: &mut dyn FnMut(&str)) {
+        if let motor::Error::Output(io) = &e
+            && io.kind() == std::io::ErrorKind::BrokenPipe
+        {
+            self.closed = true;
+            return;
+        }
+        log(&format!(
+            "motor port failed: {}; reopening (the firmware failsafe stops the motors)",
+            crate::one_line(&anyhow!(e))
+        ));
+        self.keepalive = None;
+        self.stopper.set(None);
+        self.retry_at = now + self.backoff;
+    }
+
     /// Sends the stop byte.
-    pub fn stop(&mut self, why: &str, log: &mut dyn FnMut(&str)) {
-        self.send(STOP_BYTE, why, log);
+    fn stop(&mut self, why: &str, now: Duration, log: &mut dyn FnMut(&str)) {
+        self.send(STOP_BYTE, why, now, log);
     }
 
     /// How often the port was reopened.
@@ -325,16 +533,20 @@ impl Motors {
 
     /// Stops the keepalive; it sends a final stop byte.
     pub fn shutdown(mut self) -> Result<()> {
-        *self
-            .stop_slot
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner) = None;
+        self.stopper.set(None);
         self.label.set("stop");
         match self.keepalive.take() {
             Some(k) => k.shutdown().context("sending the final stop byte"),
             None => Ok(()),
         }
     }
+}
+
+fn start_keepalive(sink: Box<dyn MotorSink + Send>, clock: Clock) -> Result<Keepalive> {
+    Ok(match clock {
+        Clock::Wall => Keepalive::start(sink)?,
+        Clock::Source => Keepalive::manual(sink, motor::KEEPALIVE_PERIOD)?,
+    })
 }
 
 /// A dry-run sink: one line per byte on stdout, the byte in hex, the decision it carries
@@ -376,7 +588,9 @@ pub struct Options {
     pub record: Option<Recorder>,
     /// Motor byte nibble order.
     pub order: NibbleOrder,
-    /// Set by a Ctrl-C handler.
+    /// The clock of every timer above (and of the motors' keepalive: open them on the same).
+    pub clock: Clock,
+    /// Set by a signal handler.
     pub interrupted: Arc<AtomicBool>,
 }
 
@@ -388,6 +602,7 @@ impl Options {
             preview: None,
             record: None,
             order,
+            clock: Clock::Wall,
             interrupted: Arc::new(AtomicBool::new(false)),
         }
     }
@@ -398,7 +613,7 @@ impl Options {
 pub enum End {
     /// The source ran out (a replay or a simulation).
     Finished,
-    /// Ctrl-C.
+    /// A signal (Ctrl-C, SIGTERM, SIGHUP, SIGQUIT).
     Interrupted,
 }
 
@@ -463,16 +678,16 @@ impl Summary {
 
 /// Per-second figures for the status line.
 struct Window {
-    start: Instant,
+    start: Duration,
     pairs: u64,
     match_ms: f64,
     latency_ms: f64,
 }
 
 impl Window {
-    fn new() -> Self {
+    fn new(start: Duration) -> Self {
         Self {
-            start: Instant::now(),
+            start,
             pairs: 0,
             match_ms: 0.0,
             latency_ms: 0.0,
@@ -502,14 +717,15 @@ pub fn run_loop(
     log: &mut dyn FnMut(&str),
 ) -> Result<(End, Summary)> {
     let started = Instant::now();
+    let mut clock = Timers::new(opts.clock);
     let mut summary = Summary::default();
-    let mut last_pair_at = Instant::now();
+    let mut last_pair_at = clock.now();
     let mut stalled = false;
-    let mut lost: Option<(Instant, Duration, u64)> = None; // next try, backoff, attempts
+    let mut lost: Option<(Duration, Duration, u64)> = None; // next try, backoff, attempts
     let mut corrupt_logged = false;
-    let mut window = Window::new();
-    let mut last_status = Instant::now();
-    let mut last_preview: Option<Instant> = None;
+    let mut window = Window::new(clock.now());
+    let mut last_status = clock.now();
+    let mut last_preview: Option<Duration> = None;
     let mut last_decision = "stop".to_string();
     let mut last_motion: Option<(Duration, Speeds)> = None;
     let mut remembered_text = String::new();
@@ -519,10 +735,15 @@ pub fn run_loop(
         if opts.interrupted.load(Ordering::SeqCst) {
             break Ok(End::Interrupted);
         }
+        motors.tick(clock.now(), log);
         if let Some(every) = opts.status_every
-            && last_status.elapsed() >= every
+            && clock.now().saturating_sub(last_status) >= every
         {
-            let secs = window.start.elapsed().as_secs_f64().max(1e-9);
+            let secs = clock
+                .now()
+                .saturating_sub(window.start)
+                .as_secs_f64()
+                .max(1e-9);
             let n = window.pairs.max(1) as f64;
             let stats = source.stats();
             let state = if lost.is_some() {
@@ -543,13 +764,13 @@ pub fn run_loop(
                 stats.dropped_frames,
                 stats.corrupt_frames,
             ));
-            window = Window::new();
-            last_status = Instant::now();
+            window = Window::new(clock.now());
+            last_status = clock.now();
         }
 
         if let Some((next_try, backoff, attempts)) = lost.as_mut() {
-            let now = Instant::now();
-            if now < *next_try {
+            let now = clock.now();
+            if opts.clock == Clock::Wall && now < *next_try {
                 std::thread::sleep((*next_try - now).min(tick));
                 continue;
             }
@@ -559,10 +780,10 @@ pub fn run_loop(
                     log(&format!("camera back after {} reopen attempt(s)", attempts));
                     summary.source_reopens += 1;
                     lost = None;
-                    last_pair_at = Instant::now();
+                    last_pair_at = clock.now();
                 }
                 Err(e) if e.recovery() == Recovery::Reopen => {
-                    *next_try = Instant::now() + *backoff;
+                    *next_try = clock.now() + *backoff;
                     *backoff = (*backoff * 2).min(BACKOFF_MAX);
                 }
                 Err(e) => break Err(anyhow!(e).context("reopening the cameras")),
@@ -574,21 +795,22 @@ pub fn run_loop(
             tick
         } else {
             opts.stall
-                .saturating_sub(last_pair_at.elapsed())
+                .saturating_sub(clock.now().saturating_sub(last_pair_at))
                 .clamp(Duration::from_millis(1), tick)
         };
         match source.next_pair(wait) {
             Ok(Some(pair)) => {
+                let received = Instant::now();
+                clock.saw(pair.timestamp());
                 if stalled {
                     log(&format!(
                         "pairs again after {:.0} ms",
-                        last_pair_at.elapsed().as_secs_f64() * 1e3
+                        clock.now().saturating_sub(last_pair_at).as_secs_f64() * 1e3
                     ));
                     stalled = false;
                 }
-                last_pair_at = Instant::now();
+                last_pair_at = clock.now();
                 corrupt_logged = false;
-                let received = last_pair_at;
                 let captured = source.captured_at(&pair).unwrap_or(received);
                 let max_disp = perception.max_disp();
                 let match_ms = match perception.perceive(&pair) {
@@ -623,7 +845,10 @@ pub fn run_loop(
                 };
                 let byte = crate::cmd_decide::encode(&outcome, opts.order)?;
                 let label = outcome.decision.as_str();
-                motors.send(byte, label, log);
+                motors.send(byte, label, clock.now(), log);
+                if motors.closed {
+                    break Err(crate::safety::StdoutClosed.into());
+                }
                 let written = Instant::now();
                 last_motion = Some((pair.timestamp(), outcome.speeds));
                 let total_ms = (written - received).as_secs_f64() * 1e3;
@@ -659,12 +884,13 @@ pub fn run_loop(
                     .context("recording")?;
                 }
                 if let Some(path) = &opts.preview
-                    && last_preview.is_none_or(|t| t.elapsed() >= Duration::from_secs(1))
+                    && last_preview
+                        .is_none_or(|t| clock.now().saturating_sub(t) >= Duration::from_secs(1))
                 {
                     let (l, r) = perception.images(&pair);
                     let pic = crate::preview::compose(l, r, map, max_disp, decider, &outcome);
                     stereopilot_io::write_png_rgb(path, &pic)?;
-                    last_preview = Some(Instant::now());
+                    last_preview = Some(clock.now());
                 }
             }
             Ok(None) => break Ok(End::Finished),
@@ -679,16 +905,19 @@ pub fn run_loop(
                     }
                 }
                 Recovery::Reopen => {
-                    motors.stop("lost", log);
+                    motors.stop("lost", clock.now(), log);
                     log(&format!("{e}; motors stopped, reopening"));
-                    lost = Some((Instant::now(), BACKOFF_MIN, 0));
+                    lost = Some((clock.now(), BACKOFF_MIN, 0));
                     continue;
                 }
                 Recovery::Fatal => break Err(anyhow!(e)),
             },
         }
-        if !stalled && last_pair_at.elapsed() >= opts.stall {
-            motors.stop("stalled", log);
+        if opts.clock == Clock::Wall
+            && !stalled
+            && clock.now().saturating_sub(last_pair_at) >= opts.stall
+        {
+            motors.stop("stalled", clock.now(), log);
             stalled = true;
             summary.stalls += 1;
             log(&format!(
@@ -697,7 +926,7 @@ pub fn run_loop(
             ));
         }
     };
-    motors.stop("stop", log);
+    motors.stop("stop", clock.now(), log);
     summary.motor_reopens = motors.reopens();
     summary.seconds = started.elapsed().as_secs_f64();
     result.map(|end| (end, summary))
@@ -788,6 +1017,7 @@ mod tests {
                 Ok(Box::new(s) as Box<dyn MotorSink + Send>)
             }),
             Label::new(NibbleOrder::LeftRight),
+            Clock::Wall,
         )
         .unwrap()
     }
@@ -795,7 +1025,7 @@ mod tests {
     /// What `decide` says on each pair in turn, with one decider (the policies keep state).
     fn expected(pairs: &[StereoPair]) -> Vec<u8> {
         let mut decider = avoid::DecisionParams::default().build().unwrap();
-        let mut m = Matching::new(params(), 1, None);
+        let mut m = Matching::new(params(), 1, None, crate::budget::Budget(1 << 30));
         pairs
             .iter()
             .map(|p| {
@@ -814,7 +1044,7 @@ mod tests {
     fn run(source: &mut dyn FrameSource, sink: &Timed) -> (Result<(End, Summary)>, Vec<String>) {
         let mut m = motors(sink.clone());
         let mut decider = avoid::DecisionParams::default().build().unwrap();
-        let mut perception = Matching::new(params(), 1, None);
+        let mut perception = Matching::new(params(), 1, None, crate::budget::Budget(1 << 30));
         let mut opts = Options::new(NibbleOrder::LeftRight);
         let mut lines = Vec::new();
         let r = run_loop(
@@ -981,13 +1211,13 @@ mod tests {
         let flag = opts.interrupted.clone();
         let t = std::thread::spawn(move || {
             std::thread::sleep(Duration::from_millis(150));
-            stopper();
+            stopper.stop();
             flag.store(true, Ordering::SeqCst);
         });
         let mut decider = avoid::DecisionParams::default().build().unwrap();
         let (end, summary) = run_loop(
             &mut src,
-            &mut Matching::new(params(), 1, None),
+            &mut Matching::new(params(), 1, None, crate::budget::Budget(1 << 30)),
             &mut decider,
             None,
             &mut m,

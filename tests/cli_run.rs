@@ -1,45 +1,17 @@
 //! `run` through the built binary: replays in, bytes out (dry run and a real pty), the
 //! recording it writes, and its refusals.
 
-use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::Receiver;
+use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use stereo::synthetic::{Layer, Scene};
+use stereo::synthetic::Scene;
 use stereopilot_io as sio;
 
 mod common;
-use common::{run, text};
+use common::{pty, run, sequence, text};
 
 const METHOD: [&str; 4] = ["--max-disp", "16", "--window", "5"];
-
-/// A folder with left/ and right/ PNGs of a box drifting across the view and coming nearer:
-/// the decisions change along the way.
-fn sequence(dir: &Path, n: usize) {
-    std::fs::create_dir_all(dir.join("left")).unwrap();
-    std::fs::create_dir_all(dir.join("right")).unwrap();
-    for i in 0..n {
-        let x0 = (10 + i * 7) % 90;
-        let p = Scene {
-            width: 120,
-            height: 60,
-            background: 2,
-            layers: vec![Layer {
-                x0,
-                y0: 5,
-                x1: x0 + 30,
-                y1: 55,
-                disparity: 4 + (i as u32 * 3) % 12,
-            }],
-            seed: i as u32,
-        }
-        .render();
-        sio::write_png_gray(&dir.join(format!("left/{i:03}.png")), &p.left).unwrap();
-        sio::write_png_gray(&dir.join(format!("right/{i:03}.png")), &p.right).unwrap();
-    }
-}
 
 /// `decide --replay`: the byte of each pair, in order.
 fn decide_bytes(dir: &Path, replay: &str) -> Vec<u8> {
@@ -135,54 +107,6 @@ fn dry_run_prints_each_byte_with_its_decision_and_records_the_run() {
     assert_eq!(preview.width(), 3 * 120 + 2 * 4);
 }
 
-struct Pty {
-    socat: Child,
-    write: String,
-    bytes: Receiver<u8>,
-}
-
-impl Drop for Pty {
-    fn drop(&mut self) {
-        let _ = self.socat.kill();
-        let _ = self.socat.wait();
-    }
-}
-
-fn pty() -> Option<Pty> {
-    let spawned = Command::new("socat")
-        .args(["-d", "-d", "pty,raw,echo=0", "pty,raw,echo=0"])
-        .stderr(Stdio::piped())
-        .spawn();
-    let Ok(mut socat) = spawned else {
-        eprintln!("SKIPPED: socat is not installed (scripts/install-deps.sh installs it)");
-        return None;
-    };
-    let mut lines = BufReader::new(socat.stderr.take().unwrap()).lines();
-    let mut ptys = Vec::new();
-    while ptys.len() < 2 {
-        let line = lines.next().expect("socat reports its ptys").unwrap();
-        if let Some((_, p)) = line.split_once("PTY is ") {
-            ptys.push(p.trim().to_string());
-        }
-    }
-    std::thread::spawn(move || for _ in lines {});
-    let mut reader = std::fs::File::open(&ptys[1]).unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let mut b = [0u8; 1];
-        while reader.read_exact(&mut b).is_ok() {
-            if tx.send(b[0]).is_err() {
-                break;
-            }
-        }
-    });
-    Some(Pty {
-        socat,
-        write: ptys[0].clone(),
-        bytes: rx,
-    })
-}
-
 #[test]
 fn a_replay_through_a_pty_sends_the_bytes_decide_gives() {
     let Some(pty) = pty() else { return };
@@ -196,7 +120,7 @@ fn a_replay_through_a_pty_sends_the_bytes_decide_gives() {
     let o = run(&args, dir.path());
     assert!(o.status.success(), "{o:?}");
     std::thread::sleep(Duration::from_millis(300));
-    let sent: Vec<u8> = pty.bytes.try_iter().collect();
+    let sent: Vec<u8> = pty.bytes.try_iter().map(|(_, b)| b).collect();
     let mut want_body = dedup(&want);
     while want_body.last() == Some(&0) {
         want_body.pop();

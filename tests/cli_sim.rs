@@ -69,9 +69,8 @@ fn a_simulation_is_deterministic_records_and_plots() {
         json(&dir.path().join("a.json")),
         json(&dir.path().join("b.json")),
     );
-    for key in ["collisions", "distance_m", "min_clearance_m", "frames"] {
-        assert_eq!(a[key], b[key], "{key}: {a} vs {b}");
-    }
+    // Recording, plotting and previewing change nothing in the run.
+    assert_eq!(a, b);
     assert_eq!(a["frames"], 45);
     assert!(a["distance_m"].as_f64().unwrap() > 0.3, "it drives: {a}");
 
@@ -121,7 +120,10 @@ fn the_oracle_drives_on_ground_truth() {
     assert!(o.status.success(), "{o:?}");
     let j = json(&dir.path().join("o.json"));
     assert_eq!(j["policy"], "oracle");
-    assert_eq!(j["match_ms"], 0.0);
+    assert!(
+        text(&o.stderr).contains("matching: none"),
+        "the oracle matches nothing: {o:?}"
+    );
     assert_eq!(j["collisions"], 0);
 }
 

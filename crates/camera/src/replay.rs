@@ -152,6 +152,41 @@ impl Recorder {
         Self::create_with_columns(dir, settings, &[])
     }
 
+    /// Whether [`create`](Recorder::create) could record into `dir`, without creating
+    /// anything: a new folder whose parent exists, or an empty folder.
+    pub fn check(dir: impl AsRef<Path>) -> Result<(), RecordError> {
+        let dir = dir.as_ref();
+        let refuse = |why: &str| RecordError::Io {
+            path: dir.to_path_buf(),
+            source: std::io::Error::other(why.to_string()),
+        };
+        match fs::metadata(dir) {
+            Ok(m) if !m.is_dir() => Err(refuse("exists and is not a folder")),
+            Ok(_) => match fs::read_dir(dir).map(|mut rd| rd.next().is_some()) {
+                Ok(true) => Err(RecordError::NotEmpty(dir.to_path_buf())),
+                Ok(false) => Ok(()),
+                Err(e) => Err(RecordError::Io {
+                    path: dir.to_path_buf(),
+                    source: e,
+                }),
+            },
+            Err(_) => {
+                let parent = match dir.parent() {
+                    Some(p) if !p.as_os_str().is_empty() => p,
+                    _ => Path::new("."),
+                };
+                if parent.is_dir() {
+                    Ok(())
+                } else {
+                    Err(refuse(&format!(
+                        "folder {} does not exist",
+                        parent.display()
+                    )))
+                }
+            }
+        }
+    }
+
     /// As [`create`](Recorder::create), with extra columns after the fixed ones.
     pub fn create_with_columns(
         dir: impl AsRef<Path>,
@@ -166,11 +201,7 @@ impl Recorder {
             }
             seen.push(c);
         }
-        if let Ok(mut rd) = fs::read_dir(&dir)
-            && rd.next().is_some()
-        {
-            return Err(RecordError::NotEmpty(dir));
-        }
+        Self::check(&dir)?;
         let pairs = dir.join(PAIRS_DIR);
         fs::create_dir_all(&pairs).map_err(rec_io(&pairs))?;
         let settings_path = dir.join(SETTINGS_FILE);

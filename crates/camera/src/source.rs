@@ -248,19 +248,31 @@ pub enum Pacing {
 impl FromStr for Pacing {
     type Err = String;
 
-    /// `recorded`, `fastest` (or `fast`), or a frame rate such as `15` or `7.5`.
+    /// `recorded`, `fastest` (or `fast`), or a frame rate such as `15` or `7.5`, from
+    /// [`Pacing::MIN_FPS`] to [`Pacing::MAX_FPS`].
     fn from_str(s: &str) -> Result<Self, String> {
         match s.trim() {
             "recorded" => Ok(Pacing::Recorded),
             "fastest" | "fast" => Ok(Pacing::Fastest),
             other => match other.parse::<f64>() {
-                Ok(fps) if fps.is_finite() && fps > 0.0 => Ok(Pacing::Fps(fps)),
+                Ok(fps) if (Pacing::MIN_FPS..=Pacing::MAX_FPS).contains(&fps) => {
+                    Ok(Pacing::Fps(fps))
+                }
                 _ => Err(format!(
-                    "pacing must be `recorded`, `fastest` or a positive frame rate, got `{s}`"
+                    "pacing must be `recorded`, `fastest` or a frame rate from {} to {}, got `{s}`",
+                    Pacing::MIN_FPS,
+                    Pacing::MAX_FPS
                 )),
             },
         }
     }
+}
+
+impl Pacing {
+    /// The slowest fixed rate: one pair every 100 s.
+    pub const MIN_FPS: f64 = 0.01;
+    /// The fastest fixed rate.
+    pub const MAX_FPS: f64 = 1000.0;
 }
 
 /// Spaces deliveries for [`Pacing`].
@@ -284,8 +296,11 @@ impl Pacer {
     pub(crate) fn wait(&mut self, timestamp: Duration, timeout: Duration) -> bool {
         let due = match (self.pacing, self.last) {
             (Pacing::Fastest, _) | (_, None) => None,
-            (Pacing::Recorded, Some((at, ts))) => Some(at + timestamp.saturating_sub(ts)),
-            (Pacing::Fps(fps), Some((at, _))) => Some(at + Duration::from_secs_f64(1.0 / fps)),
+            // A gap too large for the clock (a corrupt recording) is delivered at once.
+            (Pacing::Recorded, Some((at, ts))) => at.checked_add(timestamp.saturating_sub(ts)),
+            (Pacing::Fps(fps), Some((at, _))) => Duration::try_from_secs_f64(1.0 / fps)
+                .ok()
+                .and_then(|gap| at.checked_add(gap)),
         };
         if let Some(due) = due {
             let now = Instant::now();
@@ -347,6 +362,12 @@ mod tests {
         assert!("0".parse::<Pacing>().is_err());
         assert!("-3".parse::<Pacing>().is_err());
         assert!("nan".parse::<Pacing>().is_err());
+        assert!(
+            "1e-300".parse::<Pacing>().is_err(),
+            "a gap no clock can hold"
+        );
+        assert!("1e300".parse::<Pacing>().is_err());
+        assert_eq!("0.01".parse::<Pacing>(), Ok(Pacing::Fps(0.01)));
         assert!("soon".parse::<Pacing>().is_err());
     }
 

@@ -17,13 +17,13 @@ mod pfm;
 mod picture;
 mod scene;
 
-pub use atomic::write_atomic;
+pub use atomic::{Destination, check_output, write_atomic};
 pub use error::IoError;
 pub use image_file::{
     DEFAULT_IMAGE_BUDGET, decode_gray, decode_gray_limited, read_gray, read_gray_limited,
     write_png_gray, write_png_rgb,
 };
-pub use metrics::{Metrics, THRESHOLDS, evaluate};
+pub use metrics::{Metrics, THRESHOLDS, evaluate, scored_pixels};
 pub use pfm::{Pfm, decode_pfm, encode_pfm, read_pfm, read_pfm_disparity, write_pfm};
 pub use picture::{RgbImage, colorize, grayscale, side_by_side};
 pub use scene::{Calib, SCENE_FILES, Scene};

@@ -77,6 +77,16 @@ pub fn evaluate(disp: &DisparityMap, gt: &DisparityMap, mask: &GrayImage) -> Met
     }
 }
 
+/// The pixels [`evaluate`] scores on non-occluded ground: mask 255 with a known truth. A
+/// scene without any cannot be scored (every share would be of nothing).
+pub fn scored_pixels(gt: &DisparityMap, mask: &GrayImage) -> usize {
+    gt.as_slice()
+        .iter()
+        .zip(mask.as_bytes())
+        .filter(|&(&g, &m)| m == 255 && is_valid(g))
+        .count()
+}
+
 impl Metrics {
     /// The mean of several metrics (each field averaged over scenes, as Middlebury does).
     pub fn mean(all: &[Metrics]) -> Option<Metrics> {

@@ -6,6 +6,12 @@
 //! resends the current byte from a background thread at least every period (default
 //! [`KEEPALIVE_PERIOD`], 100 ms), and sends stop when it is dropped, when a send fails, and
 //! when a [`StopHandle`] (for a Ctrl-C handler) asks.
+//!
+//! The period runs on the wall clock in a background thread ([`Keepalive::start`]), or on the
+//! owner's clock ([`Keepalive::manual`]): then there is no thread and [`Keepalive::tick`]
+//! resends when the owner's time says a period has passed. A simulation uses the latter, so
+//! that what reaches its motors depends on simulated time only, never on how fast the host
+//! runs.
 
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
@@ -18,7 +24,10 @@ struct State {
     sink: Box<dyn MotorSink + Send>,
     /// The byte resent every period.
     current: u8,
-    last_send: Instant,
+    /// The keepalive's time: the wall clock, or the owner's.
+    clock: Clock,
+    /// When the last byte went out, on `clock`.
+    last_send: Duration,
     /// The error that stopped the thread, until `set` reports it.
     failed: Option<Error>,
     /// A send has failed: the thread is gone and nothing but stop is attempted.
@@ -29,13 +38,29 @@ struct State {
     shutdown: bool,
 }
 
+/// Where a keepalive's time comes from.
+#[derive(Debug, Clone, Copy)]
+enum Clock {
+    /// Time since this instant.
+    Wall(Instant),
+    /// The time the owner last gave [`Keepalive::tick`].
+    Manual(Duration),
+}
+
 impl State {
+    fn now(&self) -> Duration {
+        match self.clock {
+            Clock::Wall(origin) => origin.elapsed(),
+            Clock::Manual(now) => now,
+        }
+    }
+
     /// Sends `byte`; on failure sends stop (best effort: the wire is probably gone) and marks
     /// the keepalive dead.
     fn send(&mut self, byte: u8) -> Result<(), Error> {
         match self.sink.send(byte) {
             Ok(()) => {
-                self.last_send = Instant::now();
+                self.last_send = self.now();
                 Ok(())
             }
             Err(e) => {
@@ -101,33 +126,88 @@ impl Keepalive {
         sink: S,
         period: Duration,
     ) -> Result<Keepalive, Error> {
+        let shared = Self::first_stop(sink, period, Clock::Wall(Instant::now()))?;
+        let for_thread = Arc::clone(&shared);
+        let thread = std::thread::Builder::new()
+            .name("motor-keepalive".into())
+            .spawn(move || resend(&for_thread, period))
+            .map_err(Error::Output)?;
+        Ok(Keepalive {
+            shared,
+            period,
+            thread: Some(thread),
+        })
+    }
+
+    /// A keepalive on the owner's clock: sends stop (at time zero) and starts no thread;
+    /// [`tick`](Self::tick) resends the current byte once `period` has passed since the last
+    /// send. Everything else behaves as with [`start`](Self::start).
+    ///
+    /// ```
+    /// use std::time::Duration;
+    /// use motor::{Keepalive, RecordingSink};
+    ///
+    /// let wire = RecordingSink::new();
+    /// let k = Keepalive::manual(wire.clone(), Duration::from_millis(100)).unwrap();
+    /// k.set(0x77).unwrap();
+    /// k.tick(Duration::from_millis(99)).unwrap(); // not due yet
+    /// k.tick(Duration::from_millis(100)).unwrap(); // resent
+    /// assert_eq!(wire.bytes(), [0x00, 0x77, 0x77]);
+    /// ```
+    pub fn manual<S: MotorSink + Send + 'static>(
+        sink: S,
+        period: Duration,
+    ) -> Result<Keepalive, Error> {
+        let shared = Self::first_stop(sink, period, Clock::Manual(Duration::ZERO))?;
+        Ok(Keepalive {
+            shared,
+            period,
+            thread: None,
+        })
+    }
+
+    fn first_stop<S: MotorSink + Send + 'static>(
+        sink: S,
+        period: Duration,
+        clock: Clock,
+    ) -> Result<Arc<Shared>, Error> {
         if period.is_zero() {
             return Err(Error::Period { period });
         }
         let mut state = State {
             sink: Box::new(sink),
             current: STOP_BYTE,
-            last_send: Instant::now(),
+            clock,
+            last_send: Duration::ZERO,
             failed: None,
             dead: false,
             halted: false,
             shutdown: false,
         };
         state.send(STOP_BYTE)?;
-        let shared = Arc::new(Shared {
+        Ok(Arc::new(Shared {
             state: Mutex::new(state),
             wake: Condvar::new(),
-        });
-        let for_thread = Arc::clone(&shared);
-        let thread = std::thread::Builder::new()
-            .name("motor-keepalive".into())
-            .spawn(move || resend(&for_thread, period))
-            .expect("spawning the motor keepalive thread");
-        Ok(Keepalive {
-            shared,
-            period,
-            thread: Some(thread),
-        })
+        }))
+    }
+
+    /// Advances a [`manual`](Self::manual) keepalive's clock to `now` (time only moves
+    /// forward) and resends the current byte if a period has passed since the last send. A
+    /// keepalive on the wall clock ignores it. Fails as [`set`](Self::set) does.
+    pub fn tick(&self, now: Duration) -> Result<(), Error> {
+        let mut st = self.shared.lock();
+        let Clock::Manual(t) = st.clock else {
+            return Ok(());
+        };
+        st.clock = Clock::Manual(t.max(now));
+        if st.dead || st.shutdown {
+            return Ok(());
+        }
+        if st.now() >= st.last_send + self.period {
+            let byte = st.current;
+            st.send(byte)?;
+        }
+        Ok(())
     }
 
     /// Sends `byte` now and resends it from then on.
@@ -188,12 +268,14 @@ impl Keepalive {
     }
 
     fn finish(&mut self) -> Result<(), Error> {
-        let Some(thread) = self.thread.take() else {
+        if self.shared.lock().shutdown {
             return Ok(());
-        };
+        }
         self.shared.lock().shutdown = true;
         self.shared.wake.notify_all();
-        let _ = thread.join();
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
         let mut st = self.shared.lock();
         st.current = STOP_BYTE;
         let res = st.sink.send(STOP_BYTE);
@@ -242,6 +324,32 @@ impl StopHandle {
         self.shared.wake.notify_all();
         sent
     }
+
+    /// [`stop`](Self::stop) for a panic hook: the lock is only tried, for up to `within`, so
+    /// that a hook running on a thread that holds it (a panic inside a sink) cannot deadlock.
+    /// Returns whether stop was sent.
+    pub fn try_stop(&self, within: Duration) -> bool {
+        let deadline = Instant::now() + within;
+        loop {
+            let guard = match self.shared.state.try_lock() {
+                Ok(g) => Some(g),
+                Err(std::sync::TryLockError::Poisoned(p)) => Some(p.into_inner()),
+                Err(std::sync::TryLockError::WouldBlock) => None,
+            };
+            if let Some(mut st) = guard {
+                st.halted = true;
+                st.current = STOP_BYTE;
+                let sent = st.sink.send(STOP_BYTE).is_ok();
+                drop(st);
+                self.shared.wake.notify_all();
+                return sent;
+            }
+            if Instant::now() >= deadline {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
 }
 
 /// The background thread: resend `current` whenever `period` has passed since the last send.
@@ -252,7 +360,7 @@ fn resend(shared: &Shared, period: Duration) {
             return;
         }
         let due = st.last_send + period;
-        let now = Instant::now();
+        let now = st.now();
         if now >= due {
             let byte = st.current;
             if let Err(e) = st.send(byte) {

@@ -44,6 +44,15 @@ impl SerialConfig {
             ..Self::default()
         }
     }
+
+    /// Refuses settings no port can take (a baud rate of 0), before any port is opened: the
+    /// one check for a real port and a dry run alike.
+    pub fn validate(&self) -> Result<(), Error> {
+        if self.baud == 0 {
+            return Err(Error::Baud { baud: self.baud });
+        }
+        Ok(())
+    }
 }
 
 /// A serial port that motor bytes are written to.
@@ -66,9 +75,7 @@ impl std::fmt::Debug for SerialSink {
 impl SerialSink {
     /// Opens `port` (e.g. `/dev/ttyUSB0`) with `config`, without flow control.
     pub fn open(port: &str, config: &SerialConfig) -> Result<Self, Error> {
-        if config.baud == 0 {
-            return Err(Error::Baud { baud: 0 });
-        }
+        config.validate()?;
         let opened = serialport::new(port, config.baud)
             .data_bits(config.data_bits)
             .parity(config.parity)

@@ -114,6 +114,7 @@ pub fn open_sink(
     config: &SerialConfig,
     order: NibbleOrder,
 ) -> Result<Box<dyn MotorSink + Send>, Error> {
+    config.validate()?;
     if port == DRY_RUN_PORT {
         Ok(Box::new(DryRunSink::new(io::stdout(), order)))
     } else {

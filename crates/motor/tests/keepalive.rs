@@ -168,3 +168,71 @@ fn start_fails_when_the_first_stop_cannot_be_sent() {
         Err(Error::Period { .. })
     ));
 }
+
+#[test]
+fn a_manual_keepalive_resends_on_its_owners_clock_only() {
+    let ms = Duration::from_millis;
+    let wire = RecordingSink::new();
+    let k = Keepalive::manual(wire.clone(), ms(100)).unwrap();
+    k.set(FWD).unwrap();
+    // Wall time passing changes nothing: there is no thread.
+    std::thread::sleep(ms(250));
+    assert_eq!(wire.bytes(), [STOP_BYTE, FWD]);
+    k.tick(ms(99)).unwrap();
+    assert_eq!(wire.len(), 2, "not due before a period");
+    k.tick(ms(100)).unwrap();
+    k.tick(ms(150)).unwrap();
+    assert_eq!(wire.bytes(), [STOP_BYTE, FWD, FWD], "once per period");
+    // Time never runs backwards: an older tick does not make the next resend early.
+    k.tick(ms(10)).unwrap();
+    k.tick(ms(199)).unwrap();
+    assert_eq!(wire.len(), 3);
+    k.set(0x11).unwrap();
+    k.tick(ms(250)).unwrap();
+    assert_eq!(
+        wire.bytes(),
+        [STOP_BYTE, FWD, FWD, 0x11],
+        "a set restarts the period"
+    );
+    k.tick(ms(299)).unwrap();
+    assert_eq!(wire.len(), 5);
+    drop(k);
+    assert_eq!(*wire.bytes().last().unwrap(), STOP_BYTE);
+}
+
+#[test]
+fn try_stop_halts_and_gives_up_on_a_held_lock_instead_of_deadlocking() {
+    let wire = RecordingSink::new();
+    let k = Keepalive::with_period(wire.clone(), Duration::from_secs(3600)).unwrap();
+    k.set(FWD).unwrap();
+    let handle = k.stop_handle();
+    assert!(handle.try_stop(Duration::from_millis(50)));
+    assert_eq!(*wire.bytes().last().unwrap(), STOP_BYTE);
+    assert!(matches!(k.set(FWD), Err(Error::Halted { .. })));
+
+    /// A sink whose send asks the stop handle to stop while the keepalive's lock is held,
+    /// as a panic hook would if the sink panicked.
+    struct Reentrant(Arc<Mutex<Option<motor::StopHandle>>>, Arc<Mutex<Vec<bool>>>);
+    impl MotorSink for Reentrant {
+        fn send(&mut self, _: u8) -> Result<(), Error> {
+            if let Some(h) = self.0.lock().unwrap().as_ref() {
+                self.1
+                    .lock()
+                    .unwrap()
+                    .push(h.try_stop(Duration::from_millis(20)));
+            }
+            Ok(())
+        }
+    }
+    let slot = Arc::new(Mutex::new(None));
+    let results = Arc::new(Mutex::new(Vec::new()));
+    let k = Keepalive::with_period(
+        Reentrant(slot.clone(), results.clone()),
+        Duration::from_secs(3600),
+    )
+    .unwrap();
+    *slot.lock().unwrap() = Some(k.stop_handle());
+    k.set(FWD).unwrap();
+    assert_eq!(*results.lock().unwrap(), [false], "gave up, no deadlock");
+    *slot.lock().unwrap() = None;
+}

@@ -44,7 +44,7 @@ pub mod synthetic;
 
 pub use disparity::{DisparityMap, INVALID, is_valid};
 pub use image::{GrayImage, ImageError, ImageView, luma601};
-pub use matcher::{MatchError, Matcher};
+pub use matcher::{MatchError, Matcher, MemoryEstimate};
 pub use params::{
     CensusWindow, ConfigError, Cost, DisparityRange, MatchParams, Mode, PostParams, Prefilter,
     Speckle, Subpixel, Window,

@@ -276,7 +276,193 @@ fn fused_lanes(p: &MatchParams) -> Option<bool> {
     usable.then(|| fits_u16(pixel_max(p), n * n))
 }
 
+/// What a matcher will allocate, from its parameters alone: see [`Matcher::memory_estimate`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MemoryEstimate {
+    /// Each buffer group and its bytes, largest first.
+    pub parts: Vec<(&'static str, u64)>,
+}
+
+impl MemoryEstimate {
+    /// Bytes in all (saturating: a plan too large to count is `u64::MAX`).
+    pub fn total(&self) -> u64 {
+        self.parts
+            .iter()
+            .fold(0u64, |t, &(_, b)| t.saturating_add(b))
+    }
+
+    /// The largest part, which a refusal should name.
+    pub fn largest(&self) -> (&'static str, u64) {
+        self.parts.first().copied().unwrap_or(("nothing", 0))
+    }
+}
+
+/// `n` zeros (`None`: a count that overflowed), or [`ConfigError::OutOfMemory`] where the
+/// allocator refuses: the buffers that grow with the image are allocated fallibly, so an
+/// absurd size is an error, not an abort.
+fn try_zeroed<T: Clone + Default>(
+    n: Option<usize>,
+    what: &'static str,
+) -> Result<Vec<T>, ConfigError> {
+    let size = |n: usize| (n as u64).saturating_mul(std::mem::size_of::<T>() as u64);
+    let n = n.ok_or(ConfigError::OutOfMemory {
+        what,
+        bytes: u64::MAX,
+    })?;
+    let mut v = Vec::new();
+    v.try_reserve_exact(n)
+        .map_err(|_| ConfigError::OutOfMemory {
+            what,
+            bytes: size(n),
+        })?;
+    v.resize(n, T::default());
+    Ok(v)
+}
+
+/// `n` elements of `T`, saturating.
+fn bytes_of<T>(n: u64) -> u64 {
+    n.saturating_mul(std::mem::size_of::<T>() as u64)
+}
+
 impl Matcher {
+    /// An upper bound of the memory [`Matcher::new`] followed by
+    /// [`with_threads(threads)`](Matcher::with_threads) allocates for these parameters and
+    /// this image size (the old strips and the new coexist for a moment), plus the output map
+    /// [`DisparityMap::new`] takes; without allocating anything, so a caller can refuse a plan
+    /// over its memory budget before it is attempted. A property test holds it to within a
+    /// small margin of the allocations it counts.
+    pub fn memory_estimate(
+        params: &MatchParams,
+        width: usize,
+        height: usize,
+        threads: usize,
+    ) -> MemoryEstimate {
+        let (w, h) = (width as u64, height as u64);
+        let pixels = w.saturating_mul(h);
+        let nd = params.range.count() as u64;
+        let dmin = params.range.min() as u64;
+        let np = nd.div_ceil(sgm_rows::LANES as u64) * sgm_rows::LANES as u64;
+        let px = match px_kind(params) {
+            PxKind::Bytes => 1,
+            PxKind::Codes32 => 4,
+            PxKind::Codes => 8,
+        };
+        // The reversed right rows of one strip: `2 x (width + nd + dmin)` pixels.
+        let rev = w
+            .saturating_add(nd)
+            .saturating_add(dmin)
+            .saturating_mul(2 * px);
+        let lr = params.post.lr_check.is_some();
+        let rows = |lr_bytes: u64| -> u64 {
+            let n = w.saturating_add(nd).saturating_add(dmin);
+            let base = bytes_of::<u32>(w.saturating_mul(2))
+                .saturating_add(w)
+                .saturating_add(bytes_of::<usize>(w));
+            if lr {
+                base.saturating_add(n.saturating_mul(2 * lr_bytes))
+            } else {
+                base
+            }
+        };
+        let dense_scratch = |fused: bool| -> u64 {
+            let small = bytes_of::<u16>(nd).saturating_add(bytes_of::<u32>(nd));
+            if fused {
+                bytes_of::<u16>(nd.saturating_mul(w)).saturating_add(small)
+            } else {
+                bytes_of::<u32>(nd.saturating_mul(w).saturating_mul(2))
+                    .saturating_add(bytes_of::<u32>(nd.saturating_mul(w.saturating_add(1))))
+                    .saturating_add(small)
+            }
+        };
+        let mut parts: Vec<(&'static str, u64)> = Vec::new();
+        match params.mode {
+            Mode::Dense => {
+                // One strip from `new`, then `threads` more from `with_threads`.
+                let strips = 1 + (threads.clamp(1, height.max(1)) as u64);
+                let per = dense_scratch(fused_lanes(params).is_some())
+                    .saturating_add(rev)
+                    .saturating_add(rows(4));
+                parts.push((
+                    "dense cost rows (width x disparities, per thread)",
+                    per.saturating_mul(strips),
+                ));
+            }
+            Mode::Grid => {
+                let n = params.window.size() as u64;
+                let (bw, bh) = (w.div_ceil(n), h.div_ceil(n));
+                let narrow = fits_u16(pixel_max(params), n * n);
+                let acc = nd
+                    .saturating_mul(bw)
+                    .saturating_mul(if narrow { 2 } else { 4 });
+                parts.push((
+                    "grid block costs",
+                    acc.saturating_add(bytes_of::<f32>(bw.saturating_mul(bh)))
+                        .saturating_add(bytes_of::<u32>(nd))
+                        .saturating_add(rev),
+                ));
+            }
+            Mode::Sgm => {
+                let volume = pixels.saturating_mul(np);
+                parts.push((
+                    "SGM cost volume and aggregate (width x height x disparities x 3 bytes)",
+                    volume.saturating_add(bytes_of::<u16>(volume)),
+                ));
+                let state = np.saturating_add(2);
+                let paths = bytes_of::<u16>(w.saturating_mul(state).saturating_mul(6))
+                    .saturating_add(bytes_of::<u16>(w.saturating_mul(6)))
+                    .saturating_add(w.saturating_mul(state).saturating_mul(6))
+                    .saturating_add(bytes_of::<u16>(w));
+                parts.push((
+                    "SGM path state (width x disparities)",
+                    paths
+                        .saturating_add(bytes_of::<u16>(w.saturating_mul(np)))
+                        .saturating_add(bytes_of::<u64>(
+                            w.saturating_add(nd).saturating_add(dmin).saturating_mul(2),
+                        ))
+                        .saturating_add(dense_scratch(false))
+                        .saturating_add(rev),
+                ));
+            }
+        }
+        let prepared = if params.prefilter == Prefilter::XSobel {
+            pixels.saturating_mul(2)
+        } else if params.cost == Cost::Census {
+            pixels.saturating_mul(2 * px)
+        } else {
+            0
+        };
+        if prepared > 0 {
+            parts.push(("transformed images (prefilter or census codes)", prepared));
+        }
+        let integral = bytes_of::<u64>(w.saturating_add(1).saturating_mul(h.saturating_add(1)));
+        let integrals = match (
+            params.cost == Cost::Zncc,
+            params.post.texture_threshold > 0.0,
+        ) {
+            (true, true) => 5,
+            (true, false) => 4,
+            (false, true) => 1,
+            (false, false) => 0,
+        };
+        if integrals > 0 {
+            parts.push((
+                "integral images (ZNCC, texture threshold)",
+                integral.saturating_mul(integrals),
+            ));
+        }
+        let lr_bytes = if params.mode == Mode::Sgm { 2 } else { 4 };
+        parts.push(("selection rows", rows(lr_bytes)));
+        if params.post.speckle.is_some() {
+            parts.push((
+                "speckle filter",
+                pixels.saturating_add(bytes_of::<u32>(pixels)),
+            ));
+        }
+        parts.push(("the disparity map", bytes_of::<f32>(pixels)));
+        parts.sort_by_key(|p| std::cmp::Reverse(p.1));
+        MemoryEstimate { parts }
+    }
+
     /// Validates `params` for `width x height` images and allocates all scratch memory.
     ///
     /// Memory: dense keeps `3 x width x disparities` `u32`s; SGM adds a `u8` and a `u16`
@@ -286,7 +472,10 @@ impl Matcher {
     pub fn new(params: MatchParams, width: usize, height: usize) -> Result<Self, ConfigError> {
         params.validate_for(width, height)?;
         let nd = params.range.count();
-        let pixels = width * height;
+        let pixels = width.checked_mul(height).ok_or(ConfigError::OutOfMemory {
+            what: "an image",
+            bytes: u64::MAX,
+        })?;
         let engine = match params.mode {
             Mode::Dense => Engine::Dense(
                 Strip::split(
@@ -309,8 +498,14 @@ impl Matcher {
             }
             Mode::Sgm => Engine::Sgm(Box::new(SgmScratch {
                 rows: DenseScratch::new(width, nd, false),
-                volume: vec![0; pixels * sgm_rows::padded(nd)],
-                aggregated: vec![0; pixels * sgm_rows::padded(nd)],
+                volume: try_zeroed(
+                    pixels.checked_mul(sgm_rows::padded(nd)),
+                    "the SGM cost volume",
+                )?,
+                aggregated: try_zeroed(
+                    pixels.checked_mul(sgm_rows::padded(nd)),
+                    "the SGM aggregate",
+                )?,
                 total: vec![0; width * sgm_rows::padded(nd)],
                 nibbles: vec![0; 2 * (width + nd + params.range.min() as usize)],
                 aggregator: RowSgm::new(width, nd),
@@ -319,16 +514,16 @@ impl Matcher {
         let mut prepared = Prepared::default();
         match params.cost {
             _ if params.prefilter == Prefilter::XSobel => {
-                prepared.left = vec![0; pixels];
-                prepared.right = vec![0; pixels];
+                prepared.left = try_zeroed(Some(pixels), "the prefiltered images")?;
+                prepared.right = try_zeroed(Some(pixels), "the prefiltered images")?;
             }
             Cost::Census if px_kind(&params) == PxKind::Codes32 => {
-                prepared.left_code32 = vec![0; pixels];
-                prepared.right_code32 = vec![0; pixels];
+                prepared.left_code32 = try_zeroed(Some(pixels), "the census codes")?;
+                prepared.right_code32 = try_zeroed(Some(pixels), "the census codes")?;
             }
             Cost::Census => {
-                prepared.left_code = vec![0; pixels];
-                prepared.right_code = vec![0; pixels];
+                prepared.left_code = try_zeroed(Some(pixels), "the census codes")?;
+                prepared.right_code = try_zeroed(Some(pixels), "the census codes")?;
             }
             _ => {}
         }

@@ -32,6 +32,24 @@ pub enum ConfigError {
         /// Image width.
         width: usize,
     },
+    /// The smallest disparity leaves no column of the image that can be matched.
+    #[error(
+        "disparity range starts at {min}, which leaves no column of a {width}-pixel-wide image to match (the leftmost min + window radius columns cannot be)"
+    )]
+    NoMatchableColumn {
+        /// Smallest disparity searched.
+        min: u32,
+        /// Image width.
+        width: usize,
+    },
+    /// A buffer could not be allocated.
+    #[error("out of memory: {what} needs {bytes} bytes")]
+    OutOfMemory {
+        /// Which buffer.
+        what: &'static str,
+        /// Its size.
+        bytes: u64,
+    },
     /// The window does not fit in the image.
     #[error("window {window}x{window} does not fit in a {width}x{height} image")]
     WindowLargerThanImage {
@@ -193,14 +211,15 @@ pub struct CensusWindow {
 impl CensusWindow {
     /// Validates odd sides with `width * height - 1 <= 64`.
     pub const fn new(width: u32, height: u32) -> Result<Self, ConfigError> {
-        if width.is_multiple_of(2)
-            || height.is_multiple_of(2)
-            || width * height > 65
-            || width == 0
-            || height == 0
-        {
+        // Checked: `3 x 2863311531` wraps to 65 in u32 arithmetic.
+        let fits = match width.checked_mul(height) {
+            Some(n) => n <= 65,
+            None => false,
+        };
+        if !fits || width.is_multiple_of(2) || height.is_multiple_of(2) {
             Err(ConfigError::BadCensusWindow { width, height })
         } else {
+            // Both sides are at most 65 here, so the casts are exact.
             Ok(Self {
                 width: width as u8,
                 height: height as u8,
@@ -407,6 +426,20 @@ impl MatchParams {
                 height,
             });
         }
+        // The first column that can be matched: dense and SGM need `x - radius >= min`, a
+        // grid block its left column `x0 >= min` (and block starts are multiples of the side).
+        let min = self.range.min as usize;
+        let n = self.window.size();
+        let matchable = match self.mode {
+            Mode::Grid => (width - 1) / n * n >= min,
+            _ => min + self.window.radius() < width,
+        };
+        if !matchable {
+            return Err(ConfigError::NoMatchableColumn {
+                min: self.range.min,
+                width,
+            });
+        }
         Ok(())
     }
 }
@@ -454,5 +487,65 @@ mod tests {
         assert!(p.validate_for(30, 20).is_err());
         assert!(p.validate_for(30, 21).is_ok());
         assert!(p.validate_for(0, 21).is_err());
+    }
+
+    proptest::proptest! {
+        /// Whatever a constructor accepts describes itself exactly as given: no value is
+        /// wrapped or truncated on the way in (`3x2863311531` once became census 3x171).
+        #[test]
+        fn accepted_parameters_are_exactly_what_was_given(
+            a in proptest::prop_oneof![0u32..80, proptest::num::u32::ANY],
+            b in proptest::prop_oneof![0u32..80, proptest::num::u32::ANY],
+        ) {
+            if let Ok(c) = CensusWindow::new(a, b) {
+                proptest::prop_assert_eq!((c.width() as u64, c.height() as u64), (a as u64, b as u64));
+                proptest::prop_assert_eq!(c.bits() as u64, a as u64 * b as u64 - 1);
+                proptest::prop_assert!(c.bits() <= 64);
+            }
+            if let Ok(w) = Window::new(a) {
+                proptest::prop_assert_eq!(w.size() as u64, a as u64);
+            }
+            if let Ok(r) = DisparityRange::new(a, b) {
+                proptest::prop_assert_eq!((r.min(), r.max(), r.count() as u64), (a, b, (b - a) as u64));
+            }
+        }
+    }
+
+    #[test]
+    fn overflowing_census_windows_are_refused() {
+        for (w, h) in [
+            (3, 2_863_311_531),
+            (641, 6_700_417),
+            (u32::MAX, u32::MAX),
+            (67, 1),
+        ] {
+            assert!(CensusWindow::new(w, h).is_err(), "{w}x{h}");
+        }
+        assert!(CensusWindow::new(1, 65).is_ok());
+    }
+
+    #[test]
+    fn a_range_must_leave_a_column_to_match() {
+        let at = |min: u32, mode: Mode| MatchParams {
+            window: Window::new(9).unwrap(),
+            range: DisparityRange::new(min, min + 10).unwrap(),
+            mode,
+            ..Default::default()
+        };
+        // Dense: x - 4 >= min for some x < 384.
+        assert!(at(379, Mode::Dense).validate_for(384, 20).is_ok());
+        let e = at(380, Mode::Dense).validate_for(384, 20).unwrap_err();
+        assert_eq!(
+            e,
+            ConfigError::NoMatchableColumn {
+                min: 380,
+                width: 384
+            }
+        );
+        assert!(at(1000, Mode::Sgm).validate_for(384, 20).is_err());
+        assert!(at(100_000_000, Mode::Dense).validate_for(384, 20).is_err());
+        // Grid: the last block starts at 378.
+        assert!(at(378, Mode::Grid).validate_for(384, 20).is_ok());
+        assert!(at(379, Mode::Grid).validate_for(384, 20).is_err());
     }
 }
