@@ -1,8 +1,14 @@
 #!/usr/bin/env bash
 # ARM checks: cross-build for the robot's boards, run the matcher tests under qemu-user, and
 # check that disparity maps are bit-identical to the x86-64 ones.
+#
+# Under qemu every instruction is emulated (10 to 30 times slower), so the property tests run
+# a quarter of their cases here (x86-64 runs them all); the exhaustive NEON-against-portable
+# tests and the bit-identical maps run in full. `PROPTEST_CASES_PERCENT=100 bash
+# scripts/arm.sh` is the full run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+export PROPTEST_CASES_PERCENT="${PROPTEST_CASES_PERCENT:-25}"
 rustup target add aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf >/dev/null
 cargo build -q
 host=./target/debug/stereopilot

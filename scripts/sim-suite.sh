@@ -13,6 +13,20 @@ trap 'rm -rf "$tmp"' EXIT
 if [ "${1:-}" = "--figures" ]; then
   for w in blank-wall kitchen office; do cp "$tmp/plots/$w.png" "docs/figures/sim-$w.png"; done
 fi
+# The same run natively and under qemu-x86_64 (every frame 10 to 30 times slower): the loop
+# runs on simulated time, so the JSON must be identical.
+if command -v qemu-x86_64 >/dev/null; then
+  ./target/release/stereopilot sim --world blank-wall --seconds 4 --json "$tmp/native.json" 2>/dev/null >/dev/null
+  qemu-x86_64 ./target/release/stereopilot sim --world blank-wall --seconds 4 --json "$tmp/qemu.json" 2>/dev/null >/dev/null
+  if ! cmp -s "$tmp/native.json" "$tmp/qemu.json"; then
+    echo "FAIL: sim under qemu-x86_64 differs from the native run:" >&2
+    diff "$tmp/native.json" "$tmp/qemu.json" >&2 || true
+    exit 1
+  fi
+  echo "sim under qemu-x86_64: the same JSON as natively ($(grep -o '"distance_m": [0-9.]*' "$tmp/native.json"))"
+else
+  echo "SKIPPED: qemu-x86_64 is not installed (scripts/install-deps.sh installs qemu-user)"
+fi
 python3 - "$tmp/suite.json" <<'PY'
 import json, sys
 rows = json.load(open(sys.argv[1]))

@@ -1,19 +1,32 @@
 #!/usr/bin/env bash
-# The whole test suite: what README.md's test command runs and what CI runs.
+# The whole test suite: what README.md's test command runs and what CI runs. Each step
+# prints how long it took, so the budget (45 minutes on a slow 2-core machine) stays visible.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh
-cargo test --workspace
+started=$(date +%s)
+step() {
+  local name=$1 t
+  shift
+  t=$(date +%s)
+  echo "== $name"
+  "$@"
+  echo "== $name: $(($(date +%s) - t)) s (total $(($(date +%s) - started)) s)"
+}
+step "system packages" bash scripts/install-deps.sh
+step "Rust suites" cargo test --workspace
 # The protocol must stay usable on a microcontroller: build it without std.
-cargo build -p motor --no-default-features
-make -C firmware test
-bash scripts/arm.sh
+step "motor crate without std" cargo build -p motor --no-default-features
+step "firmware" make -C firmware test
+step "ARM under qemu" bash scripts/arm.sh
 # Python tools (OpenCV calibration) in a project venv.
-if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest" 2>/dev/null; then
-  python3 -m venv .venv
-  .venv/bin/pip install -q "opencv-python-headless<5" numpy pytest
-fi
-.venv/bin/python -m pytest tools -q
+python_tools() {
+  if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest" 2>/dev/null; then
+    python3 -m venv .venv
+    .venv/bin/pip install -q "opencv-python-headless<5" numpy pytest
+  fi
+  .venv/bin/python -m pytest tools -q
+}
+step "Python tools" python_tools
 # Closed loop: every bundled world with every policy, 60 simulated seconds each (release
-# build), checked against the claims in README.md.
-bash scripts/sim-suite.sh
+# build), checked against the claims in README.md; and the same run under qemu-x86_64.
+step "simulator suite" bash scripts/sim-suite.sh

@@ -8,6 +8,8 @@ use stereo::{
     PostParams, Prefilter, Speckle, Subpixel, Window, reference,
 };
 
+mod common;
+
 #[derive(Debug, Clone)]
 struct Case {
     width: usize,
@@ -149,7 +151,7 @@ fn bits(m: &DisparityMap) -> Vec<u32> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(600))]
+    #![proptest_config(ProptestConfig::with_cases(common::cases(600)))]
 
     #[test]
     fn fast_equals_reference(c in case()) {

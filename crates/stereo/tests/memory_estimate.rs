@@ -13,6 +13,8 @@ use stereo::{
     Prefilter, Speckle, Subpixel, Window,
 };
 
+mod common;
+
 struct Counting;
 
 thread_local! {
@@ -152,7 +154,7 @@ fn params() -> impl Strategy<Value = (MatchParams, usize, usize)> {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(
-        std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64)
+        common::cases(64)
     ))]
 
     #[test]

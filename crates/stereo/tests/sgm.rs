@@ -5,6 +5,8 @@
 use proptest::prelude::*;
 use stereo::sgm::{Aggregator, Paths, SgmError, SgmParams, reference_aggregate};
 
+mod common;
+
 #[derive(Debug, Clone)]
 struct Case {
     width: usize,
@@ -87,7 +89,7 @@ fn wta(volume: &[u16], ndisp: usize, pixel: usize) -> usize {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(200))]
+    #![proptest_config(ProptestConfig::with_cases(common::cases(200)))]
 
     #[test]
     fn fast_equals_reference(c in case()) {

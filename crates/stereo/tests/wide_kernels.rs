@@ -12,6 +12,8 @@ use stereo::{
     PostParams, Prefilter, Subpixel, Window, reference,
 };
 
+mod common;
+
 fn bits(m: &DisparityMap) -> Vec<u32> {
     m.as_slice().iter().map(|d| d.to_bits()).collect()
 }
@@ -207,7 +209,7 @@ fn sgm_case() -> impl Strategy<Value = Case> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(ProptestConfig::with_cases(common::cases(48)))]
 
     #[test]
     fn vector_kernels_equal_reference(c in case()) {
@@ -216,7 +218,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(96))]
+    #![proptest_config(ProptestConfig::with_cases(common::cases(96)))]
 
     #[test]
     fn sgm_kernels_equal_reference(c in sgm_case()) {
