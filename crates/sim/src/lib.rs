@@ -13,6 +13,7 @@
 //! The crate is pure: no file I/O, no threads, no printing. Everything is deterministic
 //! for a given seed.
 
+mod grid;
 pub mod plot;
 pub mod render;
 pub mod rng;

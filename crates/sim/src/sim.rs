@@ -61,6 +61,14 @@ pub enum SimError {
         /// Clearance there (negative).
         clearance: f64,
     },
+    /// An allocation failed (see [`Simulation::memory_estimate`] to refuse a plan first).
+    #[error("cannot allocate {bytes} bytes for the {what}")]
+    OutOfMemory {
+        /// What the memory was for.
+        what: &'static str,
+        /// How much was asked for.
+        bytes: u64,
+    },
 }
 
 /// The left view's true disparity, pixels, row-major; `0.0` for the background.
@@ -136,23 +144,77 @@ pub struct Simulation {
     pub(crate) last_truth: Option<GroundTruth>,
 }
 
+/// Checks `config`; returns the frame count, `round(seconds * fps)` (at least 1).
+fn validate(config: &SimConfig) -> Result<u64, SimError> {
+    if !(config.fps > 0.0 && config.fps.is_finite() && config.fps <= 1000.0) {
+        return Err(SimError::Config(format!(
+            "fps must be in (0, 1000], got {}",
+            config.fps
+        )));
+    }
+    if !(config.seconds > 0.0 && config.seconds.is_finite() && config.seconds <= 86_400.0) {
+        return Err(SimError::Config(format!(
+            "seconds must be in (0, 86400], got {}",
+            config.seconds
+        )));
+    }
+    config.camera.validate().map_err(SimError::Config)?;
+    config.robot.validate().map_err(SimError::Config)?;
+    Ok(((config.seconds * config.fps).round() as u64).max(1))
+}
+
+/// The most collisions a run of `frames` frames can count. Each needs a blocked physics
+/// sub-step; and after the first, the body must have got `contact_release_m` clear of
+/// everything and come back, `2 * contact_release_m` of travel at no more than the fastest
+/// wheel speed (nibble -8).
+fn max_collisions(config: &SimConfig, frames: u64) -> u64 {
+    let r = &config.robot;
+    let substeps = frames.saturating_mul(r.substeps as u64);
+    if r.contact_release_m > 0.0 {
+        let travel = (frames - 1) as f64 / config.fps * 8.0 * r.speed_per_step;
+        let by_travel = 1.0 + (travel / (2.0 * r.contact_release_m)).floor();
+        substeps.min(by_travel.min(u64::MAX as f64) as u64)
+    } else {
+        substeps
+    }
+}
+
 impl Simulation {
-    /// Checks the configuration and the start pose.
+    /// Heap bytes, at most, that [`Simulation::new`] for `world` and `config` and then a
+    /// whole run take (not counting `world` itself, nor allocator overhead), after
+    /// checking `config` as `new` does: the simulation's copy of the world and its obstacle
+    /// grid, the renderer's objects, grid copy and buffers, the shared texture table, two
+    /// frames (the one being rendered, and the one before it, whose truth a
+    /// [`crate::SimSource`] keeps), the path of `round(seconds * fps)` poses and the most
+    /// collisions the run can count, each twice (one [`Simulation::summary`]'s copy).
+    ///
+    /// It takes time linear in the object count and allocates nothing, so a caller can
+    /// refuse a plan over a memory budget before building anything.
+    pub fn memory_estimate(world: &World, config: &SimConfig) -> Result<u64, SimError> {
+        use std::mem::size_of;
+        let frames = validate(config)?;
+        let rig = &config.camera;
+        let pixels = (rig.width * rig.height) as u64;
+        let frame = pixels * (2 * size_of::<u8>() + size_of::<f32>()) as u64;
+        // A vector grown by pushing holds at most twice its length (and at least 4).
+        let collisions = max_collisions(config, frames)
+            .saturating_mul(3)
+            .saturating_add(4);
+        let bytes = size_of::<Simulation>() as u64
+            + world.heap_bytes()
+            + Renderer::heap_bytes(world, rig)
+            + crate::texture::TABLE_BYTES
+            + 2 * frame;
+        Ok(bytes
+            .saturating_add(frames.saturating_mul(2 * size_of::<Pose>() as u64))
+            .saturating_add(collisions.saturating_mul(size_of::<Collision>() as u64)))
+    }
+
+    /// Checks the configuration and the start pose, and allocates what the run needs
+    /// beyond each frame's images (failing with [`SimError::OutOfMemory`] rather than
+    /// aborting when memory runs out).
     pub fn new(world: &World, config: SimConfig) -> Result<Self, SimError> {
-        if !(config.fps > 0.0 && config.fps.is_finite() && config.fps <= 1000.0) {
-            return Err(SimError::Config(format!(
-                "fps must be in (0, 1000], got {}",
-                config.fps
-            )));
-        }
-        if !(config.seconds > 0.0 && config.seconds.is_finite() && config.seconds <= 86_400.0) {
-            return Err(SimError::Config(format!(
-                "seconds must be in (0, 86400], got {}",
-                config.seconds
-            )));
-        }
-        config.camera.validate().map_err(SimError::Config)?;
-        config.robot.validate().map_err(SimError::Config)?;
+        let total = validate(&config)?;
         let robot = Robot::new(config.robot, world.start, world);
         if robot.min_clearance_m < 0.0 {
             return Err(SimError::StartBlocked {
@@ -162,16 +224,21 @@ impl Simulation {
                 clearance: robot.min_clearance_m,
             });
         }
-        let total = ((config.seconds * config.fps).round() as u64).max(1);
+        let mut path = Vec::new();
+        path.try_reserve_exact(total as usize)
+            .map_err(|_| SimError::OutOfMemory {
+                what: "path",
+                bytes: total.saturating_mul(std::mem::size_of::<Pose>() as u64),
+            })?;
         Ok(Self {
-            renderer: Renderer::new(world, config.camera),
+            renderer: Renderer::new(world, config.camera)?,
             world: world.clone(),
             config,
             robot,
             command: Command::STOP,
             index: 0,
             total,
-            path: Vec::with_capacity(total as usize),
+            path,
             last_truth: None,
         })
     }

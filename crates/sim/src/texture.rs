@@ -79,6 +79,9 @@ fn table() -> &'static Table {
 const TABLE_LEN: usize = TABLE_SIZE * TABLE_SIZE;
 type Table = [f32; TABLE_LEN];
 
+/// Heap bytes of the lattice table (allocated once per process, on the first texture).
+pub(crate) const TABLE_BYTES: u64 = (TABLE_LEN * std::mem::size_of::<f32>()) as u64;
+
 /// A table entry; the mask lets the compiler drop the bounds check.
 #[inline(always)]
 fn at(t: &Table, i: usize) -> f32 {

@@ -1,11 +1,16 @@
 //! Worlds: what stands on the floor, how it looks, where the robot starts. Parsed from TOML
 //! (see `WORLDS.md`); every error names the file and the line.
+//!
+//! A parsed world is bounded: at most [`World::MAX_OBJECTS`] obstacles, every coordinate and
+//! length within [`World::MAX_COORDINATE_M`], so that what is built from it (the obstacle
+//! grid, the renderer's tables) has a size known from the object count alone.
 
 use std::fmt;
 
 use serde::Deserialize;
 use toml::Spanned;
 
+use crate::grid::Grid;
 use crate::texture::{Orientation, Texture};
 
 /// A position and heading on the floor plane: metres, radians counter-clockwise from +x.
@@ -197,6 +202,7 @@ pub struct World {
     /// Arena bounds, if any.
     pub bounds: Option<Bounds>,
     obstacles: Vec<Obstacle>,
+    grid: Grid,
 }
 
 /// An error in a world file: `file:line: problem`.
@@ -212,6 +218,16 @@ pub struct WorldError {
 }
 
 impl World {
+    /// The most obstacles (walls, boxes and cylinders together) a world may have. A frame of
+    /// a world this full renders in tens of milliseconds (the renderer looks only at the
+    /// obstacles near each ray), and the world with its grid takes tens of megabytes.
+    pub const MAX_OBJECTS: usize = 100_000;
+
+    /// The largest magnitude of any coordinate (centres, wall ends, bounds, the start) and
+    /// any length (sizes, radii, thicknesses, heights), metres: 10 km, far beyond any room,
+    /// and small enough that the renderer's single-precision arithmetic keeps millimetres.
+    pub const MAX_COORDINATE_M: f64 = 10_000.0;
+
     /// Parses and validates a world; `name_for_errors` (a path or a bundled name) starts
     /// every error message.
     pub fn parse(name_for_errors: &str, text: &str) -> Result<World, WorldError> {
@@ -264,11 +280,49 @@ impl World {
 
     /// Signed distance from `p` to the nearest obstacle surface or bound (negative inside
     /// an obstacle or outside the bounds); infinity in an empty unbounded world.
+    ///
+    /// Looks only at the obstacles in grid cells near `p`; the result is the same, bit for
+    /// bit, as [`World::distance_reference`]'s.
     pub fn distance(&self, p: [f64; 2]) -> f64 {
+        self.with_bounds(self.grid.distance(&self.obstacles, p), p)
+    }
+
+    /// The naive reference for [`World::distance`]: the same value from every obstacle.
+    pub fn distance_reference(&self, p: [f64; 2]) -> f64 {
         let mut d = f64::INFINITY;
         for o in &self.obstacles {
             d = d.min(o.distance(p));
         }
+        self.with_bounds(d, p)
+    }
+
+    /// The grid over the obstacles' footprints.
+    pub(crate) fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// Heap bytes a copy of this world holds (its name, description, objects and grid).
+    pub(crate) fn heap_bytes(&self) -> u64 {
+        use std::mem::size_of;
+        let corners: usize = self
+            .obstacles
+            .iter()
+            .map(|o| match &o.shape {
+                Shape::Polygon(c) => c.len() * size_of::<[f64; 2]>(),
+                Shape::Circle { .. } => 0,
+            })
+            .sum();
+        (self.name.len()
+            + self.description.len()
+            + self.walls.len() * size_of::<Wall>()
+            + self.boxes.len() * size_of::<BoxObject>()
+            + self.cylinders.len() * size_of::<Cylinder>()
+            + self.obstacles.len() * size_of::<Obstacle>()
+            + corners) as u64
+            + self.grid.heap_bytes()
+    }
+
+    fn with_bounds(&self, mut d: f64, p: [f64; 2]) -> f64 {
         if let Some(b) = self.bounds {
             d = d
                 .min(p[0] - b.min[0])
@@ -461,12 +515,52 @@ impl Validator<'_> {
         }
     }
 
+    /// A positive length of at most [`World::MAX_COORDINATE_M`].
+    fn length(&self, what: &str, v: &SF) -> Result<f64, WorldError> {
+        let x = self.positive(what, v)?;
+        if x <= World::MAX_COORDINATE_M {
+            Ok(x)
+        } else {
+            self.err(
+                v.span().start,
+                format!(
+                    "{what} must be at most {} m, got {x}",
+                    World::MAX_COORDINATE_M
+                ),
+            )
+        }
+    }
+
+    /// A coordinate within [`World::MAX_COORDINATE_M`] of the origin.
+    fn coordinate(&self, what: &str, v: &SF) -> Result<f64, WorldError> {
+        let x = self.finite(what, v)?;
+        if x.abs() <= World::MAX_COORDINATE_M {
+            Ok(x)
+        } else {
+            self.err(
+                v.span().start,
+                format!(
+                    "{what} must be within {} m of the origin, got {x}",
+                    World::MAX_COORDINATE_M
+                ),
+            )
+        }
+    }
+
     fn point(&self, what: &str, v: &SP) -> Result<[f64; 2], WorldError> {
         let p = *v.get_ref();
-        if p.iter().all(|c| c.is_finite()) {
-            Ok(p)
-        } else {
+        if !p.iter().all(|c| c.is_finite()) {
             self.err(v.span().start, format!("{what} must be finite, got {p:?}"))
+        } else if !p.iter().all(|c| c.abs() <= World::MAX_COORDINATE_M) {
+            self.err(
+                v.span().start,
+                format!(
+                    "{what} must be within {} m of the origin on each axis, got {p:?}",
+                    World::MAX_COORDINATE_M
+                ),
+            )
+        } else {
+            Ok(p)
         }
     }
 
@@ -582,6 +676,25 @@ impl Validator<'_> {
     }
 
     fn world(&self, raw: RawWorld) -> Result<World, WorldError> {
+        let count = raw.wall.len() + raw.boxes.len() + raw.cylinder.len();
+        if count > World::MAX_OBJECTS {
+            // Point at the first object past the limit (walls, then boxes, then cylinders).
+            let at = raw
+                .wall
+                .iter()
+                .map(|w| w.span().start)
+                .chain(raw.boxes.iter().map(|b| b.span().start))
+                .chain(raw.cylinder.iter().map(|c| c.span().start))
+                .nth(World::MAX_OBJECTS)
+                .unwrap_or(0);
+            return self.err(
+                at,
+                format!(
+                    "{count} objects (walls, boxes and cylinders) are more than the limit of {}",
+                    World::MAX_OBJECTS
+                ),
+            );
+        }
         let floor = self.texture(
             "floor",
             raw.floor.as_ref(),
@@ -655,8 +768,8 @@ impl Validator<'_> {
             None => Pose::default(),
             Some(s) => {
                 let r = s.get_ref();
-                let x = self.finite("start x", &r.x)?;
-                let y = self.finite("start y", &r.y)?;
+                let x = self.coordinate("start x", &r.x)?;
+                let y = self.coordinate("start y", &r.y)?;
                 let h = self.opt(&r.heading_deg, 0.0, |v| self.finite("start heading_deg", v))?;
                 if let Some(b) = bounds
                     && !(b.min[0] < x && x < b.max[0] && b.min[1] < y && y < b.max[1])
@@ -681,10 +794,10 @@ impl Validator<'_> {
             let from = self.point("wall from", &r.from)?;
             let to = self.point("wall to", &r.to)?;
             let thickness = self.opt(&r.thickness, DEFAULT_WALL_THICKNESS, |v| {
-                self.positive("wall thickness", v)
+                self.length("wall thickness", v)
             })?;
             let height = self.opt(&r.height, DEFAULT_WALL_HEIGHT, |v| {
-                self.positive("wall height", v)
+                self.length("wall height", v)
             })?;
             let len = (to[0] - from[0]).hypot(to[1] - from[1]);
             if len < 1e-6 {
@@ -722,9 +835,18 @@ impl Validator<'_> {
                     format!("box size must be positive, got {size:?}"),
                 );
             }
+            if !size.iter().all(|&s| s <= World::MAX_COORDINATE_M) {
+                return self.err(
+                    r.size.span().start,
+                    format!(
+                        "box size must be at most {} m, got {size:?}",
+                        World::MAX_COORDINATE_M
+                    ),
+                );
+            }
             let rotation_deg =
                 self.opt(&r.rotation_deg, 0.0, |v| self.finite("box rotation_deg", v))?;
-            let height = self.positive("box height", &r.height)?;
+            let height = self.length("box height", &r.height)?;
             let texture = self.texture(
                 "box",
                 r.texture.as_ref(),
@@ -752,8 +874,8 @@ impl Validator<'_> {
         for (i, c) in raw.cylinder.iter().enumerate() {
             let r = c.get_ref();
             let center = self.point("cylinder center", &r.center)?;
-            let radius = self.positive("cylinder radius", &r.radius)?;
-            let height = self.positive("cylinder height", &r.height)?;
+            let radius = self.length("cylinder radius", &r.radius)?;
+            let height = self.length("cylinder height", &r.height)?;
             let texture = self.texture(
                 "cylinder",
                 r.texture.as_ref(),
@@ -773,6 +895,7 @@ impl Validator<'_> {
             });
         }
         Ok(World {
+            grid: Grid::new(&obstacles),
             name: self.name.to_string(),
             description: raw.description,
             walls,

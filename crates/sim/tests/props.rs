@@ -7,6 +7,22 @@ use sim::{RobotParams, SimConfig, Simulation};
 proptest! {
     #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
 
+    /// The grid's distance is the minimum over every obstacle, bit for bit, inside
+    /// obstacles, between them and far outside the world.
+    #[test]
+    fn the_grid_distance_is_the_distance_to_every_obstacle(
+        objects in objects(15.0, 120),
+        points in proptest::collection::vec((-1.5..1.5f64, -1.5..1.5f64), 64),
+    ) {
+        let w = random_world(&objects);
+        let e = w.extent();
+        for (x, y) in points {
+            let at = |v: f64, lo: f64, hi: f64| (lo + hi) / 2.0 + v * (hi - lo + 1.0) / 2.0;
+            let p = [at(x, e.min[0], e.max[0]), at(y, e.min[1], e.max[1])];
+            prop_assert_eq!(w.distance(p).to_bits(), w.distance_reference(p).to_bits(), "at {:?}", p);
+        }
+    }
+
     /// Whatever the commands, the body never overlaps an obstacle, the path length is at
     /// least the straight-line displacement, and collisions are counted once per contact.
     #[test]

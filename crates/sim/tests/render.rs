@@ -1,7 +1,9 @@
 mod common;
 
 use common::*;
-use sim::{CameraRig, Pose, Renderer};
+use proptest::prelude::*;
+use sim::rng::SplitMix64;
+use sim::{CameraRig, Pose, Rendered, Renderer};
 use stereo::{
     CensusWindow, Cost, DisparityMap, DisparityRange, ImageView, MatchParams, Matcher, Mode,
     PostParams, Speckle, Subpixel, Window,
@@ -23,7 +25,7 @@ fn wall_at_known_depth_gives_analytic_disparity_and_same_texture() {
     let rig = CameraRig::default();
     let depth = rig.fb() / 10.0;
     let world = wall_world(depth, "[cameras]\nnoise_sigma = 0\n");
-    let mut r = Renderer::new(&world, rig);
+    let mut r = Renderer::new(&world, rig).unwrap();
     let out = r.render(&Pose::default(), 1);
     let (w, _h) = (out.width, out.height);
     // Rows 60..110 are on the wall (it is 3 m tall; the horizon is row 119.5).
@@ -62,7 +64,9 @@ fn right_gain_and_offset_are_applied() {
         depth,
         "[cameras]\nnoise_sigma = 0\nright_gain = 0.7\nright_offset = 25\n",
     );
-    let out = Renderer::new(&world, rig).render(&Pose::default(), 1);
+    let out = Renderer::new(&world, rig)
+        .unwrap()
+        .render(&Pose::default(), 1);
     let w = out.width;
     let mut worst = 0.0f64;
     for y in 60..110 {
@@ -80,8 +84,12 @@ fn sensor_noise_has_the_configured_sigma() {
     let rig = CameraRig::default();
     let world = wall_world(1.0, "[cameras]\nnoise_sigma = 4\n");
     let clean = wall_world(1.0, "[cameras]\nnoise_sigma = 0\n");
-    let a = Renderer::new(&world, rig).render(&Pose::default(), 5);
-    let b = Renderer::new(&clean, rig).render(&Pose::default(), 5);
+    let a = Renderer::new(&world, rig)
+        .unwrap()
+        .render(&Pose::default(), 5);
+    let b = Renderer::new(&clean, rig)
+        .unwrap()
+        .render(&Pose::default(), 5);
     let n = a.left.len() as f64;
     let var: f64 = a
         .left
@@ -118,7 +126,7 @@ fn balanced(max: u32) -> MatchParams {
 /// (not the background), in range, away from the left `max` columns and the borders.
 fn bad2(world: &sim::World, pose: Pose, max: u32) -> f64 {
     let rig = CameraRig::default();
-    let out = Renderer::new(world, rig).render(&pose, 9);
+    let out = Renderer::new(world, rig).unwrap().render(&pose, 9);
     let (w, h) = (out.width, out.height);
     let left = ImageView::new(&out.left, w, h, w).unwrap();
     let right = ImageView::new(&out.right, w, h, w).unwrap();
@@ -199,7 +207,7 @@ fn bundled_worlds_show_what_they_are_for() {
     let rig = CameraRig::default();
     let view = |name: &str| {
         let w = sim::worlds::load(name).unwrap().unwrap();
-        Renderer::new(&w, rig).render(&w.start, 3)
+        Renderer::new(&w, rig).unwrap().render(&w.start, 3)
     };
     // blank-wall: the middle of the view is one grey level plus sensor noise.
     let b = view("blank-wall");
@@ -229,4 +237,67 @@ fn bundled_worlds_show_what_they_are_for() {
         (r - (0.7 * l + 25.0)).abs() < 2.0,
         "left mean {l}, right mean {r}"
     );
+}
+
+/// The same images and the same truth, bit for bit.
+fn same(a: &Rendered, b: &Rendered) -> bool {
+    a.left == b.left
+        && a.right == b.right
+        && a.disparity
+            .iter()
+            .map(|d| d.to_bits())
+            .eq(b.disparity.iter().map(|d| d.to_bits()))
+}
+
+#[test]
+fn the_grid_renders_every_bundled_world_as_testing_every_object_does() {
+    for name in sim::worlds::names() {
+        let w = sim::worlds::load(name).unwrap().unwrap();
+        let e = w.extent();
+        let mut r = Renderer::new(&w, CameraRig::default()).unwrap();
+        let mut g = SplitMix64::new(7);
+        for k in 0..6 {
+            let mut u = |lo: f64, hi: f64| lo + (hi - lo) * g.next_f64();
+            let pose = if k == 0 {
+                w.start
+            } else {
+                Pose {
+                    x: u(e.min[0], e.max[0]),
+                    y: u(e.min[1], e.max[1]),
+                    heading: u(-4.0, 4.0),
+                }
+            };
+            assert!(
+                same(&r.render(&pose, k), &r.render_reference(&pose, k)),
+                "{name} at {pose}"
+            );
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// On random worlds, camera pairs (odd sizes, cameras above everything) and poses
+    /// (some far outside the world, where every object is tested anyway), the grid gives
+    /// the same frames.
+    #[test]
+    fn the_grid_renders_random_worlds_as_testing_every_object_does(
+        objects in objects(12.0, 60),
+        size in (8usize..60, 8usize..45),
+        hfov_deg in 20.0..150.0f64,
+        height_m in prop_oneof![0.02..0.5f64, 1.0..4.0f64],
+        poses in proptest::collection::vec((-1.5..1.5f64, -1.5..1.5f64, -4.0..4.0f64), 1..4),
+    ) {
+        let w = random_world(&objects);
+        let e = w.extent();
+        let rig = CameraRig { width: size.0, height: size.1, hfov_deg, height_m, ..CameraRig::default() };
+        let mut r = Renderer::new(&w, rig).unwrap();
+        for (k, &(x, y, heading)) in poses.iter().enumerate() {
+            // -1..1 spans the world; beyond that, up to half its size again outside it.
+            let at = |v: f64, lo: f64, hi: f64| (lo + hi) / 2.0 + v * (hi - lo + 1.0) / 2.0;
+            let pose = Pose { x: at(x, e.min[0], e.max[0]), y: at(y, e.min[1], e.max[1]), heading };
+            prop_assert!(same(&r.render(&pose, k as u64), &r.render_reference(&pose, k as u64)), "at {pose}");
+        }
+    }
 }

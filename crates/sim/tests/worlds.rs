@@ -132,3 +132,80 @@ fn the_example_in_worlds_md_parses() {
         "{e}"
     );
 }
+
+#[test]
+fn absurd_sizes_are_refused_with_the_limit() {
+    let e = err("[[box]]\ncenter = [1e9, 0]\nsize = [1, 1]\nheight = 1\n");
+    assert_eq!(
+        e,
+        "worlds/foo.toml:2: box center must be within 10000 m of the origin on each axis, got [1000000000.0, 0.0]"
+    );
+    let e = err("[[wall]]\nfrom = [0, 0]\nto = [1, 0]\nthickness = 2e4\n");
+    assert_eq!(
+        e,
+        "worlds/foo.toml:4: wall thickness must be at most 10000 m, got 20000"
+    );
+    let e = err("[[box]]\ncenter = [0, 0]\nsize = [1, 1e300]\nheight = 1\n");
+    assert_eq!(
+        e,
+        "worlds/foo.toml:3: box size must be at most 10000 m, got [1.0, 1e300]"
+    );
+    let e = err("[start]\nx = -1e5\ny = 0\n");
+    assert_eq!(
+        e,
+        "worlds/foo.toml:2: start x must be within 10000 m of the origin, got -100000"
+    );
+    for bad in ["nan", "inf", "-inf"] {
+        let e = err(&format!(
+            "[[cylinder]]\ncenter = [0, {bad}]\nradius = 1\nheight = 1\n"
+        ));
+        assert!(
+            e.starts_with("worlds/foo.toml:2: cylinder center must be finite"),
+            "{e}"
+        );
+        let e = err(&format!(
+            "[[cylinder]]\ncenter = [0, 0]\nradius = 1\nheight = {bad}\n"
+        ));
+        assert!(
+            e.starts_with("worlds/foo.toml:4: cylinder height must be"),
+            "{e}"
+        );
+    }
+    // As wide as allowed, with two poles: the grid is sized from the count, so the
+    // simulation stays small (mostly its frames).
+    let w = World::parse(
+        "wide.toml",
+        "[[cylinder]]\ncenter = [-1e4, -1e4]\nradius = 0.1\nheight = 1\n\
+         [[cylinder]]\ncenter = [1e4, 1e4]\nradius = 0.1\nheight = 1\n",
+    )
+    .unwrap();
+    let bytes = Simulation::memory_estimate(&w, &SimConfig::default()).unwrap();
+    assert!(bytes < 2_000_000, "{bytes}");
+}
+
+#[test]
+fn too_many_objects_are_refused_naming_the_count_and_the_limit() {
+    let n = World::MAX_OBJECTS + 1;
+    let mut text = String::with_capacity(n * 48);
+    for k in 0..n {
+        text += &format!(
+            "[[cylinder]]\ncenter = [{}, 0]\nradius = 0.1\nheight = 1\n",
+            k % 100
+        );
+    }
+    let e = err(&text);
+    // The first object past the limit starts on line 4 * MAX_OBJECTS + 1.
+    assert_eq!(
+        e,
+        format!(
+            "worlds/foo.toml:{}: 100001 objects (walls, boxes and cylinders) are more than the limit of 100000",
+            4 * World::MAX_OBJECTS + 1
+        )
+    );
+    // At the limit the world parses.
+    let at_limit = &text[..text.rfind("[[cylinder]]").unwrap()];
+    assert_eq!(
+        World::parse("w.toml", at_limit).unwrap().cylinders.len(),
+        World::MAX_OBJECTS
+    );
+}
