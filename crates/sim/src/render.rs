@@ -15,8 +15,6 @@
 //! every footprint on every ray, as the renderer always did; the two give the same frames,
 //! bit for bit.
 
-use std::collections::TryReserveError;
-
 use crate::grid::Grid;
 use crate::rng::{SplitMix64, mix64};
 use crate::sim::SimError;
@@ -258,7 +256,7 @@ pub struct Renderer {
 
 const BACKGROUND_RADIUS: f32 = 10.0;
 
-/// Hits start with room for this many; a ray with more grows the buffer once.
+/// Hit buffers start with room for this many; a ray with more grows its buffer for good.
 const HITS_CAPACITY: usize = 64;
 
 /// A vector of `n` copies of `v`, or the error saying what could not be allocated.
@@ -270,17 +268,16 @@ fn try_filled<T: Clone>(n: usize, v: T, what: &'static str) -> Result<Vec<T>, Si
 }
 
 fn reserve<T>(v: &mut Vec<T>, n: usize, what: &'static str) -> Result<(), SimError> {
-    v.try_reserve_exact(n)
-        .map_err(|_: TryReserveError| SimError::OutOfMemory {
-            what,
-            bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64),
-        })
+    v.try_reserve_exact(n).map_err(|_| SimError::OutOfMemory {
+        what,
+        bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64),
+    })
 }
 
 impl Renderer {
-    /// Heap bytes a renderer for `world` and `rig` holds: the prepared objects, the grid,
-    /// the marks, one view's buffer and room for every object's hit on the two rays of a
-    /// column (the most a ray can have).
+    /// Heap bytes, at most, a renderer for `world` and `rig` holds: the prepared objects,
+    /// the grid, the marks, one view's buffer, and the hit buffers grown (by doubling) to
+    /// hold every object's hit, the most a ray can have.
     pub(crate) fn heap_bytes(world: &World, rig: &CameraRig) -> u64 {
         use std::mem::size_of;
         let objects = world.obstacles();
@@ -293,14 +290,16 @@ impl Renderer {
             .sum();
         let n = objects.len();
         let pixels = (rig.width * rig.height) as u64;
-        (n * (size_of::<Object>() + 2 * size_of::<u32>()) + edges) as u64
+        // Per object: the prepared object, its stamp and (pending, grown) up to two indices.
+        (n * (size_of::<Object>() + 3 * size_of::<u32>()) + edges) as u64
             + world.grid().heap_bytes()
-            + 2 * (n.max(HITS_CAPACITY) * size_of::<Hit>()) as u64
+            + 2 * ((2 * n).max(HITS_CAPACITY) * size_of::<Hit>()) as u64
             + (rig.height * size_of::<f32>()) as u64
             + pixels * size_of::<f32>() as u64
     }
 
-    /// Prepares `world` for a camera pair `rig`.
+    /// Prepares `world` for a camera pair `rig`; fails if `rig` is out of range
+    /// ([`SimError::Config`]) or its buffers cannot be allocated.
     pub fn new(world: &World, rig: CameraRig) -> Result<Self, SimError> {
         rig.validate().map_err(SimError::Config)?;
         let l = world.light;

@@ -173,7 +173,7 @@ fn max_collisions(config: &SimConfig, frames: u64) -> u64 {
     if r.contact_release_m > 0.0 {
         let travel = (frames - 1) as f64 / config.fps * 8.0 * r.speed_per_step;
         let by_travel = 1.0 + (travel / (2.0 * r.contact_release_m)).floor();
-        substeps.min(by_travel.min(u64::MAX as f64) as u64)
+        substeps.min(by_travel as u64)
     } else {
         substeps
     }
@@ -186,7 +186,7 @@ impl Simulation {
     /// grid, the renderer's objects, grid copy and buffers, the shared texture table, two
     /// frames (the one being rendered, and the one before it, whose truth a
     /// [`crate::SimSource`] keeps), the path of `round(seconds * fps)` poses and the most
-    /// collisions the run can count, each twice (one [`Simulation::summary`]'s copy).
+    /// collisions the run can count, with one [`Simulation::summary`]'s copy of both.
     ///
     /// It takes time linear in the object count and allocates nothing, so a caller can
     /// refuse a plan over a memory budget before building anything.
@@ -210,9 +210,10 @@ impl Simulation {
             .saturating_add(collisions.saturating_mul(size_of::<Collision>() as u64)))
     }
 
-    /// Checks the configuration and the start pose, and allocates what the run needs
-    /// beyond each frame's images (failing with [`SimError::OutOfMemory`] rather than
-    /// aborting when memory runs out).
+    /// Checks the configuration and the start pose. The allocations whose size comes from
+    /// `config` or the object count (the path, the renderer's objects and buffers) fail
+    /// with [`SimError::OutOfMemory`] rather than abort; the simulation's copy of `world` is
+    /// no larger than `world`.
     pub fn new(world: &World, config: SimConfig) -> Result<Self, SimError> {
         let total = validate(&config)?;
         let robot = Robot::new(config.robot, world.start, world);
