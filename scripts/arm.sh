@@ -25,9 +25,14 @@ for target in aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf; do
     aarch64*) qemu="qemu-aarch64 -L /usr/aarch64-linux-gnu" ;;
     armv7*) qemu="qemu-arm -L /usr/arm-linux-gnueabihf" ;;
   esac
+  t=$(date +%s)
   echo "== $target: matcher tests under qemu"
   cargo test -q -p stereo --target "$target"
+  echo "== $target: matcher tests: $(($(date +%s) - t)) s"
+  t=$(date +%s)
   cargo build -q --target "$target"
+  echo "== $target: cross build: $(($(date +%s) - t)) s"
+  t=$(date +%s)
   arm=./target/$target/debug/stereopilot
   same=0
   for m in "${methods[@]}"; do
@@ -42,5 +47,5 @@ for target in aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf; do
       exit 1
     fi
   done
-  echo "$target bit-identical maps: $same passed, 0 failed"
+  echo "$target bit-identical maps: $same passed, 0 failed ($(($(date +%s) - t)) s)"
 done

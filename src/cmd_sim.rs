@@ -215,10 +215,7 @@ impl Setup {
     /// its frames (none for the oracle).
     fn memory(&self, world: &World, policy: SimPolicy) -> Result<(u64, (&'static str, u64))> {
         let config = self.config();
-        let sim = {
-            let _ = (world, &config);
-            0
-        }; // MERGE-SIM-ESTIMATE
+        let sim = Simulation::memory_estimate(world, &config)?;
         if policy == SimPolicy::Oracle {
             return Ok((sim, ("the simulation", sim)));
         }
@@ -363,6 +360,9 @@ impl Planned {
     }
 }
 
+/// The largest world file read.
+const MAX_WORLD_FILE: u64 = 64 << 20;
+
 /// A bundled world by name, or a world file.
 pub fn load_world(spec: &str) -> Result<World> {
     if let Some(w) = sim::worlds::load(spec) {
@@ -374,6 +374,20 @@ pub fn load_world(spec: &str) -> Result<World> {
         bail!(
             "no bundled world or file `{spec}` (bundled: {})",
             names.join(", ")
+        );
+    }
+    // The whole file is parsed before its objects can be counted (at most
+    // `World::MAX_OBJECTS`, a few MB of text): a larger file is refused unread.
+    let len = std::fs::metadata(path)
+        .with_context(|| format!("reading {}", path.display()))?
+        .len();
+    if len > MAX_WORLD_FILE {
+        bail!(
+            "{}: a world file of {} is too large (at most {}, room for {} objects)",
+            path.display(),
+            crate::budget::human(len),
+            crate::budget::human(MAX_WORLD_FILE),
+            World::MAX_OBJECTS
         );
     }
     let text =

@@ -430,3 +430,38 @@ fn the_suite_is_the_same_on_one_thread_and_on_all() {
     assert_eq!(one, all);
     assert_eq!(one.1.lines().count(), 5, "{}", one.1);
 }
+
+#[test]
+fn worlds_are_bounded_and_many_objects_stay_cheap() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A field of small boxes ahead of the robot, `n` of them.
+    let world = |n: usize| {
+        let mut t = String::from("description = \"boxes\"\n[start]\nx = -40.0\ny = 0.0\n");
+        for i in 0..n {
+            let (x, y) = ((i % 400) as f64 * 0.2 - 39.0, (i / 400) as f64 * 0.2 - 25.0);
+            t.push_str(&format!(
+                "[[box]]\ncenter = [{x:.1}, {y:.1}]\nsize = [0.05, 0.05]\nheight = 0.3\n"
+            ));
+        }
+        t
+    };
+    std::fs::write(d.join("many.toml"), world(100_000)).unwrap();
+    std::fs::write(d.join("too-many.toml"), world(100_001)).unwrap();
+    let o = run(&["sim", "--world", "too-many.toml", "--seconds", "0.4"], d);
+    refused(&o, "more than the limit of 100000");
+    // The renderer looks only at the boxes near each ray: three frames, not three hours.
+    let o = run(
+        &[
+            "sim",
+            "--world",
+            "many.toml",
+            "--seconds",
+            "0.2",
+            "--json",
+            "m.json",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{o:?}");
+}

@@ -2,6 +2,10 @@
 //! portable ones ([`Matcher::use_portable_kernels`]), bit for bit, on random images: SGM with
 //! 4 and 8 paths (SAD and census, one-pixel and 5x5 windows, 16 to 128 disparities, several
 //! penalties) and dense SAD windows; the smaller cases also against the naive reference.
+//!
+//! Only where a vector kernel exists: elsewhere (32-bit ARM) the default kernels are the
+//! portable ones, and `fast_vs_reference` and `wide_kernels` hold them to the reference.
+#![cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
 
 use stereo::sgm::{Paths, SgmParams};
 use stereo::{
