@@ -250,14 +250,35 @@ fn outputs_go_through_links_and_never_replace_devices_or_folders() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let (l, r) = (tsukuba("im0.png"), tsukuba("im1.png"));
-    let o = run(&["disparity", &l, &r, "-o", "/dev/zero"], d);
+    // A device node of our own where we may make one (root), so that a regression
+    // replaces nothing of the system's; else /dev/zero.
+    let own = d.join("device");
+    let made = Command::new("mknod")
+        .args([own.to_str().unwrap(), "c", "1", "5"])
+        .status()
+        .is_ok_and(|s| s.success());
+    let device = if made {
+        own.clone()
+    } else {
+        "/dev/zero".into()
+    };
+    let o = run(&["disparity", &l, &r, "-o", device.to_str().unwrap()], d);
     refused(&o, "is a device");
+    use std::os::unix::fs::FileTypeExt;
+    assert!(
+        std::fs::metadata(&device)
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+    if made {
+        std::fs::remove_file(&own).unwrap();
+    }
     let o = run(
         &["disparity", &l, &r, "-o", "/dev/null", "--pfm", "/dev/null"],
         d,
     );
     assert!(o.status.success(), "{o:?}");
-    use std::os::unix::fs::FileTypeExt;
     assert!(
         std::fs::metadata("/dev/null")
             .unwrap()
