@@ -400,7 +400,7 @@ impl Recording {
                 format!(
                     "header must start with {}, found {}",
                     FIXED_COLUMNS.join(","),
-                    header.join(",")
+                    header.join(",").escape_debug()
                 ),
             ));
         }
@@ -420,16 +420,20 @@ impl Recording {
                 fields[i].trim().parse::<u64>().map_err(|_| {
                     bad(format!(
                         "{} `{}` is not a whole number",
-                        FIXED_COLUMNS[i], fields[i]
+                        FIXED_COLUMNS[i],
+                        fields[i].escape_debug()
                     ))
                 })
             };
             let sequence = num(0)?;
             let timestamp = Duration::from_micros(num(1)?);
             let skew = Duration::from_micros(num(2)?);
+            // A control character (a quoted line break) would also break the one-line
+            // error that names a missing file.
             let file = |i: usize| -> Result<PathBuf, SourceError> {
                 let rel = Path::new(&fields[i]);
                 if fields[i].is_empty()
+                    || fields[i].contains(char::is_control)
                     || rel.is_absolute()
                     || rel
                         .components()
@@ -437,20 +441,23 @@ impl Recording {
                 {
                     return Err(bad(format!(
                         "{} `{}` must be a path inside the recording",
-                        FIXED_COLUMNS[i], fields[i]
+                        FIXED_COLUMNS[i],
+                        fields[i].escape_debug()
                     )));
                 }
                 Ok(dir.join(rel))
             };
             let (left, right) = (file(3)?, file(4)?);
             let decision = (!fields[5].is_empty()).then(|| fields[5].clone());
-            let byte =
-                match fields[6].trim() {
-                    "" => None,
-                    b => Some(parse_byte(b).ok_or_else(|| {
-                        bad(format!("byte `{b}` is not 0..=255 (decimal or 0x..)"))
-                    })?),
-                };
+            let byte = match fields[6].trim() {
+                "" => None,
+                b => Some(parse_byte(b).ok_or_else(|| {
+                    bad(format!(
+                        "byte `{}` is not 0..=255 (decimal or 0x..)",
+                        b.escape_debug()
+                    ))
+                })?),
+            };
             if let Some(prev) = rows.last().map(|r: &RecordedRow| (r.sequence, r.timestamp)) {
                 if sequence <= prev.0 {
                     return Err(bad(format!("sequence {sequence} after {}", prev.0)));

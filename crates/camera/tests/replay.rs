@@ -207,6 +207,20 @@ fn broken_recordings_are_clear_errors() {
             &format!("{header}0,0,0,pairs/a.png,\"pairs/b.png\n"),
             "unterminated",
         ),
+        // Quoted line breaks stay escaped in the one-line error.
+        (
+            &format!("{header}\"1\n2\",0,0,pairs/a.png,pairs/b.png,,\n"),
+            "sequence `1\\n2` is not a whole number",
+        ),
+        (
+            &format!("{header}0,0,0,pairs/a.png,\"pairs/\nb.png\",,\n"),
+            "right `pairs/\\nb.png` must be a path inside",
+        ),
+        (
+            &format!("{header}0,0,0,pairs/a.png,pairs/b.png,,\"0x\n1\"\n"),
+            "byte `0x\\n1`",
+        ),
+        ("\"seq\nuence\",ts\n", "found seq\\nuence,ts"),
     ];
     for (i, (csv, expected)) in cases.iter().enumerate() {
         let dir = tempfile::tempdir().unwrap();
@@ -216,6 +230,7 @@ fn broken_recordings_are_clear_errors() {
             err.to_string().contains(expected),
             "case {i}: `{err}` lacks `{expected}`"
         );
+        assert!(!err.to_string().contains('\n'), "case {i}: `{err}`");
         assert_eq!(err.recovery(), Recovery::Fatal);
     }
     let dir = tempfile::tempdir().unwrap();
