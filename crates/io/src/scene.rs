@@ -44,9 +44,10 @@ impl Calib {
                 return Err(format!("line {}: expected key=value, got {line:?}", n + 1));
             };
             let (key, value) = (key.trim(), value.trim());
-            let num = |what: &str| -> Result<f64, String> {
+            // Finite as an f32, what it is kept as: `1e300` is not a disparity.
+            let num = |what: &str| -> Result<f32, String> {
                 value
-                    .parse::<f64>()
+                    .parse::<f32>()
                     .ok()
                     .filter(|v| v.is_finite())
                     .ok_or_else(|| format!("line {}: {what}={value:?} is not a number", n + 1))
@@ -60,8 +61,8 @@ impl Calib {
                 "ndisp" => ndisp = Some(count("ndisp")?),
                 "width" => c.width = Some(count("width")?),
                 "height" => c.height = Some(count("height")?),
-                "vmin" => c.vmin = Some(num("vmin")? as f32),
-                "vmax" => c.vmax = Some(num("vmax")? as f32),
+                "vmin" => c.vmin = Some(num("vmin")?),
+                "vmax" => c.vmax = Some(num("vmax")?),
                 _ => {}
             }
         }
@@ -202,5 +203,9 @@ mod tests {
         );
         assert!(Calib::parse("ndisp=0").is_err());
         assert!(Calib::parse("garbage").unwrap_err().contains("key=value"));
+        for bad in ["vmin=1e300", "vmax=-1e39", "vmin=inf", "vmax=nan"] {
+            let e = Calib::parse(&format!("ndisp=16\n{bad}")).unwrap_err();
+            assert!(e.starts_with("line 2: ") && e.ends_with("is not a number"), "{e}");
+        }
     }
 }
