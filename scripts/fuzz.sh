@@ -17,6 +17,10 @@ targets=(image pfm calib_txt calib_yaml recording world motor method)
 # that only repeat what the first few kilobytes exercise.
 declare -A max_len=([image]=32768 [pfm]=8192 [motor]=2048)
 
+if ! cargo +nightly --version > /dev/null 2>&1; then
+  echo "fuzz: needs the nightly toolchain (cargo +nightly), which only fuzzing uses" >&2
+  exit 1
+fi
 if ! cargo +nightly fuzz --version 2>/dev/null | grep -qF "$CARGO_FUZZ_VERSION"; then
   # Only the tool's own speed is at stake, so an unoptimised build: half the install time.
   cargo +nightly install cargo-fuzz --version "$CARGO_FUZZ_VERSION" --locked --debug
@@ -48,9 +52,9 @@ seed world crates/sim/worlds/*.toml
 seed motor docs/protocol-vectors.csv
 seed method fuzz/seeds/method/*
 
-start=$SECONDS
+built=$SECONDS
 cargo +nightly fuzz build
-echo "fuzz: built the ${#targets[@]} targets in $((SECONDS - start)) s"
+echo "fuzz: built the ${#targets[@]} targets in $((SECONDS - built)) s"
 bin=fuzz/target/$(rustc +nightly -vV | sed -n 's/^host: //p')/release
 flags=(-rss_limit_mb=2048 -timeout=10)
 
@@ -104,4 +108,5 @@ for t in "${targets[@]}"; do
     echo "fuzz: $t: ${time:-?} s, ${execs:-?} executions (${rate:-?}/s), nothing found"
   fi
 done
+echo "fuzz: the whole step took $SECONDS s"
 exit $status
