@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Fuzzing (fuzz/README.md): replays the inputs kept under fuzz/regressions/, then runs every
-# target in fuzz/ for SECONDS_PER_TARGET (default 10), as many at once as there are cores,
+# target in fuzz/ for SECONDS_PER_TARGET (default 20), as many at once as there are cores,
 # from corpora seeded with the project's real files. Prints each target's time and
 # executions; fails on any crash, timeout or out-of-memory. The long run:
 #   bash scripts/fuzz.sh 300
@@ -8,7 +8,7 @@
 # it for the sanitizer and coverage flags).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seconds=${1:-10}
+seconds=${1:-20}
 jobs=${FUZZ_JOBS:-$(nproc)}
 CARGO_FUZZ_VERSION=0.13.2
 targets=(image pfm calib_txt calib_yaml recording world motor method)

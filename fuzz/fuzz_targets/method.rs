@@ -20,18 +20,18 @@ use stereo::{DisparityMap, GrayImage, Matcher};
 struct Cli {
     #[command(flatten)]
     method: method::MethodArgs,
-    /// The pair's size, sides clamped to 1..=48 by 1..=32.
+    /// The pair's size, see `pair_size`.
     #[arg(long, value_name = "WxH")]
     pair: Option<String>,
 }
 
-/// `WxH` with the sides brought into `1..=48` and `1..=32`; 16x12 if unreadable.
+/// `WxH` with the sides clamped to `1..=48` and `1..=32`; 16x12 if unreadable.
 fn pair_size(s: Option<&str>) -> (usize, usize) {
     let parsed = s
         .and_then(|s| s.split_once('x'))
         .and_then(|(a, b)| Some((a.parse::<u64>().ok()?, b.parse::<u64>().ok()?)));
     match parsed {
-        Some((w, h)) => (1 + (w % 48) as usize, 1 + (h % 32) as usize),
+        Some((w, h)) => (w.clamp(1, 48) as usize, h.clamp(1, 32) as usize),
         None => (16, 12),
     }
 }
