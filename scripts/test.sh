@@ -14,6 +14,9 @@ step() {
 }
 step "system packages" bash scripts/install-deps.sh
 step "Rust suites" cargo test --workspace
+# The parsers under cargo-fuzz (nightly, for the fuzzer only), 20 s a target; the regression
+# inputs replay first. The long run is `bash scripts/fuzz.sh 300` (fuzz/README.md).
+step "fuzzing" bash scripts/fuzz.sh
 # The protocol must stay usable on a microcontroller: build it without std.
 step "motor crate without std" cargo build -p motor --no-default-features
 step "firmware" make -C firmware test
