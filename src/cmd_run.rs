@@ -17,6 +17,7 @@ use crate::method::{MethodArgs, describe};
 use crate::pilot::{
     Clock, EchoSink, End, Label, Matching, Memory, Motors, OpenSink, Options, Remembering, run_loop,
 };
+use avoid::floor::{FloorDetector, FloorParams};
 use avoid::memory::{CameraGeometry, MemoryParams, MotionModel, ObstacleMemory};
 
 #[derive(Debug, clap::Args)]
@@ -244,7 +245,13 @@ pub fn run(a: Args) -> Result<()> {
             };
             let memory = ObstacleMemory::new(geometry, params)
                 .map_err(|e| anyhow::anyhow!("obstacle memory: {e}"))?;
-            Some(Remembering::new(memory, decision_params.regions))
+            let floor =
+                FloorDetector::new(geometry, FloorParams::default(), info.width, info.height)?;
+            Some(Remembering::new(
+                memory,
+                Some(floor),
+                decision_params.regions,
+            ))
         }
         None => None,
     };

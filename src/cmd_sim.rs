@@ -8,6 +8,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
+use avoid::floor::{FloorDetector, FloorParams};
 use avoid::memory::{CameraGeometry, MemoryParams, ObstacleMemory};
 use avoid::{DecisionParams, Policy, RowBand};
 use camera::replay::Recorder;
@@ -170,6 +171,8 @@ pub struct Outcome {
     pub world: String,
     pub policy: SimPolicy,
     pub collisions: usize,
+    /// Simulated time of each collision, seconds (frame `round(t * fps)` of a recording).
+    pub collision_times_s: Vec<f64>,
     pub distance_m: f64,
     pub min_clearance_m: f64,
     pub frames: u64,
@@ -281,8 +284,10 @@ pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> 
             baseline_m: rig.baseline_m as f32,
             height_m: rig.height_m as f32,
         };
+        let floor = FloorDetector::new(geometry, FloorParams::default(), rig.width, rig.height)?;
         Some(Remembering::new(
             ObstacleMemory::new(geometry, MemoryParams::default())?,
+            Some(floor),
             params.regions,
         ))
     } else {
@@ -348,6 +353,7 @@ impl Planned {
                 world: summary.world.clone(),
                 policy: self.policy,
                 collisions: summary.collisions,
+                collision_times_s: summary.collision_points.iter().map(|c| c.time_s).collect(),
                 distance_m: summary.distance_m,
                 min_clearance_m: summary.min_clearance_m,
                 frames: summary.frames,

@@ -21,7 +21,9 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow};
-use avoid::{Decider, DisparityView, Outcome, Speeds};
+use avoid::floor::{FloorDetector, FloorEnd, GrayView};
+use avoid::memory::ObstacleMemory;
+use avoid::{Decider, DisparityView, Outcome, Senses, Speeds};
 use camera::calib::{Rectifier, StereoCalibration};
 use camera::replay::{Annotation, Recorder};
 use camera::{FrameSource, GrayFrame, Recovery, StereoPair};
@@ -243,11 +245,18 @@ impl Perception for Faulty {
     }
 }
 
-/// An obstacle memory as the loop uses it: fed every map and the commanded motion since the
-/// previous one, it answers a remembered nearest disparity per region (negative: none).
+/// An obstacle memory as the loop uses it: fed every map, the left image it came from and
+/// the commanded motion since the previous one, it answers what the decider needs beyond
+/// the map ([`Senses`]).
 pub trait Memory {
     /// `speeds` were commanded for the `dt_s` seconds before this map.
-    fn update(&mut self, map: &DisparityView<'_>, speeds: Speeds, dt_s: f32) -> &[f32];
+    fn update(
+        &mut self,
+        map: &DisparityView<'_>,
+        left: &GrayFrame,
+        speeds: Speeds,
+        dt_s: f32,
+    ) -> Senses<'_>;
 }
 
 /// The decision carried by the byte being sent, for sinks that print it (dry run).
@@ -279,28 +288,64 @@ impl Label {
     }
 }
 
-/// The obstacle memory behind the loop's [`Memory`] hook: dead reckoning with the commanded
-/// speeds, then the new map, then what it remembers per region.
+/// The obstacle memory behind the loop's [`Memory`] hook, with the floor's appearance as a
+/// second sensor: dead reckoning with the commanded speeds, then the new map and the floor
+/// detector's view of the left image, then what it remembers and knows free.
 pub struct Remembering {
-    memory: avoid::memory::ObstacleMemory,
+    memory: ObstacleMemory,
+    floor: Option<FloorDetector>,
     out: Vec<f32>,
 }
 
+/// How far the decider looks for ground known free: ahead (to creep) and around (to turn).
+const FREE_AHEAD_M: f32 = 1.0;
+const FREE_AROUND_M: f32 = 1.5;
+/// Directions tried for the most ground known free: every 30 degrees.
+const FREE_DIRECTIONS: usize = 12;
+
 impl Remembering {
-    pub fn new(memory: avoid::memory::ObstacleMemory, regions: usize) -> Self {
+    /// A memory deciding for `regions` regions, with the floor detector if given.
+    pub fn new(memory: ObstacleMemory, floor: Option<FloorDetector>, regions: usize) -> Self {
         Self {
             memory,
+            floor,
             out: vec![-1.0; regions],
         }
     }
 }
 
 impl Memory for Remembering {
-    fn update(&mut self, map: &DisparityView<'_>, speeds: Speeds, dt_s: f32) -> &[f32] {
+    fn update(
+        &mut self,
+        map: &DisparityView<'_>,
+        left: &GrayFrame,
+        speeds: Speeds,
+        dt_s: f32,
+    ) -> Senses<'_> {
         self.memory.advance(speeds, dt_s);
         self.memory.observe(map);
+        let mut sees_floor = false;
+        if let Some(f) = &mut self.floor {
+            let m = self.memory.params().motion.motion(speeds, dt_s.max(0.0));
+            f.advance(m.distance_m, m.rotation_rad);
+            if let Some(image) =
+                GrayView::new(left.data(), left.width(), left.height(), left.stride())
+            {
+                let step = f.params().step;
+                let ends = f.observe(&image, Some(map));
+                sees_floor = ends.iter().any(|e| !matches!(e, FloorEnd::Unknown));
+                self.memory.observe_floor(ends, step, left.height());
+            }
+        }
         self.memory.remembered_for(map, &mut self.out);
-        &self.out
+        let near = self.memory.nearest_floor_m(map.height());
+        Senses {
+            remembered: &self.out,
+            free_ahead_m: self.memory.free_along(0.0, near, FREE_AHEAD_M),
+            freest: self.memory.freest(FREE_DIRECTIONS, near, FREE_AROUND_M),
+            heading_rad: self.memory.pose().heading_rad,
+            sees_floor,
+        }
     }
 }
 
@@ -573,8 +618,9 @@ impl<W: std::io::Write> MotorSink for EchoSink<W> {
 
 /// The extra columns `run` and `sim` recordings carry after the fixed ones: matching
 /// milliseconds, each region's robust nearness as measured, and what the obstacle memory
-/// remembered per region (empty without a memory); `-` for nothing.
-pub const RECORD_COLUMNS: [&str; 3] = ["match_ms", "nearness", "remembered"];
+/// remembered per region (empty without a memory), and why the policy decided as it did;
+/// `-` for nothing.
+pub const RECORD_COLUMNS: [&str; 4] = ["match_ms", "nearness", "remembered", "reason"];
 
 /// What the loop does besides deciding.
 pub struct Options {
@@ -826,9 +872,10 @@ pub fn run_loop(
                             Some((t, s)) => (s, pair.timestamp().saturating_sub(t).as_secs_f32()),
                             None => (Speeds::STOP, 0.0),
                         };
-                        let remembered = m.update(&view, speeds, dt);
+                        let (left, _) = perception.images(&pair);
+                        let senses = m.update(&view, left, speeds, dt);
                         if opts.record.is_some() {
-                            for (i, d) in remembered.iter().enumerate() {
+                            for (i, d) in senses.remembered.iter().enumerate() {
                                 if i > 0 {
                                     remembered_text.push(' ');
                                 }
@@ -839,7 +886,7 @@ pub fn run_loop(
                                 }
                             }
                         }
-                        decider.decide_with_memory(&view, remembered)?
+                        decider.decide_sensed(&view, &senses)?
                     }
                     None => decider.decide(&view)?,
                 };
@@ -872,7 +919,12 @@ pub fn run_loop(
                         .map(|r| r.near.map_or("-".into(), |d| format!("{d:.1}")))
                         .collect();
                     let near = near.join(" ");
-                    let extra = [ms.as_str(), near.as_str(), remembered_text.as_str()];
+                    let extra = [
+                        ms.as_str(),
+                        near.as_str(),
+                        remembered_text.as_str(),
+                        outcome.reason.as_str(),
+                    ];
                     rec.record(
                         &pair,
                         &Annotation {

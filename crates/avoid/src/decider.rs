@@ -67,6 +67,43 @@ impl Speeds {
     pub const STOP: Speeds = Speeds { left: 0, right: 0 };
 }
 
+/// Why the default policy decided what it did (the seed policy's is always
+/// [`Reason::Rules`]), for the status line and recordings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum Reason {
+    /// The seed policy's truth table.
+    Rules,
+    /// Nothing close: forward, slower as things get nearer.
+    Clear,
+    /// Something only the current map calls close, not confirmed yet: forward slowly.
+    Unconfirmed,
+    /// Something confirmed close: turning away.
+    Avoiding,
+    /// Blind, and the path ahead known free: creeping forward.
+    BlindCreep,
+    /// Blind: turning to look for something (toward the most ground known free).
+    BlindTurn,
+    /// Blind after a whole turn with nothing known free: stopped.
+    BlindStopped,
+}
+
+impl Reason {
+    /// A few words for the status line, e.g. `"blind: stopped after a full turn"`.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Reason::Rules => "rules",
+            Reason::Clear => "clear",
+            Reason::Unconfirmed => "unconfirmed obstacle: slowing",
+            Reason::Avoiding => "avoiding",
+            Reason::BlindCreep => "blind: creeping into known floor",
+            Reason::BlindTurn => "blind: turning to look",
+            Reason::BlindStopped => "blind: stopped, nothing known free after a full turn",
+        }
+    }
+}
+
 /// The result of one decision.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
@@ -75,22 +112,47 @@ pub struct Outcome {
     pub decision: Decision,
     /// The wheel speeds that do it.
     pub speeds: Speeds,
+    /// Why.
+    pub reason: Reason,
     /// Statistics of each region, left to right.
     pub regions: Vec<RegionStats>,
+}
+
+/// What the loop knows beyond the map, for [`Decider::decide_sensed`]: the obstacle
+/// memory's remembered nearness and free ground, and whether the floor's appearance sees.
+#[derive(Debug, Clone, Copy)]
+pub struct Senses<'a> {
+    /// Remembered nearest disparity per region, as for
+    /// [`decide_with_memory`](Decider::decide_with_memory).
+    pub remembered: &'a [f32],
+    /// How far the path straight ahead is known free, metres
+    /// ([`ObstacleMemory::free_along`] at angle 0).
+    pub free_ahead_m: f32,
+    /// The robot-relative direction (radians, counter-clockwise) with the most ground known
+    /// free and that distance in metres ([`ObstacleMemory::freest`]).
+    pub freest: (f32, f32),
+    /// The robot's dead-reckoned heading, radians: a blind turn is counted in it.
+    pub heading_rad: f32,
+    /// Another sensor (the floor's appearance) sees where the floor ends on this frame: an
+    /// empty map is then not blindness.
+    pub sees_floor: bool,
 }
 
 /// One side of the robot's view, gathered from its regions.
 #[derive(Debug, Clone, Copy, Default)]
 struct Sector {
-    /// Any of its regions is close (including remembered nearness, for the default policy).
+    /// Any of its regions is close and confirmed (including remembered nearness, for the
+    /// default policy).
     close: bool,
+    /// Some region is measured close but not confirmed yet.
+    unconfirmed: bool,
     /// Largest robust nearness of its regions, as a fraction of the maximum disparity; 0 when
     /// nothing is known.
     nearness: f32,
 }
 
 /// What each policy remembers between frames.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 enum State {
     Seed {
         last: Turn,
@@ -99,6 +161,11 @@ enum State {
         last: Turn,
         /// The turn in progress: kept until a frame has nothing close.
         turning: Option<Turn>,
+        /// With senses: per region, frames in a row it was measured close.
+        streak: Vec<u32>,
+        /// With senses: rotation so far in the current blind turn, radians, and the heading
+        /// of the last frame.
+        blind_turned: Option<(f32, f32)>,
     },
 }
 
@@ -111,6 +178,8 @@ impl State {
             Policy::Default => State::Default {
                 last: params.first_turn,
                 turning: None,
+                streak: vec![0; params.regions],
+                blind_turned: None,
             },
         }
     }
@@ -150,8 +219,8 @@ impl Decider {
 
     /// The direction of the most recent turn, or [`DecisionParams::first_turn`] before any.
     pub fn last_turn(&self) -> Turn {
-        match self.state {
-            State::Seed { last } | State::Default { last, .. } => last,
+        match &self.state {
+            State::Seed { last } | State::Default { last, .. } => *last,
         }
     }
 
@@ -159,7 +228,26 @@ impl Decider {
     ///
     /// Fails only when the map has fewer columns than there are regions.
     pub fn decide(&mut self, map: &DisparityView<'_>) -> Result<Outcome, MapError> {
-        self.decide_inner(map, None)
+        self.decide_inner(map, None, None)
+    }
+
+    /// Decides on one map with what the loop knows beyond it ([`Senses`]): the default
+    /// policy then confirms obstacles before it turns for them and uses the ground known
+    /// free when blind (see [`Policy::Default`]). The seed policy ignores the senses.
+    ///
+    /// Fails like [`decide_with_memory`](Self::decide_with_memory).
+    pub fn decide_sensed(
+        &mut self,
+        map: &DisparityView<'_>,
+        senses: &Senses<'_>,
+    ) -> Result<Outcome, MapError> {
+        if senses.remembered.len() != self.params.regions {
+            return Err(MapError::MemoryLength {
+                expected: self.params.regions,
+                got: senses.remembered.len(),
+            });
+        }
+        self.decide_inner(map, Some(senses.remembered), Some(senses))
     }
 
     /// Decides on one map plus a remembered nearest disparity per region (left to right, in
@@ -182,7 +270,7 @@ impl Decider {
                 got: remembered.len(),
             });
         }
-        self.decide_inner(map, Some(remembered))
+        self.decide_inner(map, Some(remembered), None)
     }
 
     /// Feeds `map` to `memory` ([`ObstacleMemory::observe`]), then decides on the map plus
@@ -210,6 +298,7 @@ impl Decider {
         &mut self,
         map: &DisparityView<'_>,
         remembered: Option<&[f32]>,
+        senses: Option<&Senses<'_>>,
     ) -> Result<Outcome, MapError> {
         let p = &self.params;
         if map.width() < p.regions {
@@ -231,25 +320,51 @@ impl Decider {
             &mut regions,
         );
 
-        let (decision, speeds) = match &mut self.state {
+        let (decision, speeds, reason) = match &mut self.state {
             State::Seed { last } => {
-                let [l, c, r] = sectors(&regions, None, threshold, max);
-                seed(p, last, l.close, c.close, r.close)
+                let [l, c, r] = sectors(&regions, None, None, threshold, max);
+                let (d, s) = seed(p, last, l.close, c.close, r.close);
+                (d, s, Reason::Rules)
             }
-            State::Default { last, turning } => {
+            State::Default {
+                last,
+                turning,
+                streak,
+                blind_turned,
+            } => {
                 let pixels: usize = regions.iter().map(|s| s.pixels).sum();
                 let valid: f32 = regions
                     .iter()
                     .map(|s| s.valid_share * s.pixels as f32)
                     .sum();
                 let blind = valid < p.blind_share * pixels as f32;
-                let sec = sectors(&regions, remembered, threshold, max);
-                default(p, last, turning, blind, sec)
+                // A region the map calls close is confirmed after `confirm_frames` in a row
+                // (with senses; at once without).
+                for (n, r) in streak.iter_mut().zip(&regions) {
+                    *n = if r.close { n.saturating_add(1) } else { 0 };
+                }
+                let need = if senses.is_some() {
+                    p.confirm_frames
+                } else {
+                    1
+                };
+                let confirmed: Vec<bool> = streak.iter().map(|&n| n >= need).collect();
+                let sec = sectors(&regions, remembered, Some(&confirmed), threshold, max);
+                match senses {
+                    Some(s) if blind && !s.sees_floor => {
+                        blind_with_senses(p, last, turning, blind_turned, s, sec)
+                    }
+                    _ => {
+                        *blind_turned = None;
+                        default(p, last, turning, blind && senses.is_none(), sec)
+                    }
+                }
             }
         };
         Ok(Outcome {
             decision,
             speeds,
+            reason,
             regions,
         })
     }
@@ -267,9 +382,12 @@ fn sector_of(i: usize, n: usize) -> usize {
     }
 }
 
+/// The three sectors; `confirmed[i]` says whether region `i`'s measured closeness counts
+/// yet (all of them when `None`).
 fn sectors(
     regions: &[RegionStats],
     remembered: Option<&[f32]>,
+    confirmed: Option<&[bool]>,
     threshold: f32,
     max: f32,
 ) -> [Sector; 3] {
@@ -282,7 +400,10 @@ fn sectors(
             (a, b) => a.or(b),
         };
         let s = &mut out[sector_of(i, n)];
-        s.close |= r.close || memory.is_some_and(|d| d > threshold);
+        let remembered_close = memory.is_some_and(|d| d > threshold);
+        let measured = r.close && confirmed.is_none_or(|c| c[i]);
+        s.close |= measured || remembered_close;
+        s.unconfirmed |= r.close && !measured && !remembered_close;
         s.nearness = s.nearness.max(near.map_or(0.0, |d| d / max));
     }
     out
@@ -324,21 +445,34 @@ fn default(
     turning: &mut Option<Turn>,
     blind: bool,
     [l, c, r]: [Sector; 3],
-) -> (Decision, Speeds) {
+) -> (Decision, Speeds, Reason) {
     if blind {
         if !p.turn_when_blind {
             *turning = None;
-            return (Decision::Stop, Speeds::STOP);
+            return (Decision::Stop, Speeds::STOP, Reason::BlindStopped);
         }
         let t = turning.unwrap_or_else(|| freer(p, *last, l, r));
         *turning = Some(t);
-        return turn(p, last, t);
+        let (d, s) = turn(p, last, t);
+        return (d, s, Reason::BlindTurn);
     }
     if !(l.close || c.close || r.close) {
         *turning = None;
+        if l.unconfirmed || c.unconfirmed || r.unconfirmed {
+            let v = p.min_forward_speed;
+            return (
+                Decision::Forward,
+                Speeds { left: v, right: v },
+                Reason::Unconfirmed,
+            );
+        }
         let nearness = l.nearness.max(c.nearness).max(r.nearness);
         let v = forward_speed(p, nearness);
-        return (Decision::Forward, Speeds { left: v, right: v });
+        return (
+            Decision::Forward,
+            Speeds { left: v, right: v },
+            Reason::Clear,
+        );
     }
     let t = match *turning {
         Some(t) => t,
@@ -349,7 +483,61 @@ fn default(
         },
     };
     *turning = Some(t);
-    turn(p, last, t)
+    let (d, s) = turn(p, last, t);
+    (d, s, Reason::Avoiding)
+}
+
+/// Blind with senses (documented on [`Policy::Default`]): creep into ground known free,
+/// else turn toward the most of it, and stop after a whole turn with nothing known free.
+fn blind_with_senses(
+    p: &DecisionParams,
+    last: &mut Turn,
+    turning: &mut Option<Turn>,
+    blind_turned: &mut Option<(f32, f32)>,
+    senses: &Senses<'_>,
+    [l, _, r]: [Sector; 3],
+) -> (Decision, Speeds, Reason) {
+    *turning = None;
+    if senses.free_ahead_m >= p.creep_free_m {
+        *blind_turned = None;
+        let v = p.creep_speed.min(p.forward_speed);
+        return (
+            Decision::Forward,
+            Speeds { left: v, right: v },
+            Reason::BlindCreep,
+        );
+    }
+    // The rotation of this blind turn so far, from the dead-reckoned heading.
+    let turned = match *blind_turned {
+        Some((sum, prev)) => sum + wrap(senses.heading_rad - prev).abs(),
+        None => 0.0,
+    };
+    *blind_turned = Some((turned, senses.heading_rad));
+    let (angle, free) = senses.freest;
+    let known_free = free >= p.creep_free_m;
+    if turned >= core::f32::consts::TAU && !known_free {
+        return (Decision::Stop, Speeds::STOP, Reason::BlindStopped);
+    }
+    let t = if known_free && angle.abs() > 1e-3 {
+        if angle > 0.0 { Turn::Left } else { Turn::Right }
+    } else {
+        freer(p, *last, l, r)
+    };
+    let (d, s) = turn(p, last, t);
+    (d, s, Reason::BlindTurn)
+}
+
+/// An angle difference into `(-pi, pi]`.
+fn wrap(a: f32) -> f32 {
+    use core::f32::consts::{PI, TAU};
+    let a = a % TAU;
+    if a > PI {
+        a - TAU
+    } else if a <= -PI {
+        a + TAU
+    } else {
+        a
+    }
 }
 
 /// The side whose nearness is lower by more than the margin, else `last`.

@@ -68,12 +68,13 @@
 #![forbid(unsafe_code)]
 
 mod decider;
+pub mod floor;
 mod map;
 pub mod memory;
 mod params;
 mod regions;
 
-pub use decider::{Decider, Decision, Outcome, Speeds};
+pub use decider::{Decider, Decision, Outcome, Reason, Senses, Speeds};
 pub use map::{DisparityView, MapError, is_valid};
 pub use params::{ConfigError, DecisionParams, ParsePolicyError, Policy, RowBand, Turn};
 pub use regions::RegionStats;

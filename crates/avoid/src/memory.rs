@@ -60,6 +60,8 @@
 //! // A wall 1 m ahead filling an 80x60 map: disparity f*B/Z = 8.
 //! let data = vec![8.0; 80 * 60];
 //! let map = DisparityView::new(&data, 80, 60, 24.0).unwrap();
+//! // Seen on two frames: a cell is reported from its second (`confirm_frames`).
+//! memory.observe(&map);
 //! let out = decider.decide_remembering(&map, &mut memory).unwrap();
 //! memory.advance(out.speeds, 0.1);
 //! let mut near = [0.0; 3];
@@ -75,6 +77,7 @@ use core::f32::consts::PI;
 use thiserror::Error;
 
 use crate::decider::Speeds;
+use crate::floor::FloorEnd;
 use crate::map::{DisparityView, is_valid};
 
 /// A rectified, level stereo camera above a flat floor, at the robot's turning centre,
@@ -274,6 +277,17 @@ pub struct MemoryParams {
     /// Obstacle points one map must put into a cell to make it an obstacle; at least 1.
     /// Default: 3.
     pub min_points: u16,
+    /// Near the robot, where a cell covers many pixels of the map, the points needed are at
+    /// least this share of the sampled pixels a cell-sized square face covers at the cell's
+    /// distance, so that a noisy frame's clustered wrong matches make no cell; in `[0, 1]`
+    /// (0: [`min_points`](Self::min_points) everywhere). Default: 0.05 (about 28 points
+    /// at 0.3 m for the simulator's camera, `min_points` beyond 1 m).
+    pub min_point_share: f32,
+    /// Frames on which a cell must get that evidence before it is reported
+    /// ([`remembered`](ObstacleMemory::remembered)), so that a single frame's phantom in dim,
+    /// noisy light turns nothing; stereo and appearance agreeing on one frame count as two.
+    /// `1..=255`. Default: 2.
+    pub confirm_frames: u8,
     /// Seconds a cell is remembered after it was last seen; positive. Default: 4.0.
     pub fade_s: f32,
     /// How many times faster a cell fades while the current map sees through it; at least
@@ -313,6 +327,8 @@ impl Default for MemoryParams {
             max_range_m: 3.0,
             step: 2,
             min_points: 3,
+            min_point_share: 0.05,
+            confirm_frames: 2,
             fade_s: 4.0,
             clear_speedup: 8.0,
             clear_margin_m: 0.15,
@@ -356,6 +372,18 @@ impl MemoryParams {
         }
         if self.min_points == 0 {
             return Err(MemoryConfigError::Zero { name: "min_points" });
+        }
+        if !(0.0..=1.0).contains(&self.min_point_share) {
+            return Err(MemoryConfigError::Value {
+                name: "min_point_share",
+                value: self.min_point_share,
+                expected: "in [0, 1]",
+            });
+        }
+        if self.confirm_frames == 0 {
+            return Err(MemoryConfigError::Zero {
+                name: "confirm_frames",
+            });
         }
         positive("fade_s", self.fade_s)?;
         at_least("clear_speedup", self.clear_speedup, 1.0)?;
@@ -474,10 +502,22 @@ pub struct MemoryCell {
 struct Cell {
     /// Seconds left; 0 is empty.
     life: f32,
+    /// Seconds left of the last time it was seen free (floor), 0 when not known free.
+    free: f32,
+    /// The current map's stereo sees floor in it: the floor's appearance cannot make it an
+    /// obstacle this frame.
+    floor_seen: bool,
+    /// Frames (up to 255) on which it got obstacle evidence while alive; it counts for the
+    /// decider from the second on (or at once when stereo and appearance agree).
+    frames: u8,
+    /// The current frame's stereo map put enough obstacle points in it.
+    stereo_now: bool,
     /// Highest point seen while alive.
     top: f32,
     /// Points of the current map.
     hits: u16,
+    /// Columns of the current frame whose floor ends in it (stereo or appearance).
+    columns: u16,
     /// Highest point of the current map.
     frame_top: f32,
     /// The current map sees through it: the next `advance` fades it faster.
@@ -487,6 +527,11 @@ struct Cell {
 impl Cell {
     const EMPTY: Cell = Cell {
         life: 0.0,
+        free: 0.0,
+        floor_seen: false,
+        frames: 0,
+        stereo_now: false,
+        columns: 0,
         top: 0.0,
         hits: 0,
         frame_top: 0.0,
@@ -554,8 +599,22 @@ impl ObstacleMemory {
         self.cells.fill(Cell::EMPTY);
     }
 
+    /// The remembered cells the decider is told about: seen on two frames, or by stereo and
+    /// appearance on one.
+    fn confirmed_cells(&self) -> impl Iterator<Item = MemoryCell> + '_ {
+        let need = self.params.confirm_frames;
+        self.cells_where(move |c| c.frames >= need)
+    }
+
     /// The remembered cells, in no particular order.
     pub fn cells(&self) -> impl Iterator<Item = MemoryCell> + '_ {
+        self.cells_where(|_| true)
+    }
+
+    fn cells_where<F: Fn(&Cell) -> bool + 'static>(
+        &self,
+        keep: F,
+    ) -> impl Iterator<Item = MemoryCell> + '_ {
         let side = self.side;
         let cell = self.params.cell_m;
         let fade = self.params.fade_s;
@@ -563,7 +622,7 @@ impl ObstacleMemory {
         self.cells
             .iter()
             .enumerate()
-            .filter(|(_, c)| c.life > 0.0)
+            .filter(move |(_, c)| c.life > 0.0 && keep(c))
             .map(move |(k, c)| MemoryCell {
                 x_m: ((ox + (k / side) as i32) as f32 + 0.5) * cell,
                 y_m: ((oy + (k % side) as i32) as f32 + 0.5) * cell,
@@ -585,8 +644,11 @@ impl ObstacleMemory {
         let data = map.data();
         for c in &mut self.cells {
             c.hits = 0;
+            c.columns = 0;
             c.frame_top = 0.0;
             c.seen_through = false;
+            c.floor_seen = false;
+            c.stereo_now = false;
         }
 
         // Obstacle points.
@@ -603,10 +665,21 @@ impl ObstacleMemory {
                     continue;
                 }
                 let height = g.height_m + up * z;
-                if !(p.min_height_m..=p.max_height_m).contains(&height) {
+                let lateral = (x as f32 - g.cx) * z / g.focal_px;
+                if height < p.min_height_m {
+                    // On the floor plane (within its tolerance): free floor, seen in stereo.
+                    let fd = g.baseline_m * (y as f32 - g.cy) / g.height_m;
+                    if fd > 0.0 && (d - fd).abs() <= (p.floor_tolerance * fd).max(1.0) {
+                        let (ox, oy) = self.pose.to_odometry(z, -lateral);
+                        if let Some(k) = self.index(ox, oy) {
+                            self.cells[k].floor_seen = true;
+                        }
+                    }
                     continue;
                 }
-                let lateral = (x as f32 - g.cx) * z / g.focal_px;
+                if height > p.max_height_m {
+                    continue;
+                }
                 let (ox, oy) = self.pose.to_odometry(z, -lateral);
                 if let Some(k) = self.index(ox, oy) {
                     let c = &mut self.cells[k];
@@ -650,14 +723,31 @@ impl ObstacleMemory {
             half: 0.5 * p.cell_m,
         };
         let (ox, oy) = self.origin;
+        let (side, pose) = (self.side, self.pose);
+        let needed = |k: usize| {
+            let x = ((ox + (k / side) as i32) as f32 + 0.5) * p.cell_m;
+            let y = ((oy + (k % side) as i32) as f32 + 0.5) * p.cell_m;
+            needed_points(&g, &p, pose.to_robot(x, y).0)
+        };
         for (k, c) in self.cells.iter_mut().enumerate() {
-            if c.hits >= p.min_points {
+            let obstacle = (c.hits > 0 && c.hits >= needed(k)) || c.columns >= MIN_COLUMNS;
+            if c.floor_seen && !obstacle {
+                c.free = p.fade_s;
+            }
+            if obstacle {
                 c.top = if c.life > 0.0 {
                     c.top.max(c.frame_top)
                 } else {
                     c.frame_top
                 };
+                c.frames = if c.life > 0.0 {
+                    c.frames.saturating_add(1)
+                } else {
+                    1
+                };
                 c.life = p.fade_s;
+                c.free = 0.0;
+                c.stereo_now = true;
             } else if c.life > 0.0 {
                 let x = ((ox + (k / self.side) as i32) as f32 + 0.5) * p.cell_m;
                 let y = ((oy + (k % self.side) as i32) as f32 + 0.5) * p.cell_m;
@@ -719,13 +809,134 @@ impl ObstacleMemory {
             let (ox, oy) = self.pose.to_odometry(z, -lateral);
             if let Some(k) = self.index(ox, oy) {
                 let c = &mut self.cells[k];
-                // A column is one point but stands for a whole floor edge: two neighbouring
-                // columns make a cell, one stray column does not.
-                c.hits = c.hits.saturating_add(p.min_points.div_ceil(2));
+                // A column stands for a whole floor edge: two neighbouring columns make a
+                // cell ([`MIN_COLUMNS`]), one stray column does not.
+                c.columns = c.columns.saturating_add(1);
                 // Its height is unknown; at least the camera's, as it hides the floor.
                 c.frame_top = c.frame_top.max(g.height_m);
             }
         }
+    }
+
+    /// Adds the floor detector's view of one frame (see [`crate::floor`]): along every
+    /// sampled column the floor it saw is free, from the nearest row in view out to where
+    /// the floor ends, and where it ends there is an obstacle. Like
+    /// [`floor_ends`](Self::observe), a column counts half of [`MemoryParams::min_points`],
+    /// so two neighbouring columns make a cell and one stray column does not; a cell whose
+    /// floor the same frame's stereo saw ([`observe`](Self::observe) first) is not made an
+    /// obstacle by appearance. `step` is the detector's column step, `height` the image's.
+    pub fn observe_floor(&mut self, ends: &[FloorEnd], step: usize, height: usize) {
+        let g = self.geometry;
+        let p = self.params;
+        let half = 0.5 * p.cell_m;
+        let near = self.nearest_floor_m(height);
+        for (ci, end) in ends.iter().enumerate() {
+            let (reach, wall) = match *end {
+                FloorEnd::Unknown => continue,
+                FloorEnd::Open => (p.max_range_m, None),
+                FloorEnd::At(z) => (z.min(p.max_range_m), (z <= p.max_range_m).then_some(z)),
+            };
+            let slope = (ci as f32 * step as f32 - g.cx) / g.focal_px;
+            // Free up to a cell short of the end: the end's own cell holds the obstacle.
+            let mut z = near;
+            while z < reach - p.cell_m {
+                let (ox, oy) = self.pose.to_odometry(z, -slope * z);
+                // Free where nothing is remembered: appearance alone clears no obstacle (a
+                // surface that looks like the floor is no proof of floor), only stereo
+                // seeing past it does.
+                if let Some(k) = self.index(ox, oy)
+                    && self.cells[k].columns == 0
+                    && self.cells[k].life <= 0.0
+                {
+                    self.cells[k].free = p.fade_s;
+                }
+                z += half;
+            }
+            if let Some(z) = wall {
+                let (ox, oy) = self.pose.to_odometry(z, -slope * z);
+                if let Some(k) = self.index(ox, oy)
+                    && !self.cells[k].floor_seen
+                {
+                    let c = &mut self.cells[k];
+                    c.columns = c.columns.saturating_add(1);
+                    if c.columns == MIN_COLUMNS || (c.stereo_now && c.columns == 1) {
+                        // New appearance evidence this frame (counted once per frame).
+                        if c.stereo_now || c.hits > 0 {
+                            // Stereo and appearance agree on it: confirmed at once.
+                            c.frames = c.frames.max(p.confirm_frames);
+                        } else {
+                            c.frames = if c.life > 0.0 {
+                                c.frames.saturating_add(1)
+                            } else {
+                                1
+                            };
+                        }
+                        c.top = c.top.max(g.height_m);
+                        c.life = p.fade_s;
+                        c.free = 0.0;
+                        c.seen_through = false;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The nearest floor a `height`-row image shows, metres ahead: its bottom row's (about
+    /// 0.23 m for the simulator's camera); the camera's height if the bottom row is at or
+    /// above the horizon.
+    pub fn nearest_floor_m(&self, height: usize) -> f32 {
+        let g = &self.geometry;
+        let below = height as f32 - 1.0 - g.cy;
+        if below > 0.0 {
+            g.focal_px * g.height_m / below
+        } else {
+            g.height_m
+        }
+    }
+
+    /// How far the ground is known free along the robot-relative direction `angle_rad`
+    /// (0 ahead, counter-clockwise positive), over the robot's width
+    /// ([`MemoryParams::corridor_m`] each side): the distance up to the first cell that is
+    /// an obstacle or was never seen free, at most `max_m`. Cells nearer than `from_m` (the
+    /// ground below the camera's view, which it drove over or was put down on) count as free
+    /// unless they hold an obstacle.
+    pub fn free_along(&self, angle_rad: f32, from_m: f32, max_m: f32) -> f32 {
+        let p = &self.params;
+        let (s, c) = angle_rad.sin_cos();
+        let half = 0.5 * p.cell_m;
+        let mut d = 0.0f32;
+        while d <= max_m {
+            for lat in [-p.corridor_m, 0.0, p.corridor_m] {
+                let (forward, left) = (d * c - lat * s, d * s + lat * c);
+                let (ox, oy) = self.pose.to_odometry(forward, left);
+                let Some(k) = self.index(ox, oy) else {
+                    return d;
+                };
+                let cell = &self.cells[k];
+                if cell.life > 0.0 || (d >= from_m && cell.free <= 0.0) {
+                    return d;
+                }
+            }
+            d += half;
+        }
+        max_m
+    }
+
+    /// The direction (robot-relative, radians, counter-clockwise from ahead) of the most
+    /// ground known free, of `n` equally spaced ones, with that free distance
+    /// ([`free_along`](Self::free_along)); ties go to the direction nearest ahead.
+    pub fn freest(&self, n: usize, from_m: f32, max_m: f32) -> (f32, f32) {
+        let mut best = (0.0f32, -1.0f32);
+        for i in 0..n.max(1) {
+            // 0, +1, -1, +2, -2, ... steps: nearest ahead first.
+            let k = (i as i64 + 1) / 2 * if i % 2 == 1 { 1 } else { -1 };
+            let a = k as f32 * 2.0 * PI / n.max(1) as f32;
+            let free = self.free_along(a, from_m, max_m);
+            if free > best.1 {
+                best = (wrap_angle(a), free);
+            }
+        }
+        best
     }
 
     /// Dead reckoning: the robot held `speeds` (the commanded ones) for `dt_s` seconds.
@@ -746,9 +957,12 @@ impl ObstacleMemory {
             if c.life > 0.0 {
                 c.life -= if c.seen_through { dt * fast } else { dt };
                 if c.life <= 0.0 {
-                    *c = Cell::EMPTY;
+                    c.life = 0.0;
+                    c.top = 0.0;
+                    c.frames = 0;
                 }
             }
+            c.free = (c.free - dt).max(0.0);
             c.seen_through = false;
         }
     }
@@ -775,7 +989,7 @@ impl ObstacleMemory {
         let fb = g.focal_baseline();
         let clip = self.params.disparity_clip * max_disp;
         let (near, corridor) = (self.params.near_zone_m, self.params.corridor_m);
-        for cell in self.cells() {
+        for cell in self.confirmed_cells() {
             let (forward, left) = self.pose.to_robot(cell.x_m, cell.y_m);
             let lateral = -left;
             let u = if forward > 0.0 {
@@ -856,6 +1070,19 @@ impl ObstacleMemory {
         core::mem::swap(&mut self.cells, &mut self.spare);
         self.origin = want;
     }
+}
+
+/// Columns whose floor ends in a cell on one frame that make it an obstacle.
+const MIN_COLUMNS: u16 = 2;
+
+/// Stereo points one map must put into a cell `forward_m` ahead to make it an obstacle:
+/// [`MemoryParams::min_points`], or near the robot, where a cell's face covers many pixels,
+/// [`MemoryParams::min_point_share`] of the sampled pixels a cell-sized square face covers
+/// there (a noisy frame's stray matches cluster where cells are large on the image).
+fn needed_points(g: &CameraGeometry, p: &MemoryParams, forward_m: f32) -> u16 {
+    let side_px = g.focal_px * p.cell_m / forward_m.max(1e-3) / p.step as f32;
+    let share = p.min_point_share * side_px * side_px;
+    (share.min(f32::from(u16::MAX)) as u16).max(p.min_points)
 }
 
 /// The region (of `n` equal stripes of `width` columns, as in the decider) holding `column`.

@@ -57,6 +57,21 @@ pub enum Policy {
     ///   each wall comes into view, the default rotates on until the way is clear.
     /// * **Memory**: a remembered nearness given to [`Decider::decide_with_memory`] raises a
     ///   region's nearness and can make it close.
+    /// * **With the loop's senses** ([`Decider::decide_sensed`]: the obstacle memory and the
+    ///   floor's appearance):
+    ///   * *Noise is not an obstacle.* A region that only the current map calls close, for
+    ///     fewer than [`DecisionParams::confirm_frames`] frames in a row and without the
+    ///     memory agreeing, slows the robot to [`DecisionParams::min_forward_speed`] instead
+    ///     of turning it: a single-frame phantom in dim, noisy light costs a moment of slow
+    ///     driving, not a turn. (The memory confirms what it reports on its own: a cell needs
+    ///     obstacle evidence on two frames, or from stereo and appearance on one.)
+    ///   * *Blind* means the map is blind and the floor's appearance says nothing either.
+    ///     Then it creeps forward at [`DecisionParams::creep_speed`] while the memory knows
+    ///     the path free for [`DecisionParams::creep_free_m`]; else it turns toward the
+    ///     direction with the most ground known free (else as before); and after a whole
+    ///     turn with nothing known free it stops, and says so ([`Reason::BlindStopped`]).
+    ///
+    /// [`Reason::BlindStopped`]: crate::Reason::BlindStopped
     #[default]
     Default,
 }
@@ -215,6 +230,16 @@ pub struct DecisionParams {
     /// round robot can do without touching anything, until the view has texture again (a
     /// plain wall fills the view: look away from it). `false`: stop and wait.
     pub turn_when_blind: bool,
+    /// Default policy with senses: frames in a row a region must be measured close before
+    /// it turns the robot, unless the memory confirms it; at least 1 (1: at once).
+    /// Default: 3 (0.2 s at 15 fps; the robot meanwhile drives at the minimum speed).
+    pub confirm_frames: u32,
+    /// Default policy with senses: forward speed when blind but the memory knows the path
+    /// free; `1..=7`, and never above `forward_speed`. Default: 2.
+    pub creep_speed: i8,
+    /// Default policy with senses: how far ahead the path must be known free to creep when
+    /// blind, metres; positive. Default: 0.4.
+    pub creep_free_m: f32,
 }
 
 impl Default for DecisionParams {
@@ -233,6 +258,9 @@ impl Default for DecisionParams {
             turn_margin: 0.05,
             blind_share: 0.05,
             turn_when_blind: true,
+            confirm_frames: 3,
+            creep_speed: 2,
+            creep_free_m: 0.4,
         }
     }
 }
@@ -282,6 +310,15 @@ impl DecisionParams {
         if !(self.blind_share >= 0.0 && self.blind_share < 1.0) {
             return Err(ConfigError::BlindShare {
                 value: self.blind_share,
+            });
+        }
+        if self.confirm_frames == 0 {
+            return Err(ConfigError::ConfirmFrames);
+        }
+        check_speed("creep_speed", self.creep_speed, 1, SPEED_MAX)?;
+        if !(self.creep_free_m.is_finite() && self.creep_free_m > 0.0) {
+            return Err(ConfigError::CreepFree {
+                value: self.creep_free_m,
             });
         }
         Ok(())
@@ -354,6 +391,15 @@ pub enum ConfigError {
     /// `blind_share` is outside `[0, 1)`.
     #[error("blind share must be in [0, 1), got {value}")]
     BlindShare {
+        /// The value given.
+        value: f32,
+    },
+    /// `confirm_frames` is 0.
+    #[error("confirm_frames must be at least 1")]
+    ConfirmFrames,
+    /// `creep_free_m` is not positive.
+    #[error("creep_free_m must be a positive number of metres, got {value}")]
+    CreepFree {
         /// The value given.
         value: f32,
     },

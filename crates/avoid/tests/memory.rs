@@ -107,7 +107,7 @@ fn the_floor_stays_floor_with_the_height_band_off() {
     let data = render(&[], true);
     let mut m = memory_with(MemoryParams {
         min_height_m: -0.01,
-        ..Default::default()
+        ..params()
     });
     m.observe(&view(&data));
     assert!(m.cells().count() > 0);
@@ -247,7 +247,7 @@ fn turning_left_takes_the_wall_out_of_the_way_and_the_near_zone_covers_the_path(
         let data = render(&[post(from, to)], true);
         let mut m = memory_with(MemoryParams {
             corridor_m: corridor,
-            ..Default::default()
+            ..params()
         });
         m.observe(&view(&data));
         assert!(m.cells().count() > 0);
@@ -397,7 +397,7 @@ fn one_wrong_pixel_makes_no_phantom() {
     // With a one-point threshold it would have been one.
     let mut m = memory_with(MemoryParams {
         min_points: 1,
-        ..Default::default()
+        ..params()
     });
     m.observe(&view(&with_blob(floor.clone(), 1)));
     assert_eq!(m.cells().count(), 1);
@@ -574,7 +574,7 @@ fn where_the_floor_ends_below_a_textureless_wall_something_stands() {
     // Off: the same map leaves nothing.
     let mut off = memory_with(MemoryParams {
         floor_boundary: false,
-        ..Default::default()
+        ..params()
     });
     off.observe(&view(&data));
     assert_eq!(off.cells().count(), 0);
@@ -607,4 +607,25 @@ fn open_floor_and_a_floor_seen_beyond_a_gap_infer_nothing() {
             "only the wall at 2.5 m, got a cell at {forward} m"
         );
     }
+}
+
+#[test]
+fn confirmation_waits_for_a_second_frame() {
+    // The default: a cell is stored from the first frame but reported from the second, so a
+    // single frame's phantom turns nothing.
+    let data = render(&[Panel::wall(1.0)], true);
+    let mut m = memory_with(MemoryParams::default());
+    m.observe(&view(&data));
+    assert!(m.cells().count() > 0, "stored");
+    assert_eq!(remembered(&m), [-1.0; 3], "not reported yet");
+    m.advance(Speeds::STOP, 0.1);
+    m.observe(&view(&data));
+    assert!((FB / remembered(&m)[1] - 1.025).abs() < 1e-3);
+    // Faded and seen again: one frame is not enough again.
+    for _ in 0..50 {
+        m.advance(Speeds::STOP, 0.1);
+    }
+    assert_eq!(m.cells().count(), 0);
+    m.observe(&view(&data));
+    assert_eq!(remembered(&m), [-1.0; 3]);
 }

@@ -205,7 +205,10 @@ mod tests {
         assert!(Calib::parse("garbage").unwrap_err().contains("key=value"));
         for bad in ["vmin=1e300", "vmax=-1e39", "vmin=inf", "vmax=nan"] {
             let e = Calib::parse(&format!("ndisp=16\n{bad}")).unwrap_err();
-            assert!(e.starts_with("line 2: ") && e.ends_with("is not a number"), "{e}");
+            assert!(
+                e.starts_with("line 2: ") && e.ends_with("is not a number"),
+                "{e}"
+            );
         }
     }
 }

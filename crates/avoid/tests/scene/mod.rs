@@ -25,8 +25,17 @@ pub fn geometry() -> CameraGeometry {
 /// f * B.
 pub const FB: f32 = 8.0;
 
+/// The default settings, but cells reported from their first frame: most tests look at
+/// what one map does (`confirmation_waits_for_a_second_frame` tests the default).
+pub fn params() -> MemoryParams {
+    MemoryParams {
+        confirm_frames: 1,
+        ..Default::default()
+    }
+}
+
 pub fn memory() -> ObstacleMemory {
-    ObstacleMemory::new(geometry(), MemoryParams::default()).unwrap()
+    ObstacleMemory::new(geometry(), params()).unwrap()
 }
 
 pub fn memory_with(params: MemoryParams) -> ObstacleMemory {
