@@ -116,7 +116,7 @@ impl Preset {
 
 /// The ids of every matching flag but `--max-disp` (which also scales a map read from a
 /// file): the flags a command that does not match refuses.
-pub const MATCHING_FLAGS: [&str; 19] = [
+pub const MATCHING_FLAGS: [&str; 27] = [
     "preset",
     "cost",
     "census",
@@ -132,6 +132,14 @@ pub const MATCHING_FLAGS: [&str; 19] = [
     "speckle_size",
     "speckle_range",
     "fill",
+    "segments",
+    "seg_k",
+    "seg_min_size",
+    "seg_reach",
+    "seg_max_measured",
+    "seg_min_inliers",
+    "seg_share",
+    "seg_tolerance",
     "p1",
     "p2",
     "paths",
@@ -191,6 +199,36 @@ pub struct MethodArgs {
     /// Fill invalid pixels from the farther neighbour on the scanline (true/false) [default: false].
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
     pub fill: Option<bool>,
+    /// Segmentation-guided fill (true/false): sparsely measured segments of the left image
+    /// get the disparities of a plane fitted to the valid pixels in and around them, only
+    /// where the fit is well supported [default: false].
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub segments: Option<bool>,
+    /// Segmentation scale k (Felzenszwalb-Huttenlocher): larger gives bigger segments
+    /// [default: 200].
+    #[arg(long, value_name = "K")]
+    pub seg_k: Option<u32>,
+    /// Smallest segment, in 2x2-pixel blocks [default: 30].
+    #[arg(long, value_name = "PIXELS")]
+    pub seg_min_size: Option<u32>,
+    /// Plane samples come from up to this many 2x2-pixel blocks outside a segment, as well
+    /// as inside [default: 2].
+    #[arg(long, value_name = "PX")]
+    pub seg_reach: Option<u32>,
+    /// Fill only segments with fewer than this share of their pixels measured (0 to 1)
+    /// [default: 1, every segment with an invalid pixel].
+    #[arg(long, value_name = "SHARE")]
+    pub seg_max_measured: Option<f32>,
+    /// Fewest inliers a segment's plane needs [default: 40].
+    #[arg(long, value_name = "N")]
+    pub seg_min_inliers: Option<u32>,
+    /// Smallest share of a segment's samples that must fit its plane; lower shares (two
+    /// depths) are refused [default: 0.9].
+    #[arg(long, value_name = "SHARE")]
+    pub seg_share: Option<f32>,
+    /// A sample within this many pixels of the plane fits it [default: 1].
+    #[arg(long, value_name = "PX")]
+    pub seg_tolerance: Option<f32>,
     /// SGM penalty for one-disparity steps [default: 10].
     #[arg(long)]
     pub p1: Option<u16>,
@@ -285,6 +323,10 @@ impl MethodArgs {
         if let Some(f) = self.fill {
             post.fill_holes = f;
         }
+        if let Some(on) = self.segments {
+            post.segments = on.then(|| post.segments.unwrap_or_default());
+        }
+        self.segment_flags(post)?;
         let sgm: &mut SgmParams = &mut p.sgm;
         if let Some(v) = self.p1 {
             sgm.p1 = v;
@@ -300,6 +342,39 @@ impl MethodArgs {
             };
         }
         Ok(p)
+    }
+}
+
+impl MethodArgs {
+    /// The `--seg-*` flags into the segment stage's parameters; refused while the stage is
+    /// off, where they would silently do nothing.
+    fn segment_flags(&self, post: &mut PostParams) -> Result<()> {
+        let given = [
+            ("--seg-k", self.seg_k.is_some()),
+            ("--seg-min-size", self.seg_min_size.is_some()),
+            ("--seg-reach", self.seg_reach.is_some()),
+            ("--seg-max-measured", self.seg_max_measured.is_some()),
+            ("--seg-min-inliers", self.seg_min_inliers.is_some()),
+            ("--seg-share", self.seg_share.is_some()),
+            ("--seg-tolerance", self.seg_tolerance.is_some()),
+        ];
+        let Some(s) = &mut post.segments else {
+            if let Some((flag, _)) = given.iter().find(|(_, on)| *on) {
+                bail!("{flag} sets the segmentation-guided fill, which is off: add --segments");
+            }
+            return Ok(());
+        };
+        let set = |v: Option<u32>, field: &mut u32| *field = v.unwrap_or(*field);
+        set(self.seg_k, &mut s.k);
+        set(self.seg_min_size, &mut s.min_size);
+        set(self.seg_reach, &mut s.reach);
+        set(self.seg_min_inliers, &mut s.min_inliers);
+        let setf = |v: Option<f32>, field: &mut f32| *field = v.unwrap_or(*field);
+        setf(self.seg_max_measured, &mut s.max_measured);
+        setf(self.seg_share, &mut s.min_share);
+        setf(self.seg_tolerance, &mut s.tolerance);
+        s.validate()?;
+        Ok(())
     }
 }
 
@@ -331,6 +406,7 @@ pub fn describe(p: &MatchParams) -> String {
     tag(q.subpixel != Subpixel::None, " +subpixel");
     tag(q.lr_check.is_some(), " +lr");
     tag(q.speckle.is_some(), " +speckle");
+    tag(q.segments.is_some(), " +segments");
     tag(q.fill_holes, " +fill");
     s
 }

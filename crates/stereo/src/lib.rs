@@ -34,6 +34,7 @@ mod params;
 mod post;
 mod prepare;
 pub mod reference;
+pub mod segment;
 mod select;
 pub mod sgm;
 mod sgm_cost;
@@ -49,3 +50,4 @@ pub use params::{
     CensusWindow, ConfigError, Cost, DisparityRange, MatchParams, Mode, PostParams, Prefilter,
     Speckle, Subpixel, Window,
 };
+pub use segment::{Confidence, SegmentParams};

@@ -9,7 +9,9 @@
 //!    selection ([`crate::select`]: winner-take-all, uniqueness, sub-pixel) and the
 //!    left-right check, or (SGM) normalisation into the cost volume, aggregation
 //!    ([`crate::sgm`]) and selection from it.
-//! 4. **Map**: speckle filter and hole filling ([`crate::post`]).
+//! 4. **Map**: speckle filter ([`crate::post`]), the segmentation-guided plane fill
+//!    ([`crate::segment`]), hole filling ([`crate::post`]), and each pixel's
+//!    [`Confidence`]: measured, plane-filled, hole-filled or invalid.
 
 use thiserror::Error;
 
@@ -21,6 +23,7 @@ use crate::image::ImageView;
 use crate::params::{ConfigError, Cost, MatchParams, Mode, Prefilter, Subpixel};
 use crate::post::{self, SpeckleScratch};
 use crate::prepare::{self, Integral, Plane};
+use crate::segment::{Confidence, SegmentFill};
 use crate::select::{self, UNSEARCHED};
 use crate::sgm_cost;
 use crate::sgm_rows::{self, Pass, RowSgm};
@@ -153,6 +156,10 @@ pub struct Matcher {
     prepared: Prepared,
     rows: RowScratch,
     speckle: Option<SpeckleScratch>,
+    /// The segmentation-guided fill, when on.
+    segments: Option<SegmentFill>,
+    /// Each pixel's confidence after the last frame.
+    confidence: Vec<Confidence>,
     /// Whether the AVX2 builds of the kernels run (x86-64 CPUs that have it).
     avx2: bool,
     /// Whether the NEON kernels run (aarch64, unless [`Matcher::use_portable_kernels`]).
@@ -300,7 +307,7 @@ impl MemoryEstimate {
 /// `n` zeros (`None`: a count that overflowed), or [`ConfigError::OutOfMemory`] where the
 /// allocator refuses: the buffers that grow with the image are allocated fallibly, so an
 /// absurd size is an error, not an abort.
-fn try_zeroed<T: Clone + Default>(
+pub(crate) fn try_zeroed<T: Clone + Default>(
     n: Option<usize>,
     what: &'static str,
 ) -> Result<Vec<T>, ConfigError> {
@@ -458,7 +465,13 @@ impl Matcher {
                 pixels.saturating_add(bytes_of::<u32>(pixels)),
             ));
         }
-        parts.push(("the disparity map", bytes_of::<f32>(pixels)));
+        if let Some(s) = &params.post.segments {
+            parts.push(("segmentation and plane fill", SegmentFill::bytes(w, h, s)));
+        }
+        parts.push((
+            "the disparity map and its confidence",
+            bytes_of::<f32>(pixels).saturating_add(pixels),
+        ));
         parts.sort_by_key(|p| std::cmp::Reverse(p.1));
         MemoryEstimate { parts }
     }
@@ -537,6 +550,11 @@ impl Matcher {
         if params.post.texture_threshold > 0.0 {
             prepared.texture = Some(Integral::new(width, height));
         }
+        let segments = params
+            .post
+            .segments
+            .map(|s| SegmentFill::new(s, params.range, width, height))
+            .transpose()?;
         Ok(Self {
             params,
             width,
@@ -546,6 +564,8 @@ impl Matcher {
             rows: RowScratch::new(width).for_lr(&params),
             pool: None,
             speckle: params.post.speckle.map(|_| SpeckleScratch::new(pixels)),
+            segments,
+            confidence: try_zeroed(Some(pixels), "the confidence map")?,
             avx2: crate::prepare::detect_avx2(),
             neon: cfg!(target_arch = "aarch64"),
         })
@@ -645,10 +665,31 @@ impl Matcher {
         if let (Some(sp), Some(s)) = (p.post.speckle, &mut self.speckle) {
             post::remove_speckles(map, w, h, sp, s);
         }
+        let conf = &mut self.confidence[..];
+        match &mut self.segments {
+            Some(s) => {
+                s.apply(left, out, conf)?;
+            }
+            None => post::mark_measured(out.as_slice(), conf),
+        }
         if p.post.fill_holes {
+            let map = out.as_mut_slice();
             post::fill_holes(map, w);
+            post::mark_hole_filled(map, conf);
         }
         Ok(())
+    }
+
+    /// Each pixel's [`Confidence`] after the last [`compute`](Self::compute), row-major:
+    /// measured, filled from a segment's plane, filled along the scanline, or invalid
+    /// (all [`Confidence::Invalid`] before the first frame).
+    pub fn confidence(&self) -> &[Confidence] {
+        &self.confidence
+    }
+
+    /// The segmentation of the last frame, when the segmentation stage is on.
+    pub fn segmenter(&self) -> Option<&crate::segment::Segmenter> {
+        self.segments.as_ref().map(|s| s.segmenter())
     }
 
     /// Matches dense mode in `threads` horizontal strips in parallel (default 1: no threads,

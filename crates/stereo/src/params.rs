@@ -287,9 +287,17 @@ pub struct Speckle {
     pub max_diff: f32,
 }
 
-/// Post-processing, applied in this order: texture threshold (with optional x-widening),
-/// winner-take-all with uniqueness, sub-pixel fit, left-right check, speckle filter, hole
-/// filling. Every step is off by default.
+/// Post-processing, applied in this order:
+///
+/// 1. texture threshold (with optional x-widening),
+/// 2. winner-take-all with uniqueness,
+/// 3. sub-pixel fit,
+/// 4. left-right check,
+/// 5. speckle filter,
+/// 6. segmentation-guided plane fill ([`crate::segment`]), which sees what 1 to 5 left valid,
+/// 7. hole filling.
+///
+/// Every step is off by default.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PostParams {
     /// A pixel whose window has a mean absolute horizontal gradient below this many grey
@@ -312,6 +320,10 @@ pub struct PostParams {
     pub lr_check: Option<u32>,
     /// Speckle removal. `None` (default) is off. Dense and SGM modes.
     pub speckle: Option<Speckle>,
+    /// Segmentation-guided fill: sparsely measured segments of the left image get the
+    /// disparities of a plane fitted to the valid pixels in and around them, where the fit is
+    /// supported ([`crate::segment`]). `None` (default) is off. Every mode.
+    pub segments: Option<crate::segment::SegmentParams>,
     /// Fill invalid pixels from the farther (smaller) of the nearest valid neighbours on the
     /// scanline, for a dense map. Default: off.
     pub fill_holes: bool,
@@ -401,6 +413,9 @@ impl MatchParams {
             && !(s.max_diff >= 0.0 && s.max_diff.is_finite())
         {
             return bad("speckle range", s.max_diff as f64, "a number >= 0");
+        }
+        if let Some(s) = &p.segments {
+            s.validate()?;
         }
         let not_in = |option| {
             Err(ConfigError::NotInMode {

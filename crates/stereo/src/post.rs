@@ -1,7 +1,9 @@
-//! Map-level post-processing: the speckle filter and scanline hole filling.
+//! Map-level post-processing: the speckle filter, scanline hole filling and the confidence
+//! they leave.
 
 use crate::disparity::{INVALID, is_valid};
 use crate::params::Speckle;
+use crate::segment::Confidence;
 
 /// Scratch for the speckle filter, sized once.
 #[derive(Debug)]
@@ -91,6 +93,27 @@ pub(crate) fn fill_holes(map: &mut [f32], w: usize) {
                 (None, None) => INVALID,
             };
             row[start..x].fill(fill);
+        }
+    }
+}
+
+/// Each pixel's confidence from the map alone: measured where valid, else invalid (the
+/// confidence without the segmentation stage, which sets its own).
+pub(crate) fn mark_measured(map: &[f32], conf: &mut [Confidence]) {
+    for (c, &d) in conf.iter_mut().zip(map) {
+        *c = if is_valid(d) {
+            Confidence::Measured
+        } else {
+            Confidence::Invalid
+        };
+    }
+}
+
+/// After [`fill_holes`]: the invalid pixels that now hold a disparity were hole-filled.
+pub(crate) fn mark_hole_filled(map: &[f32], conf: &mut [Confidence]) {
+    for (c, &d) in conf.iter_mut().zip(map) {
+        if *c == Confidence::Invalid && is_valid(d) {
+            *c = Confidence::HoleFilled;
         }
     }
 }

@@ -5,7 +5,7 @@ use proptest::prelude::*;
 use stereo::sgm::{Paths, SgmParams};
 use stereo::{
     CensusWindow, Cost, DisparityMap, DisparityRange, ImageView, MatchParams, Matcher, Mode,
-    PostParams, Prefilter, Speckle, Subpixel, Window, reference,
+    PostParams, Prefilter, SegmentParams, Speckle, Subpixel, Window, reference,
 };
 
 mod common;
@@ -61,16 +61,43 @@ fn post() -> impl Strategy<Value = PostParams> {
             }))
         ],
         any::<bool>(),
+        prop_oneof![Just(None), segments().prop_map(Some)],
     )
-        .prop_map(|(t, widen, u, subpixel, lr, speckle, fill)| PostParams {
-            texture_threshold: t,
-            widen: if t > 0.0 { widen } else { 0 },
-            uniqueness: u,
-            subpixel,
-            lr_check: lr,
-            speckle,
-            fill_holes: fill,
-        })
+        .prop_map(
+            |(t, widen, u, subpixel, lr, speckle, fill, segments)| PostParams {
+                texture_threshold: t,
+                widen: if t > 0.0 { widen } else { 0 },
+                uniqueness: u,
+                subpixel,
+                lr_check: lr,
+                speckle,
+                segments,
+                fill_holes: fill,
+            },
+        )
+}
+
+/// Segment stages loose enough to fill something on these small images.
+fn segments() -> impl Strategy<Value = SegmentParams> {
+    (
+        0u32..400,
+        1u32..6,
+        0u32..3,
+        3u32..8,
+        0.3f32..1.0,
+        0.5f32..2.0,
+    )
+        .prop_map(
+            |(k, min_size, reach, min_inliers, min_share, tolerance)| SegmentParams {
+                k,
+                min_size,
+                reach,
+                min_inliers,
+                min_share,
+                tolerance,
+                ..Default::default()
+            },
+        )
 }
 
 fn case() -> impl Strategy<Value = Case> {
@@ -160,8 +187,9 @@ proptest! {
         let mut m = Matcher::new(c.params, c.width, c.height).unwrap();
         let mut out = DisparityMap::new(c.width, c.height);
         m.compute(&l, &r, &mut out).unwrap();
-        let want = reference::compute(&c.params, &l, &r).unwrap();
+        let (want, confidence) = reference::compute_with_confidence(&c.params, &l, &r).unwrap();
         prop_assert_eq!(bits(&out), bits(&want));
+        prop_assert_eq!(m.confidence(), &confidence[..]);
         if c.params.mode == Mode::Grid {
             let (blocks, _) = reference::grid(&c.params, &l, &r).unwrap();
             prop_assert_eq!(bits(m.block_map().unwrap()), bits(&blocks));

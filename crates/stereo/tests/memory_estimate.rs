@@ -10,7 +10,7 @@ use proptest::prelude::*;
 use stereo::sgm::{Paths, SgmParams};
 use stereo::{
     CensusWindow, Cost, DisparityMap, DisparityRange, MatchParams, Matcher, Mode, PostParams,
-    Prefilter, Speckle, Subpixel, Window,
+    Prefilter, SegmentParams, Speckle, Subpixel, Window,
 };
 
 mod common;
@@ -108,11 +108,11 @@ fn params() -> impl Strategy<Value = (MatchParams, usize, usize)> {
         (0usize..3).prop_map(|i| [1, 5, 9][i]),
         0u32..12,
         prop_oneof![Just(16u32), Just(32), Just(48)],
-        any::<[bool; 5]>(),
+        any::<[bool; 6]>(),
         (64usize..200, 24usize..90),
     )
         .prop_map(|(mode, cost, (cw, ch), window, min, nd, flags, (w, h))| {
-            let [xsobel, lr, speckle, texture, subpixel] = flags;
+            let [xsobel, lr, speckle, texture, subpixel, segments] = flags;
             let local = mode != Mode::Grid;
             let p = MatchParams {
                 mode,
@@ -137,6 +137,7 @@ fn params() -> impl Strategy<Value = (MatchParams, usize, usize)> {
                         max_size: 50,
                         max_diff: 1.0,
                     }),
+                    segments: segments.then(SegmentParams::default),
                     ..Default::default()
                 },
                 sgm: SgmParams {
@@ -175,7 +176,16 @@ fn qvga_presets_are_estimated_closely() {
         window: Window::new(1).unwrap(),
         ..census
     };
-    for p in [MatchParams::default(), census, sgm] {
+    let steer = MatchParams {
+        post: PostParams {
+            texture_threshold: 2.0,
+            lr_check: Some(1),
+            segments: Some(SegmentParams::default()),
+            ..Default::default()
+        },
+        ..census
+    };
+    for p in [MatchParams::default(), census, sgm, steer] {
         check(p, 320, 240, 1).unwrap();
     }
     // SGM at QVGA, 64 disparities: the README's 9.8 MB of volume and aggregate, and more.

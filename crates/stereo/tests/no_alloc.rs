@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use stereo::synthetic::{Layer, Scene};
 use stereo::{
-    Cost, DisparityMap, DisparityRange, MatchParams, Matcher, Mode, PostParams, Speckle, Subpixel,
-    Window,
+    Cost, DisparityMap, DisparityRange, MatchParams, Matcher, Mode, PostParams, SegmentParams,
+    Speckle, Subpixel, Window,
 };
 
 struct Counting;
@@ -85,6 +85,7 @@ fn compute_allocates_nothing() {
                     max_size: 20,
                     max_diff: 1.0,
                 }),
+                segments: Some(SegmentParams::default()),
                 fill_holes: true,
             }
         };
