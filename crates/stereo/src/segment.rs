@@ -15,8 +15,8 @@
 //!    would cut it into equal tiles, each with no measured border of its own. With integer
 //!    edge weights (grey differences, 0 to 255) the sort is a counting sort, and the whole
 //!    segmentation is integer arithmetic, so it is exact on every machine.
-//! 2. **Fit** a plane `d = a x + b y + c` to each sparsely measured segment ([`SegmentParams`]
-//!    says which), from the valid disparities inside it and within `reach` pixels outside its
+//! 2. **Fit** a plane `d = a x + b y + c` to each segment with invalid pixels
+//!    ([`SegmentParams`] says which), from the valid disparities inside it and just outside its
 //!    border: RANSAC with a fixed seed per segment (its first pixel), then a least-squares
 //!    refit on the inliers.
 //! 3. **Fill** the segment's invalid pixels from the plane only where the fit is supported:
@@ -38,7 +38,7 @@
 //! * **Graph**: 4-connected; edge `2 p` joins node `p` (row-major) to its right neighbour,
 //!   edge `2 p + 1` to the one below; its weight is the absolute difference of their grey
 //!   values. Edges are taken by weight, ties by edge number.
-//! * **Merging**: components start as pixels with internal difference `Int = 0`. An edge of
+//! * **Merging**: components start as single nodes with internal difference `Int = 0`. An edge of
 //!   weight `w` between components `A` and `B` merges them when `(w - Int(A)) |A| <= k` and
 //!   `(w - Int(B)) |B| <= k` (FH's `w <= Int + k / |C|`, in integers); the union gets `Int =
 //!   w`; sizes count nodes. A second pass over the edges in the same order merges any two
@@ -53,7 +53,16 @@
 //!   neighbours, in node order.
 //! * **Candidates**: segments with an invalid pixel and fewer than `max_measured` of their
 //!   pixels valid. Others are left as they are.
-//! * **Fit**: see [`SegmentParams`] and [`fit`].
+//! * **Fit**: up to `iterations` RANSAC draws of three samples (uniform, SplitMix64 seeded
+//!   with the segment's first pixel), each plane scored by its inliers (within `tolerance`)
+//!   among at most [`SCORE_SAMPLES`] evenly spaced samples, the first best winning and a
+//!   perfect score ending the draws; then a least-squares refit, on at most
+//!   [`JUDGE_SAMPLES`] evenly spaced samples, of those within `tolerance` of the winner. It
+//!   is accepted with at least `min_inliers` inliers among those samples, at least
+//!   `min_share` of them, not all on one line.
+//! * **Fill**: an invalid pixel of an accepted segment takes the plane's value (as `f32`)
+//!   if it lies inside the box of the inliers (widened by `margin`) and the value inside the
+//!   searched range, `min ..= max - 1`.
 
 use crate::disparity::{DisparityMap, is_valid};
 use crate::image::ImageView;
@@ -68,7 +77,7 @@ use crate::params::{ConfigError, DisparityRange};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[repr(u8)]
 pub enum Confidence {
-    /// No disparity ([`INVALID`]).
+    /// No disparity ([`crate::INVALID`]).
     #[default]
     Invalid = 0,
     /// Matched, and left valid by every check (texture, uniqueness, left-right, speckles).
@@ -510,7 +519,7 @@ fn union(parent: &mut [i32], a: u32, b: u32) -> u32 {
 }
 
 impl Segmenter {
-    /// Scratch for `width x height` images: about 10 bytes a pixel.
+    /// Scratch for `width x height` images: about 22 bytes a node, 6 a pixel.
     pub fn new(width: usize, height: usize) -> Result<Self, ConfigError> {
         if width == 0 || height == 0 {
             return Err(ConfigError::EmptyImage { width, height });
