@@ -15,11 +15,11 @@
 //!   change the cost; [`Mode::Grid`] gives each window-sized block one disparity, the
 //!   original robot's speed trick.
 //! * **Plain surfaces filled only where the evidence holds.** [`segment`] segments the left
-//!    image (Felzenszwalb-Huttenlocher on the grey values, at half resolution: one counting
-//!    sort and one union-find pass, and segments that follow the image, so a plain wall is
-//!    one segment however large) and fills a sparsely measured segment from a plane fitted
-//!    robustly to the valid disparities in and around it, only where the fit is supported;
-//!    [`Matcher::confidence`] says which pixels were measured and which inferred.
+//!   image (Felzenszwalb-Huttenlocher on the grey values, at half resolution: one counting
+//!   sort and one union-find pass, and segments that follow the image, so a plain wall is
+//!   one segment however large) and fills a sparsely measured segment from a plane fitted
+//!   robustly to the valid disparities in and around it, only where the fit is supported;
+//!   [`Matcher::confidence`] says which pixels were measured and which inferred.
 //! * **A reference for every kernel.** [`reference`] holds naive implementations that define
 //!   the results; property tests check the fast kernels against them bit for bit.
 //!
