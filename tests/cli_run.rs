@@ -282,9 +282,11 @@ fn run_rectifies_with_a_calibration_scaled_to_the_frames() {
     let csv = std::fs::read_to_string(dir.path().join("mem/frames.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
     // Every row has the memory column: one value (or `-`) per region.
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let memory = header.iter().position(|c| *c == "remembered").expect("memory column");
     for row in csv.lines().skip(1) {
-        let last = row.rsplit(',').next().unwrap();
-        assert_eq!(last.split(' ').count(), 3, "{row}");
+        let cell = row.split(',').nth(memory).unwrap();
+        assert_eq!(cell.split(' ').count(), 3, "{row}");
     }
     let o = run(
         &[
