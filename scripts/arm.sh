@@ -10,8 +10,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export PROPTEST_CASES_PERCENT="${PROPTEST_CASES_PERCENT:-25}"
 rustup target add aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf >/dev/null
-cargo build -q
-host=./target/debug/stereopilot
+# The maps come from the stereo crate's `maps` example (the command line's matching flags,
+# PNGs in, raw bits out): cross-building it needs no more than the matcher's tests do.
+cargo build -q -p stereo --example maps
+host=./target/debug/examples/maps
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 # 16 and 64 disparities: x86-64 runs its AVX2 register kernels on multiples of 16, aarch64
@@ -19,7 +21,8 @@ trap 'rm -rf "$tmp"' EXIT
 methods=("--max-disp 16 --cost sad" "--max-disp 16 --preset fast" "--max-disp 16 --preset balanced"
   "--max-disp 16 --preset balanced --cost zncc --prefilter xsobel" "--max-disp 16 --preset quality"
   "--max-disp 64 --cost sad" "--max-disp 64 --cost census --census 5x5" "--max-disp 64 --mode grid"
-  "--max-disp 64 --preset steer" "--max-disp 64 --mode sgm --window 1 --paths 4")
+  "--max-disp 64 --preset steer" "--max-disp 64 --preset steer --segments"
+  "--max-disp 64 --mode sgm --window 1 --paths 4")
 for target in aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf; do
   case $target in
     aarch64*) qemu="qemu-aarch64 -L /usr/aarch64-linux-gnu" ;;
@@ -30,17 +33,15 @@ for target in aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf; do
   cargo test -q -p stereo --target "$target"
   echo "== $target: matcher tests: $(($(date +%s) - t)) s"
   t=$(date +%s)
-  cargo build -q --target "$target"
-  echo "== $target: cross build: $(($(date +%s) - t)) s"
-  t=$(date +%s)
-  arm=./target/$target/debug/stereopilot
+  cargo build -q -p stereo --example maps --target "$target"
+  arm=./target/$target/debug/examples/maps
   same=0
   for m in "${methods[@]}"; do
     # shellcheck disable=SC2086
-    $host disparity data/tsukuba/im0.png data/tsukuba/im1.png $m --pfm "$tmp/x86.pfm" >/dev/null
+    $host data/tsukuba/im0.png data/tsukuba/im1.png "$tmp/x86.bin" $m
     # shellcheck disable=SC2086
-    $qemu "$arm" disparity data/tsukuba/im0.png data/tsukuba/im1.png $m --pfm "$tmp/arm.pfm" >/dev/null
-    if cmp -s "$tmp/x86.pfm" "$tmp/arm.pfm"; then
+    $qemu "$arm" data/tsukuba/im0.png data/tsukuba/im1.png "$tmp/arm.bin" $m
+    if cmp -s "$tmp/x86.bin" "$tmp/arm.bin"; then
       same=$((same + 1))
     else
       echo "$target: $m differs from x86-64" >&2
