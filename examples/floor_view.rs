@@ -1,6 +1,6 @@
 //! Draws what the floor detector sees on one frame of a recording (`sim --record` or `run
-//! --record`): the left image with the sampled pixels that look like the learned floor in
-//! green, those that do not in red, and where the floor ends in each column in yellow. The
+//! --record`): the left image with the blocks around the sampled pixels that look like the learned floor
+//! tinted green, those that do not red, and where the floor ends in each column in yellow. The
 //! frames before it are replayed through the detector with the motion of their recorded
 //! bytes, as the loop does. Made for the simulator's camera (320x240, 60 degrees, 6 cm
 //! baseline, 10 cm high).
@@ -80,20 +80,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for y in (0..240).step_by(step) {
             for x in (0..320).step_by(step) {
                 let colour = match detector.looks_like_floor(x, y) {
-                    Some(true) => [40, 220, 40],
+                    Some(true) => [40u8, 220, 40],
                     Some(false) => [230, 40, 40],
                     None => continue,
                 };
-                let i = (y * 320 + x) * 3;
-                pic.data[i..i + 3].copy_from_slice(&colour);
+                // The sample's 4x4 block, half the colour and half the image.
+                for yy in y..(y + step).min(240) {
+                    for xx in x..(x + step).min(320) {
+                        let i = (yy * 320 + xx) * 3;
+                        for (c, v) in pic.data[i..i + 3].iter_mut().zip(colour) {
+                            *c = ((u16::from(*c) + u16::from(v)) / 2) as u8;
+                        }
+                    }
+                }
             }
         }
         for (ci, end) in detector.ends().iter().enumerate() {
             if let FloorEnd::At(z) = end {
                 let y = (geometry.cy + f * geometry.height_m / z).round() as usize;
                 for yy in y.saturating_sub(1)..(y + 2).min(240) {
-                    let i = (yy * 320 + ci * step) * 3;
-                    pic.data[i..i + 3].copy_from_slice(&[250, 230, 0]);
+                    for xx in ci * step..(ci * step + step).min(320) {
+                        let i = (yy * 320 + xx) * 3;
+                        pic.data[i..i + 3].copy_from_slice(&[250, 230, 0]);
+                    }
                 }
             }
         }

@@ -910,6 +910,9 @@ pub fn run_loop(
                 window.latency_ms += latency_ms;
                 last_decision.clear();
                 last_decision.push_str(label);
+                last_decision.push_str(" (");
+                last_decision.push_str(outcome.reason.as_str());
+                last_decision.push(')');
 
                 if let Some(rec) = opts.record.as_mut() {
                     let ms = format!("{match_ms:.3}");

@@ -283,7 +283,10 @@ fn run_rectifies_with_a_calibration_scaled_to_the_frames() {
     assert_eq!(csv.lines().count(), 4, "{csv}");
     // Every row has the memory column: one value (or `-`) per region.
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let memory = header.iter().position(|c| *c == "remembered").expect("memory column");
+    let memory = header
+        .iter()
+        .position(|c| *c == "remembered")
+        .expect("memory column");
     for row in csv.lines().skip(1) {
         let cell = row.split(',').nth(memory).unwrap();
         assert_eq!(cell.split(' ').count(), 3, "{row}");
@@ -315,4 +318,32 @@ fn run_rectifies_with_a_calibration_scaled_to_the_frames() {
     assert_eq!(o.status.code(), Some(2), "{o:?}");
     assert!(text(&o.stdout).is_empty());
     assert!(text(&o.stderr).contains("640"), "{o:?}");
+}
+
+#[test]
+fn the_status_line_says_why_the_robot_does_what_it_does() {
+    // Plain grey frames: nothing to match, so the policy is blind and turns to look; the
+    // once-a-second status line says so, not just "left".
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("plain");
+    std::fs::create_dir_all(seq.join("left")).unwrap();
+    std::fs::create_dir_all(seq.join("right")).unwrap();
+    let grey = stereo::GrayImage::from_vec(120, 60, vec![128; 120 * 60]).unwrap();
+    for i in 0..8 {
+        sio::write_png_gray(&seq.join(format!("left/{i}.png")), &grey).unwrap();
+        sio::write_png_gray(&seq.join(format!("right/{i}.png")), &grey).unwrap();
+    }
+    let mut args = vec![
+        "run", "--replay", "plain", "--motor", "dry-run", "--pace", "4",
+    ];
+    args.extend(["--texture", "2"]);
+    args.extend(METHOD);
+    let o = run(&args, dir.path());
+    assert!(o.status.success(), "{o:?}");
+    let err = text(&o.stderr);
+    let status: Vec<&str> = err.lines().filter(|l| l.contains(" fps | ")).collect();
+    assert!(!status.is_empty(), "no status line: {err}");
+    for line in status {
+        assert!(line.contains("(blind: turning to look)"), "{line}");
+    }
 }

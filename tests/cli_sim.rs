@@ -26,6 +26,12 @@ fn lists_the_bundled_worlds() {
         "dead-end",
         "office",
         "kitchen",
+        "white-room",
+        "plain-floor",
+        "dim-room",
+        "dim-white",
+        "doorway",
+        "white-on-white",
     ] {
         assert!(out.lines().any(|l| l.starts_with(w)), "{w} missing: {out}");
     }

@@ -497,8 +497,8 @@ fn blind_with_senses(
     senses: &Senses<'_>,
     [l, _, r]: [Sector; 3],
 ) -> (Decision, Speeds, Reason) {
-    *turning = None;
     if senses.free_ahead_m >= p.creep_free_m {
+        *turning = None;
         *blind_turned = None;
         let v = p.creep_speed.min(p.forward_speed);
         return (
@@ -518,11 +518,16 @@ fn blind_with_senses(
     if turned >= core::f32::consts::TAU && !known_free {
         return (Decision::Stop, Speeds::STOP, Reason::BlindStopped);
     }
-    let t = if known_free && angle.abs() > 1e-3 {
-        if angle > 0.0 { Turn::Left } else { Turn::Right }
-    } else {
-        freer(p, *last, l, r)
-    };
+    // The direction is chosen once, when the turn starts (or kept from the avoidance turn
+    // in progress), and kept until a frame is clear: a noisy view must not swing it.
+    let t = turning.unwrap_or_else(|| {
+        if known_free && angle.abs() > 1e-3 {
+            if angle > 0.0 { Turn::Left } else { Turn::Right }
+        } else {
+            freer(p, *last, l, r)
+        }
+    });
+    *turning = Some(t);
     let (d, s) = turn(p, last, t);
     (d, s, Reason::BlindTurn)
 }

@@ -43,6 +43,10 @@
 //! * A **rug** looks unlike the floor but matches the floor plane in disparity (it has
 //!   texture): the same overruling makes it free once stereo sees it; driven over, it is
 //!   learned.
+//! * **Nothing nearer than the reference area's far edge** is reported (those columns are
+//!   [`FloorEnd::Unknown`]): that floor is what the robot learns from, a real obstacle there
+//!   was seen farther away first (the obstacle memory keeps it), and a floor that only
+//!   changes its look near the robot (tiles, a sunlit patch) must not box it in.
 
 use crate::map::{DisparityView, is_valid};
 use crate::memory::CameraGeometry;
@@ -212,7 +216,8 @@ impl FloorParams {
 /// Where the floor ends in one sampled column.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FloorEnd {
-    /// No model yet, or the column's bottom does not look like floor (nothing to say).
+    /// No model yet, a column that looks like floor above the horizon too, or an end
+    /// nearer than the reference area's far edge (nothing to say).
     Unknown,
     /// The floor runs up to the far limit ([`FloorParams::max_range_m`]) or the horizon.
     Open,
@@ -404,7 +409,7 @@ impl FloorDetector {
         let row = |z: f32| g.cy + g.focal_px * g.height_m / z;
         let first = row(far_m).ceil().max(0.0) as usize;
         let last = (row(near_m).floor() as isize).min(self.height as isize - 1);
-        (last >= 0 && first as isize <= last).then(|| (first, last as usize))
+        (last >= 0 && first as isize <= last).then_some((first, last as usize))
     }
 
     /// Whether the stereo map sees something standing in the reference area: among its
@@ -561,8 +566,9 @@ impl FloorDetector {
     }
 
     /// Per sampled column, from the bottom up to the far limit: the first
-    /// [`FloorParams::run`] sampled rows in a row that do not look like floor. A column
-    /// whose bottom rows are not floor ends at the bottom: something is right in front.
+    /// [`FloorParams::run`] sampled rows in a row that do not look like floor, and stand
+    /// (see [`FloorDetector::stands`]). Ends nearer than the reference area are
+    /// [`FloorEnd::Unknown`] (module docs).
     fn scan(&mut self) {
         if !self.learned {
             self.ends.fill(FloorEnd::Unknown);
@@ -596,7 +602,16 @@ impl FloorDetector {
                     // at least up to the horizon for anything as tall as the camera: a patch
                     // of odd floor has floor above it again and ends nothing.
                     if run == p.run && self.stands(ci, run_start, horizon) {
-                        end = FloorEnd::At(depth(run_start));
+                        let z = depth(run_start);
+                        // Nearer than the reference area's far edge: that floor is what
+                        // the robot learns from, and a real obstacle there was seen
+                        // farther away first (the memory has it); a floor that only
+                        // changed its look (tiles, a sunlit patch) must not box it in.
+                        end = if z < p.reference_m.1 {
+                            FloorEnd::Unknown
+                        } else {
+                            FloorEnd::At(z)
+                        };
                         break;
                     }
                 }

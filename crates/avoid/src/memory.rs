@@ -60,7 +60,7 @@
 //! // A wall 1 m ahead filling an 80x60 map: disparity f*B/Z = 8.
 //! let data = vec![8.0; 80 * 60];
 //! let map = DisparityView::new(&data, 80, 60, 24.0).unwrap();
-//! // Seen on two frames: a cell is reported from its second (`confirm_frames`).
+//! // Seen on two frames in a row: a cell is reported from its second (`confirm_frames`).
 //! memory.observe(&map);
 //! let out = decider.decide_remembering(&map, &mut memory).unwrap();
 //! memory.advance(out.speeds, 0.1);
@@ -283,10 +283,11 @@ pub struct MemoryParams {
     /// (0: [`min_points`](Self::min_points) everywhere). Default: 0.05 (about 28 points
     /// at 0.3 m for the simulator's camera, `min_points` beyond 1 m).
     pub min_point_share: f32,
-    /// Frames on which a cell must get that evidence before it is reported
+    /// Frames in a row on which a cell must get that evidence before it is reported
     /// ([`remembered`](ObstacleMemory::remembered)), so that a single frame's phantom in dim,
-    /// noisy light turns nothing; stereo and appearance agreeing on one frame count as two.
-    /// `1..=255`. Default: 2.
+    /// noisy light turns nothing: a cell not confirmed yet that a frame does not see again
+    /// is forgotten (noise puts its wrong matches somewhere else on every frame). Stereo
+    /// and appearance agreeing on one frame confirm it at once. `1..=255`. Default: 2.
     pub confirm_frames: u8,
     /// Seconds a cell is remembered after it was last seen; positive. Default: 4.0.
     pub fade_s: f32,
@@ -599,8 +600,8 @@ impl ObstacleMemory {
         self.cells.fill(Cell::EMPTY);
     }
 
-    /// The remembered cells the decider is told about: seen on two frames, or by stereo and
-    /// appearance on one.
+    /// The remembered cells the decider is told about: seen on `confirm_frames` frames in a row, or by
+    /// stereo and appearance on one.
     fn confirmed_cells(&self) -> impl Iterator<Item = MemoryCell> + '_ {
         let need = self.params.confirm_frames;
         self.cells_where(move |c| c.frames >= need)
@@ -854,8 +855,10 @@ impl ObstacleMemory {
             }
             if let Some(z) = wall {
                 let (ox, oy) = self.pose.to_odometry(z, -slope * z);
+                // Stereo floor in the cell overrules the appearance (a rug), unless stereo
+                // sees an obstacle there too (the foot of a wall matches the floor plane).
                 if let Some(k) = self.index(ox, oy)
-                    && !self.cells[k].floor_seen
+                    && (!self.cells[k].floor_seen || self.cells[k].stereo_now)
                 {
                     let c = &mut self.cells[k];
                     c.columns = c.columns.saturating_add(1);
@@ -953,7 +956,16 @@ impl ObstacleMemory {
         self.pose = self.pose.moved(self.params.motion.motion(speeds, dt));
         self.scroll();
         let fast = self.params.clear_speedup;
+        let need = self.params.confirm_frames;
         for c in &mut self.cells {
+            // Confirmation needs frames in a row: a cell not confirmed yet that this frame did
+            // not see again was a phantom (noise puts its wrong matches somewhere else on
+            // every frame), and is forgotten.
+            if c.life > 0.0 && c.frames < need && !c.stereo_now && c.columns < MIN_COLUMNS {
+                c.life = 0.0;
+                c.top = 0.0;
+                c.frames = 0;
+            }
             if c.life > 0.0 {
                 c.life -= if c.seen_through { dt * fast } else { dt };
                 if c.life <= 0.0 {

@@ -332,19 +332,21 @@ fn free_space_clearing_removes_a_phantom_the_map_sees_through() {
         }
         m.cells().filter(|c| (c.x_m - 1.0).abs() < 0.1).count()
     };
+    // (Cells reported from their first frame: a phantom the default would not confirm
+    // is forgotten at once, `confirmation_needs_frames_in_a_row`.)
     // Seen through (the wall at 2.5 m behind it): gone within 0.6 s.
-    assert_eq!(run(MemoryParams::default(), &clean, 0.6), 0);
+    assert_eq!(run(params(), &clean, 0.6), 0);
     // Without clearing it lasts its 4 s.
     let no_clearing = MemoryParams {
         clear_speedup: 1.0,
-        ..Default::default()
+        ..params()
     };
     assert!(run(no_clearing, &clean, 2.0) > 0);
     // Where the map is invalid (a textureless view), nothing is seen through: it only fades
     // with time. (With the floor in view it would be: floor points beyond the phantom
     // whose rays pass through it show the space is free.)
     let blank = vec![INVALID; W * H];
-    assert!(run(MemoryParams::default(), &blank, 2.0) > 0);
+    assert!(run(params(), &blank, 2.0) > 0);
     let blank_wall_on_floor = render(
         &[Panel {
             valid: false,
@@ -352,10 +354,10 @@ fn free_space_clearing_removes_a_phantom_the_map_sees_through() {
         }],
         true,
     );
-    assert_eq!(run(MemoryParams::default(), &blank_wall_on_floor, 0.6), 0);
+    assert_eq!(run(params(), &blank_wall_on_floor, 0.6), 0);
     // Where the map sees something *nearer* in those columns, nothing is seen through either.
     let nearer = render(&[Panel::wall(0.6)], true);
-    assert!(run(MemoryParams::default(), &nearer, 2.0) > 0);
+    assert!(run(params(), &nearer, 2.0) > 0);
 }
 
 #[test]
@@ -611,8 +613,8 @@ fn open_floor_and_a_floor_seen_beyond_a_gap_infer_nothing() {
 
 #[test]
 fn confirmation_waits_for_a_second_frame() {
-    // The default: a cell is stored from the first frame but reported from the second, so a
-    // single frame's phantom turns nothing.
+    // The default: a cell is stored from the first frame but reported from the second, so
+    // a single frame's phantom turns nothing.
     let data = render(&[Panel::wall(1.0)], true);
     let mut m = memory_with(MemoryParams::default());
     m.observe(&view(&data));
@@ -628,4 +630,104 @@ fn confirmation_waits_for_a_second_frame() {
     assert_eq!(m.cells().count(), 0);
     m.observe(&view(&data));
     assert_eq!(remembered(&m), [-1.0; 3]);
+}
+
+/// Floor ends for the 80-column map sampled at every column: `At(z)` on columns
+/// `from..to`, `rest` elsewhere.
+fn ends(
+    from: usize,
+    to: usize,
+    z: f32,
+    rest: avoid::floor::FloorEnd,
+) -> Vec<avoid::floor::FloorEnd> {
+    (0..W)
+        .map(|c| {
+            if (from..to).contains(&c) {
+                avoid::floor::FloorEnd::At(z)
+            } else {
+                rest
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn where_the_floor_ends_by_appearance_is_an_obstacle_and_before_it_is_free() {
+    use avoid::floor::FloorEnd::{Open, Unknown};
+    let nothing = vec![INVALID; W * H];
+    // A plain wall 1 m ahead from just left of the middle to the right edge of the view,
+    // open floor left of it.
+    let mut m = memory();
+    m.observe(&view(&nothing));
+    m.observe_floor(&ends(36, 80, 1.0, Open), 1, H);
+    let r = remembered(&m);
+    assert!((FB / r[1] - 1.025).abs() < 0.03, "{r:?}");
+    let near = m.nearest_floor_m(H);
+    let ahead = m.free_along(0.0, near, 3.0);
+    assert!(
+        (0.9..1.0).contains(&ahead),
+        "free ahead up to the wall: {ahead}"
+    );
+    // The most free ground is left of the wall (of 32 directions 11.25 degrees apart;
+    // the view spans +-26.6 degrees, and the robot's corridor must fit in it).
+    let (angle, free) = m.freest(32, near, 3.0);
+    assert!(
+        (angle - 11.25f32.to_radians()).abs() < 1e-4,
+        "{angle} {free}"
+    );
+    assert!(free > 2.0, "{free}");
+
+    // One column is not enough to make a cell (a single odd column is noise).
+    let mut m = memory();
+    m.observe(&view(&nothing));
+    m.observe_floor(&ends(40, 41, 1.0, Open), 1, H);
+    assert_eq!(m.cells().count(), 0);
+
+    // Unknown columns say nothing: no cell, and no ground known free.
+    let mut m = memory();
+    m.observe(&view(&nothing));
+    m.observe_floor(&ends(0, 0, 1.0, Unknown), 1, H);
+    assert_eq!(m.cells().count(), 0);
+    assert!(m.free_along(0.0, near, 3.0) <= near + 0.05);
+}
+
+#[test]
+fn stereo_floor_overrules_appearance_a_rug_is_no_wall() {
+    // The stereo map sees floor disparities all the way (a textured rug lies there); the
+    // appearance says the floor ends at 1 m (the rug looks unlike the floor): no obstacle.
+    let floor = render(&[], true);
+    let mut m = memory();
+    m.observe(&view(&floor));
+    m.observe_floor(&ends(0, W, 0.6, avoid::floor::FloorEnd::Open), 1, H);
+    assert_eq!(m.cells().count(), 0);
+    assert_eq!(remembered(&m), [-1.0; 3]);
+}
+
+#[test]
+fn stereo_and_appearance_agreeing_confirm_at_once() {
+    // The default settings (confirmation on): a textured wall at 1 m that the appearance
+    // also ends the floor at is reported from its first frame; either alone waits.
+    let wall = render(&[Panel::wall(1.0)], true);
+    let mut m = memory_with(MemoryParams::default());
+    m.observe(&view(&wall));
+    assert_eq!(remembered(&m), [-1.0; 3], "stereo alone waits");
+    // (In the same cell as the stereo points, 1.0 to 1.05 m.)
+    m.observe_floor(&ends(0, W, 1.02, avoid::floor::FloorEnd::Open), 1, H);
+    assert!(remembered(&m)[1] > 0.0, "both: confirmed at once");
+}
+
+#[test]
+fn confirmation_needs_frames_in_a_row() {
+    // Seen, not seen, seen: a phantom that noise put in the same cell twice is not
+    // confirmed; seen twice in a row it is.
+    let wall = render(&[Panel::wall(1.0)], true);
+    let floor = render(&[], true);
+    let mut m = memory_with(MemoryParams::default());
+    for (k, map) in [&wall, &floor, &wall].into_iter().enumerate() {
+        m.observe(&view(map));
+        assert_eq!(remembered(&m), [-1.0; 3], "frame {k}");
+        m.advance(Speeds::STOP, 0.1);
+    }
+    m.observe(&view(&wall));
+    assert!(remembered(&m)[1] > 0.0);
 }

@@ -12,6 +12,15 @@ const BUNDLED: &[(&str, &str)] = &[
     ("dead-end", include_str!("../worlds/dead-end.toml")),
     ("office", include_str!("../worlds/office.toml")),
     ("kitchen", include_str!("../worlds/kitchen.toml")),
+    ("white-room", include_str!("../worlds/white-room.toml")),
+    ("plain-floor", include_str!("../worlds/plain-floor.toml")),
+    ("dim-room", include_str!("../worlds/dim-room.toml")),
+    ("dim-white", include_str!("../worlds/dim-white.toml")),
+    ("doorway", include_str!("../worlds/doorway.toml")),
+    (
+        "white-on-white",
+        include_str!("../worlds/white-on-white.toml"),
+    ),
 ];
 
 /// Every bundled world as `(name, TOML text)`.

@@ -21,6 +21,12 @@ fn every_bundled_world_parses_and_starts() {
         "dead-end",
         "office",
         "kitchen",
+        "white-room",
+        "plain-floor",
+        "dim-room",
+        "dim-white",
+        "doorway",
+        "white-on-white",
     ] {
         assert!(names.contains(&want), "{want} missing");
     }
