@@ -18,14 +18,14 @@ for scene in tsukuba teddy; do
   m zncc --preset balanced --cost zncc --prefilter xsobel
   m sgm --preset quality
 done
-# The white room (README, Plain white rooms): the 31st frame of a simulated run, its maps
+# White on white (README, Plain white rooms): the 31st frame of a simulated run, its maps
 # and what the floor detector makes of it.
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-"$bin" sim --world white-room --seconds 4 --record "$tmp/wr" >/dev/null 2>&1
+"$bin" sim --world white-on-white --seconds 4 --record "$tmp/wr" >/dev/null 2>&1
 left=$tmp/wr/pairs/000030-left.png
 right=$tmp/wr/pairs/000030-right.png
-cp "$left" docs/figures/white-room-left.png
-"$bin" disparity "$left" "$right" --preset steer --color -o docs/figures/white-room-steer.png
-"$bin" disparity "$left" "$right" --preset steer --segments --color -o docs/figures/white-room-steer-segments.png
-./target/release/examples/floor_view "$tmp/wr" 30 docs/figures/white-room-floor.png
+cp "$left" docs/figures/white-on-white-left.png
+"$bin" disparity "$left" "$right" --preset steer --color -o docs/figures/white-on-white-steer.png
+"$bin" disparity "$left" "$right" --preset steer --segments --color -o docs/figures/white-on-white-steer-segments.png
+./target/release/examples/floor_view "$tmp/wr" 30 docs/figures/white-on-white-floor.png

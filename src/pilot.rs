@@ -21,7 +21,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow};
-use avoid::floor::{FloorDetector, FloorEnd, GrayView};
+use avoid::floor::{FloorDetector, GrayView};
 use avoid::memory::ObstacleMemory;
 use avoid::{Decider, DisparityView, Outcome, Senses, Speeds};
 use camera::calib::{Rectifier, StereoCalibration};
@@ -299,6 +299,9 @@ pub struct Remembering {
 
 /// How far the decider looks for ground known free: ahead (to creep) and around (to turn).
 const FREE_AHEAD_M: f32 = 1.0;
+/// An empty map is not blindness when the floor's appearance sees floor this far ahead, at
+/// least, over the robot's path.
+const SEES_FLOOR_M: f32 = 0.5;
 const FREE_AROUND_M: f32 = 1.5;
 /// Directions tried for the most ground known free: every 30 degrees.
 const FREE_DIRECTIONS: usize = 12;
@@ -333,8 +336,8 @@ impl Memory for Remembering {
             {
                 let step = f.params().step;
                 let ends = f.observe(&image, Some(map));
-                sees_floor = ends.iter().any(|e| !matches!(e, FloorEnd::Unknown));
                 self.memory.observe_floor(ends, step, left.height());
+                sees_floor = f.sees_floor_ahead(self.memory.params().corridor_m, SEES_FLOOR_M);
             }
         }
         self.memory.remembered_for(map, &mut self.out);

@@ -133,8 +133,9 @@ pub struct Senses<'a> {
     pub freest: (f32, f32),
     /// The robot's dead-reckoned heading, radians: a blind turn is counted in it.
     pub heading_rad: f32,
-    /// Another sensor (the floor's appearance) sees where the floor ends on this frame: an
-    /// empty map is then not blindness.
+    /// Another sensor (the floor's appearance) sees floor straight ahead on this frame,
+    /// over the robot's path ([`FloorDetector::sees_floor_ahead`](crate::floor::FloorDetector::sees_floor_ahead)):
+    /// an empty map is then not blindness.
     pub sees_floor: bool,
 }
 

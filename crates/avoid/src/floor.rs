@@ -43,10 +43,10 @@
 //! * A **rug** looks unlike the floor but matches the floor plane in disparity (it has
 //!   texture): the same overruling makes it free once stereo sees it; driven over, it is
 //!   learned.
-//! * **Nothing nearer than the reference area's far edge** is reported (those columns are
-//!   [`FloorEnd::Unknown`]): that floor is what the robot learns from, a real obstacle there
-//!   was seen farther away first (the obstacle memory keeps it), and a floor that only
-//!   changes its look near the robot (tiles, a sunlit patch) must not box it in.
+//! * A **patterned floor** (tiles of two shades) shows edges where one shade gives way to
+//!   the other that the model may not have learned yet. Where the stereo map of the same
+//!   frame sees floor disparities *beyond* such an edge in its column, nothing stands
+//!   there (something standing would hide that floor): the edge ends nothing.
 
 use crate::map::{DisparityView, is_valid};
 use crate::memory::CameraGeometry;
@@ -216,8 +216,8 @@ impl FloorParams {
 /// Where the floor ends in one sampled column.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FloorEnd {
-    /// No model yet, a column that looks like floor above the horizon too, or an end
-    /// nearer than the reference area's far edge (nothing to say).
+    /// No model yet, or a column that looks like floor above the horizon too (nothing to
+    /// say).
     Unknown,
     /// The floor runs up to the far limit ([`FloorParams::max_range_m`]) or the horizon.
     Open,
@@ -261,6 +261,9 @@ pub struct FloorDetector {
     /// Forward travel so far, metres.
     travelled_m: f32,
     ends: Vec<FloorEnd>,
+    /// Per sampled column, the highest (farthest) row whose stereo disparity is the
+    /// floor's: an end below it has floor seen beyond it ([`usize::MAX`]: none).
+    stereo_floor: Vec<usize>,
     scratch_hist: Vec<f32>,
 }
 
@@ -273,6 +276,8 @@ const BLOCKED_PIXELS: usize = 4;
 const STANDING_SHARE: f32 = 0.6;
 /// Sampled rows above the horizon checked for floor-like pixels.
 const HORIZON_ROWS: usize = 3;
+/// Floor-disparity pixels beyond a floor end that show there is floor behind it.
+const STEREO_FLOOR_PIXELS: usize = 2;
 /// References waiting at most (older ones are dropped: about 3 s at 15 fps).
 const MAX_PENDING: usize = 48;
 
@@ -314,6 +319,7 @@ impl FloorDetector {
                 .collect(),
             travelled_m: 0.0,
             ends: vec![FloorEnd::Unknown; ws],
+            stereo_floor: vec![usize::MAX; ws],
             scratch_hist: vec![0.0; bins],
         })
     }
@@ -333,6 +339,34 @@ impl FloorDetector {
     /// `i * step`).
     pub fn ends(&self) -> &[FloorEnd] {
         &self.ends
+    }
+
+    /// Whether the last frame shows floor straight ahead: every sampled column that a path
+    /// `half_width_m` each side of the camera axis covers 1 m ahead sees the floor open or
+    /// ending at least `min_m` ahead (none [`FloorEnd::Unknown`]). False before a model is
+    /// learned.
+    pub fn sees_floor_ahead(&self, half_width_m: f32, min_m: f32) -> bool {
+        if !self.learned {
+            return false;
+        }
+        let g = &self.geometry;
+        let half = g.focal_px * half_width_m.max(0.0);
+        let (x0, x1) = (g.cx - half, g.cx + half);
+        let step = self.params.step;
+        let mut any = false;
+        for (ci, e) in self.ends.iter().enumerate() {
+            let x = (ci * step) as f32;
+            if x < x0 || x > x1 {
+                continue;
+            }
+            any = true;
+            match *e {
+                FloorEnd::Unknown => return false,
+                FloorEnd::At(z) if z < min_m => return false,
+                _ => {}
+            }
+        }
+        any
     }
 
     /// Whether the last frame's pixel `(x, y)` looks like the floor, for pictures and tests:
@@ -398,8 +432,42 @@ impl FloorDetector {
                 slot.turned_rad = 0.0;
             }
         }
+        self.stereo_floor.fill(usize::MAX);
+        if let Some(m) = map {
+            self.stereo_floor_rows(m);
+        }
         self.scan();
         &self.ends
+    }
+
+    /// Fills `stereo_floor`: per sampled column (and the pixel each side of it), the
+    /// farthest row below the horizon where [`STEREO_FLOOR_PIXELS`] pixels at or beyond it
+    /// have the floor's disparity.
+    fn stereo_floor_rows(&mut self, map: &DisparityView<'_>) {
+        if (map.width(), map.height()) != (self.width, self.height) {
+            return;
+        }
+        let g = self.geometry;
+        let (w, step) = (self.width, self.params.step);
+        let data = map.data();
+        let first = (g.cy.floor() + 1.0).max(0.0) as usize;
+        for (ci, out) in self.stereo_floor.iter_mut().enumerate() {
+            let x = ci * step;
+            let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let mut seen = 0;
+            for y in first..self.height {
+                let fd = g.baseline_m * (y as f32 - g.cy) / g.height_m;
+                for d in &data[y * w + x0..=y * w + x1] {
+                    if is_valid(*d) && (d - fd).abs() <= (0.15 * fd).max(1.0) {
+                        seen += 1;
+                    }
+                }
+                if seen >= STEREO_FLOOR_PIXELS {
+                    *out = y;
+                    break;
+                }
+            }
+        }
     }
 
     /// The floor's row range `(first, last)` for ground distances `near..far`: rows below
@@ -566,9 +634,8 @@ impl FloorDetector {
     }
 
     /// Per sampled column, from the bottom up to the far limit: the first
-    /// [`FloorParams::run`] sampled rows in a row that do not look like floor, and stand
-    /// (see [`FloorDetector::stands`]). Ends nearer than the reference area are
-    /// [`FloorEnd::Unknown`] (module docs).
+    /// [`FloorParams::run`] sampled rows in a row that do not look like floor, stand (see
+    /// [`FloorDetector::stands`]) and have no stereo floor beyond them (module docs).
     fn scan(&mut self) {
         if !self.learned {
             self.ends.fill(FloorEnd::Unknown);
@@ -601,17 +668,11 @@ impl FloorDetector {
                     // Something standing on the floor hides it from its foot up to its top,
                     // at least up to the horizon for anything as tall as the camera: a patch
                     // of odd floor has floor above it again and ends nothing.
-                    if run == p.run && self.stands(ci, run_start, horizon) {
-                        let z = depth(run_start);
-                        // Nearer than the reference area's far edge: that floor is what
-                        // the robot learns from, and a real obstacle there was seen
-                        // farther away first (the memory has it); a floor that only
-                        // changed its look (tiles, a sunlit patch) must not box it in.
-                        end = if z < p.reference_m.1 {
-                            FloorEnd::Unknown
-                        } else {
-                            FloorEnd::At(z)
-                        };
+                    // Stereo sees floor beyond it in this column: nothing stands here
+                    // (a tile of another shade, a rug), whatever it looks like.
+                    let floor_beyond = self.stereo_floor[ci].saturating_add(step) <= run_start;
+                    if run == p.run && !floor_beyond && self.stands(ci, run_start, horizon) {
+                        end = FloorEnd::At(depth(run_start));
                         break;
                     }
                 }

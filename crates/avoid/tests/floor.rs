@@ -192,23 +192,43 @@ fn an_odd_patch_lying_on_the_floor_ends_nothing() {
 }
 
 #[test]
-fn nothing_is_reported_nearer_than_the_reference_area() {
-    // A change of look 0.3 m ahead, standing up to the horizon: inside the floor the robot
-    // learns from (0.2 to 0.45 m), so not an obstacle of this sensor (a real one was seen
-    // farther away first, and stereo sees it up close).
+fn an_edge_with_stereo_floor_beyond_it_ends_nothing() {
+    // A bright plain area 0.6 m ahead and beyond, up to the top of the image: by
+    // appearance a wall. Where the stereo map sees floor disparities beyond its edge (a
+    // tile of another shade, textured at its seams), it is floor; where the map sees
+    // nothing there, it stands.
     let mut d = detector(FloorParams::default());
     observe(&mut d, &frame(&[]));
-    let ends = observe(
-        &mut d,
-        &frame(&[Thing::Wall {
-            x0: 100,
-            x1: 220,
-            z_m: 0.3,
-            level: 230,
-        }]),
-    );
-    for c in columns(&d, 100, 220) {
-        assert_eq!(ends[c], FloorEnd::Unknown, "column {c}");
+    let img = frame(&[Thing::Wall {
+        x0: 40,
+        x1: 280,
+        z_m: 0.6,
+        level: 230,
+    }]);
+    let g = geometry();
+    let mut map = vec![f32::NAN; W * H];
+    for y in foot_row(1.5)..foot_row(1.0) {
+        for x in 40..160 {
+            map[y * W + x] = g.baseline_m * (y as f32 - g.cy) / g.height_m;
+        }
+    }
+    let view = DisparityView::new(&map, W, H, 128.0).unwrap();
+    let ends = d
+        .observe(&GrayView::new(&img, W, H, W).unwrap(), Some(&view))
+        .to_vec();
+    for c in columns(&d, 40, 160) {
+        assert!(
+            !matches!(ends[c], FloorEnd::At(_)),
+            "column {c}: {:?}",
+            ends[c]
+        );
+    }
+    for c in columns(&d, 160, 280) {
+        assert!(
+            matches!(ends[c], FloorEnd::At(z) if (z - 0.6).abs() < 0.08),
+            "column {c}: {:?}",
+            ends[c]
+        );
     }
 }
 
@@ -380,4 +400,37 @@ proptest! {
             d.advance(forward, turn);
         }
     }
+}
+
+#[test]
+fn floor_ahead_is_seen_only_over_the_whole_path() {
+    let mut d = detector(FloorParams {
+        assume_start_floor: false,
+        ..Default::default()
+    });
+    observe(&mut d, &frame(&[]));
+    assert!(!d.sees_floor_ahead(0.13, 0.5), "nothing learned yet");
+    let mut d = detector(FloorParams::default());
+    observe(&mut d, &frame(&[]));
+    assert!(d.sees_floor_ahead(0.13, 0.5), "open floor");
+    let wall = |z_m, x0, x1| {
+        frame(&[Thing::Wall {
+            x0,
+            x1,
+            z_m,
+            level: 230,
+        }])
+    };
+    observe(&mut d, &wall(0.8, 120, 200));
+    assert!(
+        d.sees_floor_ahead(0.13, 0.5),
+        "floor up to a wall 0.8 m ahead"
+    );
+    assert!(!d.sees_floor_ahead(0.13, 1.0), "not 1 m of it");
+    // A wall too near to tell (Unknown) in part of the path: no floor seen ahead. Beside
+    // the path it does not matter.
+    observe(&mut d, &wall(0.3, 150, 175));
+    assert!(!d.sees_floor_ahead(0.13, 0.5));
+    observe(&mut d, &wall(0.3, 0, 60));
+    assert!(d.sees_floor_ahead(0.13, 0.5));
 }
