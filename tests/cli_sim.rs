@@ -16,23 +16,8 @@ fn lists_the_bundled_worlds() {
     let o = run(&["sim", "--list"], dir.path());
     assert!(o.status.success(), "{o:?}");
     let out = text(&o.stdout);
-    for w in [
-        "room",
-        "corridor",
-        "blank-wall",
-        "stripes",
-        "pole",
-        "mismatch",
-        "dead-end",
-        "office",
-        "kitchen",
-        "white-room",
-        "plain-floor",
-        "dim-room",
-        "dim-white",
-        "doorway",
-        "white-on-white",
-    ] {
+    // Every bundled world (crates/sim/tests/worlds.rs pins the list).
+    for w in sim::worlds::names() {
         assert!(out.lines().any(|l| l.starts_with(w)), "{w} missing: {out}");
     }
 }

@@ -600,8 +600,8 @@ impl ObstacleMemory {
         self.cells.fill(Cell::EMPTY);
     }
 
-    /// The remembered cells the decider is told about: seen on `confirm_frames` frames in a row, or by
-    /// stereo and appearance on one.
+    /// The remembered cells the decider is told about: seen on `confirm_frames` frames in a
+    /// row, or by stereo and appearance on one.
     fn confirmed_cells(&self) -> impl Iterator<Item = MemoryCell> + '_ {
         let need = self.params.confirm_frames;
         self.cells_where(move |c| c.frames >= need)
