@@ -10,12 +10,17 @@
 use std::path::PathBuf;
 
 use avoid::floor::{FloorDetector, FloorEnd, FloorParams, GrayView};
-use avoid::memory::{CameraGeometry, MotionModel};
+use avoid::memory::MotionModel;
 use avoid::{DisparityView, Speeds};
 use camera::FrameSource;
 use motor::{Command, NibbleOrder};
-use stereo::{CensusWindow, Cost, DisparityMap, ImageView, MatchParams, Matcher, PostParams};
+use stereo::{DisparityMap, ImageView, Matcher};
 use stereopilot_io as sio;
+
+mod common;
+#[path = "../src/method.rs"]
+#[allow(dead_code)]
+mod method;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -23,25 +28,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err("usage: floor_view REC_DIR FRAME OUT.png".into());
     };
     let frame: u64 = frame.parse()?;
-    let f = 160.0 / (30f32).to_radians().tan();
-    let geometry = CameraGeometry {
-        focal_px: f,
-        cx: 159.5,
-        cy: 119.5,
-        baseline_m: 0.06,
-        height_m: 0.1,
-    };
+    let (_, geometry) = common::sim_camera();
     let mut detector = FloorDetector::new(geometry, FloorParams::default(), 320, 240)?;
-    let steer = MatchParams {
-        cost: Cost::Census,
-        census: CensusWindow::new(5, 5)?,
-        post: PostParams {
-            lr_check: Some(1),
-            texture_threshold: 2.0,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    // The simulator's default method.
+    let steer = method::Preset::Steer.params();
     let mut matcher = Matcher::new(steer, 320, 240)?;
     let mut map = DisparityMap::new(320, 240);
     let recording = camera::replay::Recording::open(PathBuf::from(dir))?;
@@ -97,7 +87,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         for (ci, end) in detector.ends().iter().enumerate() {
             if let FloorEnd::At(z) = end {
-                let y = (geometry.cy + f * geometry.height_m / z).round() as usize;
+                let y = (geometry.cy + geometry.focal_px * geometry.height_m / z).round() as usize;
                 for yy in y.saturating_sub(1)..(y + 2).min(240) {
                     for xx in ci * step..(ci * step + step).min(320) {
                         let i = (yy * 320 + xx) * 3;

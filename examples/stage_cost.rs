@@ -11,12 +11,12 @@ use std::time::Instant;
 
 use avoid::DisparityView;
 use avoid::floor::{FloorDetector, FloorParams, GrayView};
-use avoid::memory::CameraGeometry;
 use clap::Parser;
+use sim::Renderer;
 use sim::world::Pose;
-use sim::{CameraRig, Renderer};
 use stereo::{DisparityMap, ImageView, Matcher};
 
+mod common;
 #[path = "../src/method.rs"]
 #[allow(dead_code)]
 mod method;
@@ -44,7 +44,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     cli.method.preset.get_or_insert(method::Preset::Steer);
     let world =
         sim::worlds::load(&cli.world).ok_or(format!("no bundled world {}", cli.world))??;
-    let rig = CameraRig::default();
+    let (rig, geometry) = common::sim_camera();
     let (w, h) = (rig.width, rig.height);
     let mut renderer = Renderer::new(&world, rig)?;
     let mut plain = cli.method.clone();
@@ -55,13 +55,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let max = plain.range.max() as f32;
     let mut base = Matcher::new(plain, w, h)?.with_threads(1);
     let mut seg = Matcher::new(segmented, w, h)?.with_threads(1);
-    let geometry = CameraGeometry {
-        focal_px: rig.focal_px() as f32,
-        cx: rig.cx() as f32,
-        cy: rig.cy() as f32,
-        baseline_m: rig.baseline_m as f32,
-        height_m: rig.height_m as f32,
-    };
     let mut floor = FloorDetector::new(geometry, FloorParams::default(), w, h)?;
     let (mut map, mut seg_map) = (DisparityMap::new(w, h), DisparityMap::new(w, h));
     let (mut t_base, mut t_seg, mut t_floor) = (vec![], vec![], vec![]);

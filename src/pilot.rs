@@ -299,10 +299,10 @@ pub struct Remembering {
 
 /// How far the decider looks for ground known free: ahead (to creep) and around (to turn).
 const FREE_AHEAD_M: f32 = 1.0;
+const FREE_AROUND_M: f32 = 1.5;
 /// An empty map is not blindness when the floor's appearance sees floor this far ahead, at
 /// least, over the robot's path.
 const SEES_FLOOR_M: f32 = 0.5;
-const FREE_AROUND_M: f32 = 1.5;
 /// Directions tried for the most ground known free: every 30 degrees.
 const FREE_DIRECTIONS: usize = 12;
 
@@ -995,27 +995,13 @@ mod tests {
     use super::*;
     use camera::replay::MemorySource;
     use camera::testing::{Fault, FaultySource};
-    use stereo::synthetic::{Layer, Scene};
+    use stereo::synthetic::Scene;
 
     /// Pairs of a box that drifts across the view and comes nearer: forward, turns, stops.
     fn pairs(n: usize) -> Vec<StereoPair> {
         (0..n)
             .map(|i| {
-                let x0 = (10 + i * 7) % 90;
-                let p = Scene {
-                    width: 120,
-                    height: 60,
-                    background: 2,
-                    layers: vec![Layer {
-                        x0,
-                        y0: 5,
-                        x1: x0 + 30,
-                        y1: 55,
-                        disparity: 4 + (i as u32 * 3) % 12,
-                    }],
-                    seed: i as u32,
-                }
-                .render();
+                let p = Scene::drifting_box(i).render();
                 let f = |g: &stereo::GrayImage| {
                     GrayFrame::new(g.width(), g.height(), g.as_bytes().to_vec()).unwrap()
                 };

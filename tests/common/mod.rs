@@ -7,7 +7,7 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::mpsc::Receiver;
 use std::time::Instant;
 
-use stereo::synthetic::{Layer, Scene};
+use stereo::synthetic::Scene;
 use stereopilot_io as sio;
 
 /// The built `stereopilot` binary.
@@ -87,21 +87,7 @@ pub fn sequence(dir: &Path, n: usize) {
     std::fs::create_dir_all(dir.join("left")).unwrap();
     std::fs::create_dir_all(dir.join("right")).unwrap();
     for i in 0..n {
-        let x0 = (10 + i * 7) % 90;
-        let p = Scene {
-            width: 120,
-            height: 60,
-            background: 2,
-            layers: vec![Layer {
-                x0,
-                y0: 5,
-                x1: x0 + 30,
-                y1: 55,
-                disparity: 4 + (i as u32 * 3) % 12,
-            }],
-            seed: i as u32,
-        }
-        .render();
+        let p = Scene::drifting_box(i).render();
         sio::write_png_gray(&dir.join(format!("left/{i:03}.png")), &p.left).unwrap();
         sio::write_png_gray(&dir.join(format!("right/{i:03}.png")), &p.right).unwrap();
     }

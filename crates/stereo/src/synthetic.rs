@@ -66,6 +66,26 @@ fn noise(u: i64, y: usize, surface: u16, seed: u32) -> u8 {
 }
 
 impl Scene {
+    /// Frame `i` of a 120x60 sequence for the loop's tests: a box 30 px wide that drifts
+    /// across the view and changes its disparity (4 to 15) from frame to frame, so that the
+    /// decisions change along the way.
+    pub fn drifting_box(i: usize) -> Self {
+        let x0 = (10 + i * 7) % 90;
+        Scene {
+            width: 120,
+            height: 60,
+            background: 2,
+            layers: vec![Layer {
+                x0,
+                y0: 5,
+                x1: x0 + 30,
+                y1: 55,
+                disparity: 4 + (i as u32 * 3) % 12,
+            }],
+            seed: i as u32,
+        }
+    }
+
     /// The frontmost surface at left-image column `u` on row `y`, and its disparity.
     fn surface_at(&self, u: i64, y: usize) -> (u16, u32) {
         let mut best = (0u16, self.background);
