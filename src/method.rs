@@ -5,6 +5,7 @@
 
 use anyhow::{Result, bail};
 use clap::ValueEnum;
+use stereo::segment::SegmentParams;
 use stereo::sgm::{Paths, SgmParams};
 use stereo::{
     CensusWindow, Cost, DisparityRange, MatchParams, Mode, PostParams, Prefilter, Speckle,
@@ -60,6 +61,10 @@ pub enum Preset {
     /// that what the matcher is unsure of stays invalid (the decision and the obstacle
     /// memory treat invalid as unknown, never as far). The default of `sim`.
     Steer,
+    /// Steer plus the segmentation-guided plane fill (`--segments`, docs/segmentation.md):
+    /// a plain surface whose measured border fits one plane is filled from it, the rest
+    /// stays invalid. Denser than steer at the same accuracy, for plain rooms.
+    Planes,
 }
 
 impl Preset {
@@ -99,6 +104,16 @@ impl Preset {
                 },
                 ..base
             },
+            Preset::Planes => {
+                let steer = Preset::Steer.params();
+                MatchParams {
+                    post: PostParams {
+                        segments: Some(SegmentParams::default()),
+                        ..steer.post
+                    },
+                    ..steer
+                }
+            }
             Preset::Quality => MatchParams {
                 mode: Mode::Sgm,
                 window: Window::new(1).expect("odd"),

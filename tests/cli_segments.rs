@@ -117,6 +117,22 @@ fn segments_fill_the_plain_box_and_name_themselves() {
     assert!(line.contains("+segments"), "{line}");
     let (line, _) = go(&["--preset", "steer", "--segments", "false"]);
     assert!(!line.contains("+segments"), "{line}");
+    // The planes preset is steer with the stage; `--segments false` takes it off again.
+    // The line names the method, then the time.
+    let method = |l: &str| l.split(": ").next().unwrap_or_default().to_string();
+    let (line, planes) = go(&["--preset", "planes"]);
+    assert_eq!(
+        method(&line),
+        method(&go(&["--preset", "steer", "--segments"]).0)
+    );
+    let bits =
+        |m: &stereo::DisparityMap| m.as_slice().iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+    assert!(
+        bits(&planes) == bits(&filled),
+        "planes differs from steer --segments"
+    );
+    let (line, _) = go(&["--preset", "planes", "--segments", "false"]);
+    assert_eq!(method(&line), method(&plain_line));
 }
 
 #[test]

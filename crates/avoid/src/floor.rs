@@ -33,9 +33,11 @@
 //! # What the classification is trusted with
 //!
 //! * A **bright floor meeting a white wall** separates where the two differ in brightness or
-//!   grain; a wall that looks exactly like the floor is missed by this sensor alone, and the
-//!   stereo sensors (the floor's disparities ending at its foot, the obstacle memory) have to
-//!   see it.
+//!   grain; a wall that looks exactly like the floor is missed by this sensor alone (its
+//!   columns say nothing: [`FloorEnd::Unknown`]), and the stereo sensors (the floor's
+//!   disparities ending at its foot, the obstacle memory) have to see it. A wall that looks
+//!   like the floor in patches (lit as brightly, in noise) still ends it: the rows above its
+//!   foot need only be about as unlike the floor as the wall is above the horizon.
 //! * A **shadow** on the floor is darker floor: until the robot has driven through one, it
 //!   looks like an obstacle, so the detector's obstacles slow the robot (the decider's
 //!   confirmation) and the obstacle memory needs them on several columns; stereo floor pixels
@@ -272,10 +274,18 @@ const BOX: usize = 2;
 const OFFSET: usize = 2;
 /// Sampled pixels of the reference area that must stand above the floor to block it.
 const BLOCKED_PIXELS: usize = 4;
-/// The share of the rows from a floor end up to the horizon that must not look like floor.
+/// The share of the rows from a floor end up to the horizon that must not look like floor
+/// (where the surface above the horizon looks nothing like it; less where it looks partly
+/// like it, down to [`MIN_STANDING_SHARE`]).
 const STANDING_SHARE: f32 = 0.6;
-/// Sampled rows above the horizon checked for floor-like pixels.
+const MIN_STANDING_SHARE: f32 = 0.15;
+/// Sampled rows above the horizon checked for floor-like pixels, in the column and the
+/// sampled column each side of it.
 const HORIZON_ROWS: usize = 3;
+/// The share of those samples that must look like floor for the column to say nothing: the
+/// floor itself looks like floor nearly everywhere, a wall whose brightness is near the
+/// floor's only in patches, and such a wall still ends the floor below it.
+const HORIZON_SHARE: f32 = 0.8;
 /// Floor-disparity pixels beyond a floor end that show there is floor behind it.
 const STEREO_FLOOR_PIXELS: usize = 2;
 /// References waiting at most (older ones are dropped: about 3 s at 15 fps).
@@ -653,6 +663,17 @@ impl FloorDetector {
         let depth = |y: usize| g.focal_px * g.height_m / (y as f32 - g.cy);
         let horizon = g.cy.floor().max(0.0) as usize;
         for ci in 0..ws {
+            // What stands on the floor in this column looks, from its foot up, about as
+            // unlike the floor as the surface above the horizon does (the same wall): a wall
+            // that matches the floor's look in patches only ends the floor with fewer odd
+            // rows than a plainly different one.
+            let above = self.floor_share_above_horizon(ci);
+            let standing = match above {
+                Some(h) if h < HORIZON_SHARE => {
+                    (STANDING_SHARE * (1.0 - h)).max(MIN_STANDING_SHARE)
+                }
+                _ => STANDING_SHARE,
+            };
             let mut end = FloorEnd::Open;
             let (mut run, mut run_start) = (0usize, bottom);
             let mut y = bottom;
@@ -671,7 +692,10 @@ impl FloorDetector {
                     // Stereo sees floor beyond it in this column: nothing stands here
                     // (a tile of another shade, a rug), whatever it looks like.
                     let floor_beyond = self.stereo_floor[ci].saturating_add(step) <= run_start;
-                    if run == p.run && !floor_beyond && self.stands(ci, run_start, horizon) {
+                    if run == p.run
+                        && !floor_beyond
+                        && self.stands(ci, run_start, horizon, standing)
+                    {
                         end = FloorEnd::At(depth(run_start));
                         break;
                     }
@@ -684,16 +708,16 @@ impl FloorDetector {
             // The floor never shows above the horizon: a column that looks like floor there
             // too is a surface that looks like the floor (a wall, something up close), and
             // says nothing about where the floor ends.
-            if end == FloorEnd::Open && self.floor_above_horizon(ci) {
+            if end == FloorEnd::Open && above.is_some_and(|h| h >= HORIZON_SHARE) {
                 end = FloorEnd::Unknown;
             }
             self.ends[ci] = end;
         }
     }
 
-    /// Whether most sampled rows from `foot` up to the horizon in sampled column `ci` do not
-    /// look like floor ([`STANDING_SHARE`]): something stands there.
-    fn stands(&self, ci: usize, foot: usize, horizon: usize) -> bool {
+    /// Whether at least the share `standing` of the sampled rows from `foot` up to the
+    /// horizon in sampled column `ci` do not look like floor: something stands there.
+    fn stands(&self, ci: usize, foot: usize, horizon: usize, standing: f32) -> bool {
         let step = self.params.step;
         let ws = self.width.div_ceil(step);
         let (mut odd, mut n) = (0usize, 0usize);
@@ -706,25 +730,41 @@ impl FloorDetector {
             }
             y -= step;
         }
-        n == 0 || odd as f32 >= STANDING_SHARE * n as f32
+        n == 0 || odd as f32 >= standing * n as f32
     }
 
-    /// Whether most of the few sampled rows just above the horizon look like floor in
-    /// sampled column `ci`.
-    fn floor_above_horizon(&self, ci: usize) -> bool {
+    /// How much the few sampled rows just above the horizon look like floor in sampled
+    /// column `ci`: the share of them that do in the column and its neighbours, or 1 when
+    /// every one of the column's own does and every one of a neighbour's (the edge of a
+    /// surface that looks like the floor is that surface); `None` when the horizon is at the
+    /// image's top.
+    fn floor_share_above_horizon(&self, ci: usize) -> Option<f32> {
         let step = self.params.step;
         let ws = self.width.div_ceil(step);
         let horizon = self.geometry.cy.floor();
         let rows = (1..=HORIZON_ROWS)
             .map(|i| horizon - (i * step) as f32)
             .filter(|&y| y >= 0.0)
-            .map(|y| (y as usize) / step * step);
-        let (mut floor, mut n) = (0, 0);
-        for y in rows {
-            n += 1;
-            floor += usize::from(self.floor_like[self.bin((y / step) * ws + ci)]);
+            .map(|y| (y as usize) / step);
+        let (c0, c1) = (ci.saturating_sub(1), (ci + 1).min(ws - 1));
+        // Per column of the three: its samples, those that look like floor.
+        let mut cols = [(0usize, 0usize); 3];
+        for r in rows {
+            for c in c0..=c1 {
+                let col = &mut cols[c - c0];
+                col.0 += 1;
+                col.1 += usize::from(self.floor_like[self.bin(r * ws + c)]);
+            }
         }
-        n > 0 && 2 * floor > n
+        let whole = |(n, floor): (usize, usize)| n > 0 && floor == n;
+        let (n, floor) = cols.iter().fold((0, 0), |a, c| (a.0 + c.0, a.1 + c.1));
+        let own = cols[ci - c0];
+        let edge = whole(own)
+            && cols
+                .iter()
+                .enumerate()
+                .any(|(i, &c)| i != ci - c0 && whole(c));
+        (n > 0).then(|| if edge { 1.0 } else { floor as f32 / n as f32 })
     }
 }
 

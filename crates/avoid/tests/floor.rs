@@ -46,6 +46,10 @@ enum Thing {
     },
     /// The same, with the floor's own grain: a surface that looks exactly like the floor.
     FloorLikeWall { x0: usize, x1: usize, z_m: f32 },
+    /// A wall that looks like the floor in patches: a plain grey 230 skirting board 8 px
+    /// high, above it 12x12 px blocks, two thirds of them (by a hash) with the floor's
+    /// grain, the rest plain grey 230.
+    PatchyWall { x0: usize, x1: usize, z_m: f32 },
     /// A dark rectangle lying on the floor, rows `y0..y1`.
     Patch {
         x0: usize,
@@ -79,6 +83,16 @@ fn frame(things: &[Thing]) -> Vec<u8> {
                 for y in 0..=foot_row(z_m) {
                     for x in x0..x1 {
                         img[y * W + x] = grain(x, y + 200);
+                    }
+                }
+            }
+            Thing::PatchyWall { x0, x1, z_m } => {
+                let foot = foot_row(z_m);
+                for y in 0..=foot {
+                    for x in x0..x1 {
+                        let block = grain(x / 12 * 6, y / 12 * 6 + 600);
+                        let floor_like = y + 8 <= foot && !block.is_multiple_of(3);
+                        img[y * W + x] = if floor_like { grain(x, y + 200) } else { 230 };
                     }
                 }
             }
@@ -169,6 +183,38 @@ fn a_wall_that_looks_like_the_floor_says_nothing() {
     for c in columns(&d, 100, 220) {
         assert_eq!(ends[c], FloorEnd::Unknown, "column {c}");
     }
+}
+
+#[test]
+fn a_wall_that_looks_like_the_floor_in_patches_still_ends_it() {
+    // Two thirds of its surface match the floor (a white wall lit as brightly as the floor,
+    // in dim light and noise): fewer odd rows above its foot than a plain wall has, but
+    // as few as above the horizon. Its foot is found, or the column says nothing; hardly
+    // ever floor to the far limit.
+    let mut d = detector(FloorParams::default());
+    observe(&mut d, &frame(&[]));
+    let ends = observe(
+        &mut d,
+        &frame(&[Thing::PatchyWall {
+            x0: 60,
+            x1: 260,
+            z_m: 0.8,
+        }]),
+    );
+    let (mut found, mut open, mut n) = (0, 0, 0);
+    for c in columns(&d, 60, 260) {
+        n += 1;
+        match ends[c] {
+            FloorEnd::At(z) => {
+                assert!((z - 0.8).abs() < 0.12 * 0.8, "column {c}: at {z} m");
+                found += 1;
+            }
+            FloorEnd::Unknown => {}
+            FloorEnd::Open => open += 1,
+        }
+    }
+    assert!(2 * found >= n, "the foot found in {found} of {n} columns");
+    assert!(8 * open <= n, "{open} of {n} columns called open floor");
 }
 
 #[test]
