@@ -301,8 +301,8 @@ pub struct Remembering {
 const FREE_AHEAD_M: f32 = 1.0;
 const FREE_AROUND_M: f32 = 1.5;
 /// An empty map is not blindness when the floor's appearance sees floor this far ahead, at
-/// least, over the robot's path: a plain wall it sees end the floor nearer than the
-/// obstacle threshold's distance is then remembered, and avoided, not turned from blind.
+/// least, over the robot's path: a plain wall it sees end the floor 0.3 m ahead or more is
+/// remembered and avoided like any obstacle, not turned from blind.
 const SEES_FLOOR_M: f32 = 0.3;
 /// Directions tried for the most ground known free: every 30 degrees.
 const FREE_DIRECTIONS: usize = 12;

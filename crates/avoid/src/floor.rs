@@ -282,9 +282,9 @@ const MIN_STANDING_SHARE: f32 = 0.15;
 /// Sampled rows above the horizon checked for floor-like pixels, in the column and the
 /// sampled column each side of it.
 const HORIZON_ROWS: usize = 3;
-/// The share of those samples that must look like floor for the column to say nothing: the
-/// floor itself looks like floor nearly everywhere, a wall whose brightness is near the
-/// floor's only in patches, and such a wall still ends the floor below it.
+/// The share of those samples that must look like floor for the column to say nothing. The
+/// floor looks like floor nearly everywhere; a wall lit as brightly as the floor does only
+/// in patches, and still ends the floor below it.
 const HORIZON_SHARE: f32 = 0.8;
 /// Floor-disparity pixels beyond a floor end that show there is floor behind it.
 const STEREO_FLOOR_PIXELS: usize = 2;
