@@ -17,7 +17,6 @@ use motor::{Command, NibbleOrder};
 use stereo::{DisparityMap, ImageView, Matcher};
 use stereopilot_io as sio;
 
-mod common;
 #[path = "../src/method.rs"]
 #[allow(dead_code)]
 mod method;
@@ -28,7 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err("usage: floor_view REC_DIR FRAME OUT.png".into());
     };
     let frame: u64 = frame.parse()?;
-    let (_, geometry) = common::sim_camera();
+    let geometry = sim::CameraRig::default().geometry();
     let mut detector = FloorDetector::new(geometry, FloorParams::default(), 320, 240)?;
     // The simulator's default method.
     let steer = method::Preset::Steer.params();

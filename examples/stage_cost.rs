@@ -12,11 +12,10 @@ use std::time::Instant;
 use avoid::DisparityView;
 use avoid::floor::{FloorDetector, FloorParams, GrayView};
 use clap::Parser;
-use sim::Renderer;
 use sim::world::Pose;
+use sim::{CameraRig, Renderer};
 use stereo::{DisparityMap, ImageView, Matcher};
 
-mod common;
 #[path = "../src/method.rs"]
 #[allow(dead_code)]
 mod method;
@@ -44,7 +43,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     cli.method.preset.get_or_insert(method::Preset::Steer);
     let world =
         sim::worlds::load(&cli.world).ok_or(format!("no bundled world {}", cli.world))??;
-    let (rig, geometry) = common::sim_camera();
+    let rig = CameraRig::default();
+    let geometry = rig.geometry();
     let (w, h) = (rig.width, rig.height);
     let mut renderer = Renderer::new(&world, rig)?;
     let mut plain = cli.method.clone();

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use avoid::floor::{FloorDetector, FloorParams};
-use avoid::memory::{CameraGeometry, MemoryParams, ObstacleMemory};
+use avoid::memory::{MemoryParams, ObstacleMemory};
 use avoid::{DecisionParams, Policy, RowBand};
 use camera::replay::Recorder;
 use camera::{GrayFrame, StereoPair};
@@ -277,13 +277,7 @@ pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> 
         Some(crate::pilot::with_test_faults(Box::new(m)))
     };
     let memory = if policy.memory() {
-        let geometry = CameraGeometry {
-            focal_px: rig.focal_px() as f32,
-            cx: rig.cx() as f32,
-            cy: rig.cy() as f32,
-            baseline_m: rig.baseline_m as f32,
-            height_m: rig.height_m as f32,
-        };
+        let geometry = rig.geometry();
         let floor = FloorDetector::new(geometry, FloorParams::default(), rig.width, rig.height)?;
         Some(Remembering::new(
             ObstacleMemory::new(geometry, MemoryParams::default())?,

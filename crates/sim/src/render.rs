@@ -73,6 +73,18 @@ impl CameraRig {
         (self.height as f64 - 1.0) / 2.0
     }
 
+    /// The rig as the obstacle memory and the floor detector model a camera (the loop's
+    /// view of it: `sim` builds them from this).
+    pub fn geometry(&self) -> avoid::memory::CameraGeometry {
+        avoid::memory::CameraGeometry {
+            focal_px: self.focal_px() as f32,
+            cx: self.cx() as f32,
+            cy: self.cy() as f32,
+            baseline_m: self.baseline_m as f32,
+            height_m: self.height_m as f32,
+        }
+    }
+
     /// `focal_px * baseline_m`: disparity in pixels is this over the depth in metres.
     pub fn fb(&self) -> f64 {
         self.focal_px() * self.baseline_m
