@@ -2,8 +2,7 @@
 # The simulator suite: every bundled world with every policy for 60 simulated seconds,
 # printed as the Markdown table in README.md, and checked against what the README claims:
 # the default policy (with the obstacle memory) never collides and drives at least 80% of
-# the oracle's distance on every world but those listed as known short below, and the seed
-# policy runs into the textureless wall.
+# the oracle's distance on every world, and the seed policy runs into the textureless wall.
 #   bash scripts/sim-suite.sh [--figures]   (--figures also rewrites docs/figures/sim-*.png)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -43,22 +42,13 @@ for w in worlds:
         cells.append(f"{r['collisions']} / {r['distance_m']:.1f} / {r['min_clearance_m']:.2f}")
     print(f"| {w} | " + " | ".join(cells) + " |")
 failures = []
-# Worlds the default policy is known to drive less than 80% of the oracle's distance on
-# (issue 13 stays open for them): still checked for collisions, the shortfall printed.
-known_short = {"dim-white"}
 for w in worlds:
     d, o = by[(w, "default")], by[(w, "oracle")]
     if d["collisions"]:
         failures.append(f"{w}: default collided {d['collisions']} time(s)")
     share = d["distance_m"] / o["distance_m"]
     if share < 0.8:
-        msg = f"{w}: default drove {d['distance_m']:.2f} m, {share:.0%} of the oracle's {o['distance_m']:.2f} m (under 80%)"
-        if w in known_short:
-            print("KNOWN SHORT:", msg, file=sys.stderr)
-        else:
-            failures.append(msg)
-    elif w in known_short:
-        print(f"NOTE: {w} now reaches {share:.0%} of the oracle: take it off known_short", file=sys.stderr)
+        failures.append(f"{w}: default drove {d['distance_m']:.2f} m, {share:.0%} of the oracle's {o['distance_m']:.2f} m (under 80%)")
 if by[("blank-wall", "seed")]["collisions"] == 0:
     failures.append("blank-wall: the seed policy no longer runs into the textureless wall")
 for f in failures:

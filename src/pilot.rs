@@ -327,8 +327,8 @@ impl Memory for Remembering {
         dt_s: f32,
     ) -> Senses<'_> {
         self.memory.advance(speeds, dt_s);
-        self.memory.observe(map);
         let mut sees_floor = false;
+        let mut observed = false;
         if let Some(f) = &mut self.floor {
             let m = self.memory.params().motion.motion(speeds, dt_s.max(0.0));
             f.advance(m.distance_m, m.rotation_rad);
@@ -337,9 +337,13 @@ impl Memory for Remembering {
             {
                 let step = f.params().step;
                 let ends = f.observe(&image, Some(map));
-                self.memory.observe_floor(ends, step, left.height());
+                self.memory.observe_with_floor(map, ends, step);
+                observed = true;
                 sees_floor = f.sees_floor_ahead(self.memory.params().corridor_m, SEES_FLOOR_M);
             }
+        }
+        if !observed {
+            self.memory.observe(map);
         }
         self.memory.remembered_for(map, &mut self.out);
         let near = self.memory.nearest_floor_m(map.height());

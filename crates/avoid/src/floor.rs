@@ -49,6 +49,13 @@
 //!   the other that the model may not have learned yet. Where the stereo map of the same
 //!   frame sees floor disparities *beyond* such an edge in its column, nothing stands
 //!   there (something standing would hide that floor): the edge ends nothing.
+//! * A **faint floor grain in dim light** matches in stereo only near the robot; beyond, the
+//!   floor's disparities give way to invalid pixels as they would at the foot of a plain
+//!   wall. Where this detector sees the floor go on past such an end, the obstacle memory
+//!   takes no obstacle from it ([`ObstacleMemory::observe_with_floor`]); where it cannot tell
+//!   (a wall that looks like the floor) the stereo end stands.
+//!
+//! [`ObstacleMemory::observe_with_floor`]: crate::memory::ObstacleMemory::observe_with_floor
 
 use crate::map::{DisparityView, is_valid};
 use crate::memory::CameraGeometry;

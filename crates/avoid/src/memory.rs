@@ -25,6 +25,12 @@
 //!   stands there even if it
 //!   shows no disparity of its own: a plain wall hides the floor behind it. That column
 //!   gives one obstacle point at the floor's end ([`MemoryParams::floor_boundary`]).
+//! * **The floor's appearance** ([`crate::floor`], a second sensor,
+//!   [`ObstacleMemory::observe_with_floor`]) ends the floor in a column by what it looks
+//!   like, even with no disparity at all: the floor before that end is free, the end is an
+//!   obstacle. Where it sees the floor go on past a stereo floor end, that end is no
+//!   obstacle (a faint grain that stops matching in dim light); where both end the floor in
+//!   the same cell, the cell is confirmed at once.
 //! * **Free-space clearing.** When a map sees valid points *farther* than a remembered cell
 //!   (by [`MemoryParams::clear_margin_m`]) through the cell's columns, on rows whose rays pass
 //!   the cell's range at or below its top, on more than half of those columns, the cell
@@ -43,7 +49,9 @@
 //!
 //! # Loop
 //!
-//! Per frame: [`observe`](ObstacleMemory::observe) the map, read
+//! Per frame: [`observe`](ObstacleMemory::observe) the map (or
+//! [`observe_with_floor`](ObstacleMemory::observe_with_floor) it with the floor detector's
+//! view), read
 //! [`remembered`](ObstacleMemory::remembered), decide with
 //! [`Decider::decide_with_memory`](crate::Decider::decide_with_memory) (or do all three with
 //! [`Decider::decide_remembering`](crate::Decider::decide_remembering)), send the speeds, then
@@ -517,8 +525,10 @@ struct Cell {
     top: f32,
     /// Points of the current map.
     hits: u16,
-    /// Columns of the current frame whose floor ends in it (stereo or appearance).
+    /// Columns of the current stereo map whose floor ends in it.
     columns: u16,
+    /// Columns of the current frame whose floor ends in it by appearance.
+    looks: u16,
     /// Highest point of the current map.
     frame_top: f32,
     /// The current map sees through it: the next `advance` fades it faster.
@@ -533,6 +543,7 @@ impl Cell {
         frames: 0,
         stereo_now: false,
         columns: 0,
+        looks: 0,
         top: 0.0,
         hits: 0,
         frame_top: 0.0,
@@ -637,6 +648,30 @@ impl ObstacleMemory {
     ///
     /// The map's columns and rows must be those the [`CameraGeometry`] describes.
     pub fn observe(&mut self, map: &DisparityView<'_>) {
+        self.observe_stereo(map, None);
+    }
+
+    /// [`observe`](Self::observe) the map and add the floor detector's view of the same
+    /// frame (see [`crate::floor`]; `step` is the detector's column step), both sensors
+    /// fused:
+    ///
+    /// * along every sampled column the floor the appearance saw is free, from the nearest
+    ///   row in view out to where it ends, and where it ends there is an obstacle. Like a
+    ///   stereo floor end, a column counts half of [`MemoryParams::min_points`], so two
+    ///   neighbouring columns make a cell and one stray column does not; a cell whose floor
+    ///   this frame's stereo saw is not made an obstacle by appearance (a rug), and a cell
+    ///   both sensors call an obstacle is confirmed at once;
+    /// * a stereo floor end ([`MemoryParams::floor_boundary`]: the floor's disparities give
+    ///   way to invalid pixels) in a column where the appearance sees the floor go on past
+    ///   it ([`FloorEnd::Open`], or an end [`APPEARANCE_PAST_M`] farther) is no obstacle: in
+    ///   dim light a faint floor grain stops matching a little ahead of the robot, with
+    ///   nothing standing there.
+    pub fn observe_with_floor(&mut self, map: &DisparityView<'_>, floor: &[FloorEnd], step: usize) {
+        self.observe_stereo(map, Some((floor, step)));
+        self.observe_floor(floor, step, map.height());
+    }
+
+    fn observe_stereo(&mut self, map: &DisparityView<'_>, floor: Option<(&[FloorEnd], usize)>) {
         let g = self.geometry;
         let p = self.params;
         let step = p.step;
@@ -646,6 +681,7 @@ impl ObstacleMemory {
         for c in &mut self.cells {
             c.hits = 0;
             c.columns = 0;
+            c.looks = 0;
             c.frame_top = 0.0;
             c.seen_through = false;
             c.floor_seen = false;
@@ -691,7 +727,7 @@ impl ObstacleMemory {
         }
 
         if p.floor_boundary {
-            self.floor_ends(map);
+            self.floor_ends(map, floor);
         }
 
         // Farthest valid point at or below each sampled row, per sampled column.
@@ -762,8 +798,10 @@ impl ObstacleMemory {
     /// above it in the column is seen *beyond* it, something stands there: a
     /// textureless wall shows no disparity of its own but hides the floor behind it. Each
     /// such column counts half of [`MemoryParams::min_points`] at that floor distance
-    /// (within the range): two neighbouring columns make a cell.
-    fn floor_ends(&mut self, map: &DisparityView<'_>) {
+    /// (within the range): two neighbouring columns make a cell. Not where the floor's
+    /// appearance (`floor`: the detector's ends and column step) sees the floor go on past
+    /// the end.
+    fn floor_ends(&mut self, map: &DisparityView<'_>, floor: Option<(&[FloorEnd], usize)>) {
         let g = self.geometry;
         let p = self.params;
         let (w, h) = (map.width(), map.height());
@@ -806,6 +844,17 @@ impl ObstacleMemory {
             if z > p.max_range_m {
                 continue;
             }
+            let seen_past = floor.is_some_and(|(ends, fstep)| {
+                let ci = (x + fstep / 2) / fstep.max(1);
+                match ends.get(ci) {
+                    Some(FloorEnd::Open) => true,
+                    Some(FloorEnd::At(za)) => *za > z + APPEARANCE_PAST_M,
+                    _ => false,
+                }
+            });
+            if seen_past {
+                continue;
+            }
             let lateral = (x as f32 - g.cx) * z / g.focal_px;
             let (ox, oy) = self.pose.to_odometry(z, -lateral);
             if let Some(k) = self.index(ox, oy) {
@@ -819,14 +868,9 @@ impl ObstacleMemory {
         }
     }
 
-    /// Adds the floor detector's view of one frame (see [`crate::floor`]): along every
-    /// sampled column the floor it saw is free, from the nearest row in view out to where
-    /// the floor ends, and where it ends there is an obstacle. Like
-    /// [`floor_ends`](Self::observe), a column counts half of [`MemoryParams::min_points`],
-    /// so two neighbouring columns make a cell and one stray column does not; a cell whose
-    /// floor the same frame's stereo saw ([`observe`](Self::observe) first) is not made an
-    /// obstacle by appearance. `step` is the detector's column step, `height` the image's.
-    pub fn observe_floor(&mut self, ends: &[FloorEnd], step: usize, height: usize) {
+    /// The floor detector's half of [`observe_with_floor`](Self::observe_with_floor), after
+    /// the stereo half: `height` is the image's.
+    fn observe_floor(&mut self, ends: &[FloorEnd], step: usize, height: usize) {
         let g = self.geometry;
         let p = self.params;
         let half = 0.5 * p.cell_m;
@@ -847,6 +891,7 @@ impl ObstacleMemory {
                 // seeing past it does.
                 if let Some(k) = self.index(ox, oy)
                     && self.cells[k].columns == 0
+                    && self.cells[k].looks == 0
                     && self.cells[k].life <= 0.0
                 {
                     self.cells[k].free = p.fade_s;
@@ -861,8 +906,8 @@ impl ObstacleMemory {
                     && (!self.cells[k].floor_seen || self.cells[k].stereo_now)
                 {
                     let c = &mut self.cells[k];
-                    c.columns = c.columns.saturating_add(1);
-                    if c.columns == MIN_COLUMNS || (c.stereo_now && c.columns == 1) {
+                    c.looks = c.looks.saturating_add(1);
+                    if c.looks == MIN_COLUMNS || (c.stereo_now && c.looks == 1) {
                         // New appearance evidence this frame (counted once per frame).
                         if c.stereo_now || c.hits > 0 {
                             // Stereo and appearance agree on it: confirmed at once.
@@ -961,7 +1006,7 @@ impl ObstacleMemory {
             // Confirmation needs frames in a row: a cell not confirmed yet that this frame did
             // not see again was a phantom (noise puts its wrong matches somewhere else on
             // every frame), and is forgotten.
-            if c.life > 0.0 && c.frames < need && !c.stereo_now && c.columns < MIN_COLUMNS {
+            if c.life > 0.0 && c.frames < need && !c.stereo_now && c.looks < MIN_COLUMNS {
                 c.life = 0.0;
                 c.top = 0.0;
                 c.frames = 0;
@@ -1086,6 +1131,10 @@ impl ObstacleMemory {
 
 /// Columns whose floor ends in a cell on one frame that make it an obstacle.
 const MIN_COLUMNS: u16 = 2;
+
+/// How much farther than a stereo floor end the floor's appearance must see the floor go on
+/// to overrule it ([`ObstacleMemory::observe_with_floor`]), metres: two cells.
+pub const APPEARANCE_PAST_M: f32 = 0.1;
 
 /// Stereo points one map must put into a cell `forward_m` ahead to make it an obstacle:
 /// [`MemoryParams::min_points`], or near the robot, where a cell's face covers many pixels,

@@ -612,6 +612,49 @@ fn open_floor_and_a_floor_seen_beyond_a_gap_infer_nothing() {
 }
 
 #[test]
+fn a_stereo_floor_end_the_floors_appearance_sees_past_is_no_obstacle() {
+    use avoid::floor::FloorEnd::{At, Open, Unknown};
+    // Dim light: the floor's faint grain matches up to 0.6 m and not beyond; nothing
+    // stands there. Stereo alone reads a plain wall where the floor gives way to nothing.
+    let mut faded = render(&[], true);
+    let g = geometry();
+    for y in 0..H {
+        let z = g.focal_px * g.height_m / (y as f32 - g.cy);
+        if (y as f32) <= g.cy || z > 0.6 {
+            faded[y * W..(y + 1) * W].fill(INVALID);
+        }
+    }
+    let nearest = |m: &ObstacleMemory| {
+        cells_ahead(m)
+            .iter()
+            .map(|&(forward, _)| forward)
+            .fold(f32::INFINITY, f32::min)
+    };
+    let mut m = memory();
+    m.observe(&view(&faded));
+    assert!(
+        (0.5..0.75).contains(&nearest(&m)),
+        "stereo alone: {}",
+        nearest(&m)
+    );
+    // The appearance sees the floor run on (to its range, or to a wall at 1.5 m): nothing.
+    for past in [Open, At(1.5)] {
+        let mut m = memory();
+        m.observe_with_floor(&view(&faded), &ends(0, 0, 0.0, past), 1);
+        let cells: Vec<_> = cells_ahead(&m).into_iter().filter(|c| c.0 < 1.4).collect();
+        assert!(cells.is_empty(), "{past:?}: {cells:?}");
+    }
+    // It cannot tell (a wall that looks like the floor), or it ends the floor there too:
+    // the end stands, and both sensors agreeing confirm it at once.
+    for (there, confirmed) in [(Unknown, false), (At(0.58), true)] {
+        let mut m = memory_with(MemoryParams::default());
+        m.observe_with_floor(&view(&faded), &ends(0, 0, 0.0, there), 1);
+        assert!((0.5..0.75).contains(&nearest(&m)), "{there:?}");
+        assert_eq!(remembered(&m)[1] > 0.0, confirmed, "{there:?}");
+    }
+}
+
+#[test]
 fn confirmation_waits_for_a_second_frame() {
     // The default: a cell is stored from the first frame but reported from the second, so
     // a single frame's phantom turns nothing.
@@ -658,8 +701,7 @@ fn where_the_floor_ends_by_appearance_is_an_obstacle_and_before_it_is_free() {
     // A plain wall 1 m ahead from just left of the middle to the right edge of the view,
     // open floor left of it.
     let mut m = memory();
-    m.observe(&view(&nothing));
-    m.observe_floor(&ends(36, 80, 1.0, Open), 1, H);
+    m.observe_with_floor(&view(&nothing), &ends(36, 80, 1.0, Open), 1);
     let r = remembered(&m);
     assert!((FB / r[1] - 1.025).abs() < 0.03, "{r:?}");
     let near = m.nearest_floor_m(H);
@@ -679,14 +721,12 @@ fn where_the_floor_ends_by_appearance_is_an_obstacle_and_before_it_is_free() {
 
     // One column is not enough to make a cell (a single odd column is noise).
     let mut m = memory();
-    m.observe(&view(&nothing));
-    m.observe_floor(&ends(40, 41, 1.0, Open), 1, H);
+    m.observe_with_floor(&view(&nothing), &ends(40, 41, 1.0, Open), 1);
     assert_eq!(m.cells().count(), 0);
 
     // Unknown columns say nothing: no cell, and no ground known free.
     let mut m = memory();
-    m.observe(&view(&nothing));
-    m.observe_floor(&ends(0, 0, 1.0, Unknown), 1, H);
+    m.observe_with_floor(&view(&nothing), &ends(0, 0, 1.0, Unknown), 1);
     assert_eq!(m.cells().count(), 0);
     assert!(m.free_along(0.0, near, 3.0) <= near + 0.05);
 }
@@ -697,8 +737,11 @@ fn stereo_floor_overrules_appearance_a_rug_is_no_wall() {
     // appearance says the floor ends at 1 m (the rug looks unlike the floor): no obstacle.
     let floor = render(&[], true);
     let mut m = memory();
-    m.observe(&view(&floor));
-    m.observe_floor(&ends(0, W, 0.6, avoid::floor::FloorEnd::Open), 1, H);
+    m.observe_with_floor(
+        &view(&floor),
+        &ends(0, W, 0.6, avoid::floor::FloorEnd::Open),
+        1,
+    );
     assert_eq!(m.cells().count(), 0);
     assert_eq!(remembered(&m), [-1.0; 3]);
 }
@@ -708,11 +751,16 @@ fn stereo_and_appearance_agreeing_confirm_at_once() {
     // The default settings (confirmation on): a textured wall at 1 m that the appearance
     // also ends the floor at is reported from its first frame; either alone waits.
     let wall = render(&[Panel::wall(1.0)], true);
+    // (In the same cell as the stereo points, 1.0 to 1.05 m.)
+    let at_wall = ends(0, W, 1.02, avoid::floor::FloorEnd::Open);
     let mut m = memory_with(MemoryParams::default());
     m.observe(&view(&wall));
     assert_eq!(remembered(&m), [-1.0; 3], "stereo alone waits");
-    // (In the same cell as the stereo points, 1.0 to 1.05 m.)
-    m.observe_floor(&ends(0, W, 1.02, avoid::floor::FloorEnd::Open), 1, H);
+    let mut m = memory_with(MemoryParams::default());
+    m.observe_with_floor(&view(&vec![INVALID; W * H]), &at_wall, 1);
+    assert_eq!(remembered(&m), [-1.0; 3], "appearance alone waits");
+    let mut m = memory_with(MemoryParams::default());
+    m.observe_with_floor(&view(&wall), &at_wall, 1);
     assert!(remembered(&m)[1] > 0.0, "both: confirmed at once");
 }
 
