@@ -164,12 +164,16 @@ pub fn json(outcome: &Outcome, byte: u8) -> serde_json::Value {
 
 /// `--replay`: every pair in turn through one matcher and one decider.
 fn replay(dir: &std::path::Path, a: &Args) -> Result<()> {
-    use crate::pilot::Perception as _;
+    use pilot::Perception as _;
     let params = a.method.params(64)?;
     let mut decider = a.decision.params().build()?;
     let mut source = camera::replay::open_replay(dir, camera::Pacing::Fastest)?;
-    let mut matching =
-        crate::pilot::Matching::new(params, a.method.threads as usize, None, a.budget.budget());
+    let mut matching = crate::perception::Matching::new(
+        params,
+        a.method.threads as usize,
+        None,
+        a.budget.budget(),
+    );
     let max = params.range.max() as f32;
     while let Some(pair) = source.next_pair(std::time::Duration::from_secs(5))? {
         matching.perceive(&pair)?;

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::Result;
 use motor::{Command, Keepalive, NibbleOrder, SerialConfig, open_sink};
 
-use crate::pilot::Stopper;
+use pilot::Stopper;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {

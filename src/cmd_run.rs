@@ -14,11 +14,13 @@ use motor::{MotorSink, SerialConfig, SerialSink};
 use crate::budget::BudgetArgs;
 use crate::cmd_decide::DecisionArgs;
 use crate::method::{MethodArgs, describe};
-use crate::pilot::{
-    Clock, EchoSink, End, Label, Matching, Memory, Motors, OpenSink, Options, Remembering, run_loop,
-};
+use crate::perception::Matching;
 use avoid::floor::{FloorDetector, FloorParams};
 use avoid::memory::{CameraGeometry, MemoryParams, MotionModel, ObstacleMemory};
+use pilot::{
+    Clock, EchoSink, End, Label, Memory, Motors, OpenSink, Options, RecordTap, Remembering,
+    run_loop,
+};
 
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["left", "replay"])))]
@@ -255,7 +257,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => None,
     };
-    let mut perception = crate::pilot::with_test_faults(Box::new(perception));
+    let mut perception = crate::perception::with_test_faults(Box::new(perception));
     let label = Label::new(a.decision.order);
     let mut motors = Motors::open(
         sink_factory(&a.motor, serial, label.clone()),
@@ -267,22 +269,25 @@ pub fn run(a: Args) -> Result<()> {
     let mut opts = Options::new(a.decision.order);
     let caught = crate::safety::on_signals(stopper, opts.interrupted.clone())?;
     // The last thing that can fail before the loop, after everything that can be refused.
-    opts.record = match &a.record {
-        Some(dir) => Some(Recorder::create_with_columns(
-            dir,
-            &settings_json(
-                &info.description,
-                &params,
-                &a.decision,
-                serde_json::json!({}),
-            ),
-            &crate::pilot::RECORD_COLUMNS,
-        )?),
-        None => None,
-    };
+    if let Some(dir) = &a.record {
+        opts.taps
+            .push(Box::new(RecordTap::new(Recorder::create_with_columns(
+                dir,
+                &settings_json(
+                    &info.description,
+                    &params,
+                    &a.decision,
+                    serde_json::json!({}),
+                ),
+                &pilot::RECORD_COLUMNS,
+            )?)));
+    }
+    if let Some(path) = &a.preview {
+        opts.taps
+            .push(Box::new(crate::preview::PreviewTap::new(path.clone())));
+    }
     opts.stall = Duration::from_millis(a.stall_ms);
     opts.status_every = (!a.quiet).then_some(Duration::from_secs(1));
-    opts.preview = a.preview.clone();
 
     let quiet = a.quiet;
     let mut log = |line: &str| {
@@ -305,11 +310,10 @@ pub fn run(a: Args) -> Result<()> {
         &mut log,
     );
     let shutdown = motors.shutdown();
-    if let Some(rec) = opts.record.take() {
-        let dir = rec.finish()?;
+    let (end, summary) = result?;
+    if let Some(dir) = &a.record {
         log(&format!("recorded to {}", dir.display()));
     }
-    let (end, summary) = result?;
     shutdown?;
     let how = match (end, caught.name()) {
         (End::Interrupted, Some(sig)) => format!("interrupted by {sig}"),

@@ -21,9 +21,8 @@ use stereo::DisparityMap;
 
 use crate::budget::{Budget, BudgetArgs};
 use crate::method::{MethodArgs, Preset, describe};
-use crate::pilot::{
-    Clock, Label, Matching, Memory, Motors, Options, Perception, Remembering, run_loop,
-};
+use crate::perception::Matching;
+use pilot::{Clock, Label, Memory, Motors, Options, Perception, RecordTap, Remembering, run_loop};
 
 /// Who drives in a simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -274,7 +273,7 @@ pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> 
     } else {
         let mut m = Matching::new(setup.method, 1, None, setup.budget);
         m.prepare(rig.width, rig.height)?;
-        Some(crate::pilot::with_test_faults(Box::new(m)))
+        Some(crate::perception::with_test_faults(Box::new(m)))
     };
     let memory = if policy.memory() {
         let geometry = rig.geometry();
@@ -322,8 +321,13 @@ impl Planned {
         )?;
         let mut opts = Options::new(order);
         opts.clock = Clock::Source;
-        opts.record = record;
-        opts.preview = preview;
+        if let Some(r) = record {
+            opts.taps.push(Box::new(RecordTap::new(r)));
+        }
+        if let Some(path) = preview {
+            opts.taps
+                .push(Box::new(crate::preview::PreviewTap::new(path)));
+        }
         if let Some(flag) = interrupted {
             opts.interrupted = flag;
         }
@@ -337,9 +341,6 @@ impl Planned {
             &mut |_| {},
         );
         motors.shutdown()?;
-        if let Some(rec) = opts.record.take() {
-            rec.finish()?;
-        }
         let (_, looped) = result?;
         let summary = handle.summary();
         Ok(Finished {
@@ -508,7 +509,7 @@ pub fn run(a: Args) -> Result<()> {
                 },
                 serde_json::json!({ "sim_policy": a.policy.name(), "seconds": a.seconds, "fps": a.fps }),
             ),
-            &crate::pilot::RECORD_COLUMNS,
+            &pilot::RECORD_COLUMNS,
         )?),
         None => None,
     };

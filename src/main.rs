@@ -14,7 +14,7 @@ mod cmd_run;
 mod cmd_sim;
 mod method;
 mod output;
-mod pilot;
+mod perception;
 mod preview;
 mod safety;
 
@@ -53,27 +53,7 @@ enum Command {
     Demo(cmd_demo::Args),
 }
 
-/// An error that is stereopilot's fault, not the input's: exits with 1.
-#[derive(Debug, thiserror::Error)]
-#[error("internal error: {0}")]
-pub struct Internal(pub String);
-
-/// The error and its causes on one line, skipping causes whose text the line already holds
-/// (many errors print their source themselves).
-fn one_line(e: &anyhow::Error) -> String {
-    let mut line = String::new();
-    for cause in e.chain() {
-        let text = cause.to_string();
-        if line.contains(&text) {
-            continue;
-        }
-        if !line.is_empty() {
-            line.push_str(": ");
-        }
-        line.push_str(&text);
-    }
-    line.replace('\n', " ")
-}
+pub use pilot::{Internal, one_line};
 
 fn cameras() -> anyhow::Result<()> {
     #[cfg(all(target_os = "linux", target_pointer_width = "64"))]

@@ -93,3 +93,28 @@ pub fn compose(
     }
     out
 }
+
+/// The preview as a loop tap: rewrites the picture at most once a second (loop clock).
+pub struct PreviewTap {
+    path: std::path::PathBuf,
+    last: Option<std::time::Duration>,
+}
+
+impl PreviewTap {
+    pub fn new(path: std::path::PathBuf) -> Self {
+        Self { path, last: None }
+    }
+}
+
+impl pilot::Tap for PreviewTap {
+    fn frame(&mut self, f: &pilot::FrameReport<'_>) -> anyhow::Result<()> {
+        let second = std::time::Duration::from_secs(1);
+        if self.last.is_some_and(|t| f.now.saturating_sub(t) < second) {
+            return Ok(());
+        }
+        let pic = compose(f.left, f.right, f.map, f.max_disp, f.decider, f.outcome);
+        stereopilot_io::write_png_rgb(&self.path, &pic)?;
+        self.last = Some(f.now);
+        Ok(())
+    }
+}

@@ -19,7 +19,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
 
-use crate::pilot::Stopper;
+use pilot::Stopper;
 
 /// The motors a panic must stop.
 static ARMED: Mutex<Vec<Stopper>> = Mutex::new(Vec::new());
@@ -114,10 +114,7 @@ pub fn on_signals(stopper: Stopper, flag: Arc<AtomicBool>) -> Result<Caught> {
     Ok(caught)
 }
 
-/// Standard output was closed by its reader (`| head`): the program ends quietly.
-#[derive(Debug, thiserror::Error)]
-#[error("standard output closed")]
-pub struct StdoutClosed;
+pub use pilot::StdoutClosed;
 
 /// Writes to stdout; a closed pipe becomes [`StdoutClosed`]. Use [`outln!`](crate::outln).
 pub fn write_out(args: std::fmt::Arguments<'_>) -> Result<()> {

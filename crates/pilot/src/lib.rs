@@ -5,6 +5,12 @@
 //! that can be reopened). Nothing in it knows whether the pairs come from cameras, a
 //! recording or the simulator.
 //!
+//! What watches the loop is a [`Tap`] (the recorder, [`RecordTap`]; the binary's preview):
+//! each gets every frame's results ([`FrameReport`]) *after* that frame's byte was sent.
+//! What steers it besides the decider goes through the [`CommandInput`] (mode auto, manual
+//! or stopped; manual speeds that expire; the guard), which owns expiry and the guard so
+//! that no front end can forget them.
+//!
 //! Safety rules, in order of precedence:
 //! * no new pair for [`Options::stall`] (200 ms on the wall clock): stop byte, keep trying;
 //! * a lost camera: stop byte, reopen with backoff while the motors stay stopped;
@@ -15,7 +21,6 @@
 //!
 //! Each fault is logged once when it starts and once when it ends, never per frame.
 
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
@@ -24,11 +29,42 @@ use anyhow::{Context, Result, anyhow};
 use avoid::floor::{FloorDetector, GrayView};
 use avoid::memory::ObstacleMemory;
 use avoid::{Decider, DisparityView, Outcome, Senses, Speeds};
-use camera::calib::{Rectifier, StereoCalibration};
-use camera::replay::{Annotation, Recorder};
 use camera::{FrameSource, GrayFrame, Recovery, StereoPair};
 use motor::{Command, Keepalive, MotorSink, NibbleOrder, STOP_BYTE, StopHandle};
-use stereo::{DisparityMap, ImageView, MatchParams, Matcher};
+use stereo::DisparityMap;
+
+mod command;
+mod tap;
+
+pub use command::{CommandInput, Mode, Sent};
+pub use tap::{FrameReport, RECORD_COLUMNS, RecordTap, Tap};
+
+/// An error that is stereopilot's fault, not the input's (the binary exits with 1).
+#[derive(Debug, thiserror::Error)]
+#[error("internal error: {0}")]
+pub struct Internal(pub String);
+
+/// Standard output was closed by its reader (`| head`): the program ends quietly.
+#[derive(Debug, thiserror::Error)]
+#[error("standard output closed")]
+pub struct StdoutClosed;
+
+/// The error and its causes on one line, skipping causes whose text the line already holds
+/// (many errors print their source themselves).
+pub fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line.replace('\n', " ")
+}
 
 /// What turns a pair into the disparity map the decision looks at.
 pub trait Perception {
@@ -40,209 +76,6 @@ pub trait Perception {
     fn max_disp(&self) -> f32;
     /// The images the last map was computed from (rectified, if rectification is on).
     fn images<'a>(&'a self, pair: &'a StereoPair) -> (&'a GrayFrame, &'a GrayFrame);
-}
-
-/// Perception by stereo matching, with optional rectification. The matcher and the
-/// rectification maps are built for the first pair's size and reused.
-pub struct Matching {
-    params: MatchParams,
-    threads: usize,
-    budget: crate::budget::Budget,
-    calib: Option<StereoCalibration>,
-    built: Option<Built>,
-    map: DisparityMap,
-}
-
-struct Built {
-    size: (usize, usize),
-    matcher: Matcher,
-    rectify: Option<(Rectifier, GrayFrame, GrayFrame)>,
-}
-
-impl Matching {
-    /// Matching with `params` on `threads` threads, rectifying with `calib` when given,
-    /// within `budget` (checked when the matcher is built for the first pair's size).
-    pub fn new(
-        params: MatchParams,
-        threads: usize,
-        calib: Option<StereoCalibration>,
-        budget: crate::budget::Budget,
-    ) -> Self {
-        Self {
-            params,
-            threads,
-            budget,
-            calib,
-            built: None,
-            map: DisparityMap::new(0, 0),
-        }
-    }
-
-    /// The rectification in use (after [`prepare`](Self::prepare)), for the camera model.
-    pub fn rectification(&self) -> Option<&camera::calib::Rectification> {
-        self.built
-            .as_ref()
-            .and_then(|b| b.rectify.as_ref())
-            .map(|(r, _, _)| r.rectification())
-    }
-
-    /// Builds the matcher (and rectification maps) for pairs of this size, so that the
-    /// first pair does not pay for it and configuration errors show before any motion.
-    pub fn prepare(&mut self, width: usize, height: usize) -> Result<()> {
-        if self
-            .built
-            .as_ref()
-            .is_some_and(|b| b.size == (width, height))
-        {
-            return Ok(());
-        }
-        self.params.validate_for(width, height)?;
-        // Rectification: two float maps while building, two tables and two frames after.
-        let rectify_bytes = if self.calib.is_some() {
-            (width as u64)
-                .saturating_mul(height as u64)
-                .saturating_mul(72)
-        } else {
-            0
-        };
-        crate::budget::check_matching(
-            self.budget,
-            &self.params,
-            width,
-            height,
-            self.threads,
-            rectify_bytes,
-        )?;
-        let matcher = Matcher::new(self.params, width, height)?.with_threads(self.threads);
-        let rectify = match &self.calib {
-            Some(c) => {
-                let scaled = c.scaled_to(width, height)?;
-                let r = Rectifier::new(&scaled, width, height)?;
-                let blank = GrayFrame::filled(width, height, 0)?;
-                Some((r, blank.clone(), blank))
-            }
-            None => None,
-        };
-        self.built = Some(Built {
-            size: (width, height),
-            matcher,
-            rectify,
-        });
-        self.map = DisparityMap::new(width, height);
-        Ok(())
-    }
-}
-
-fn view(f: &GrayFrame) -> ImageView<'_> {
-    ImageView::new(f.data(), f.width(), f.height(), f.stride())
-        .expect("a GrayFrame is always a valid image")
-}
-
-impl Perception for Matching {
-    fn perceive(&mut self, pair: &StereoPair) -> Result<f64> {
-        let size = (pair.width(), pair.height());
-        if let Some(b) = &self.built
-            && b.size != size
-        {
-            anyhow::bail!(
-                "pair {} is {}x{} but earlier pairs were {}x{}",
-                pair.sequence(),
-                size.0,
-                size.1,
-                b.size.0,
-                b.size.1
-            );
-        }
-        self.prepare(size.0, size.1)?;
-        let b = self.built.as_mut().expect("prepared above");
-        let t = Instant::now();
-        let (l, r) = match &mut b.rectify {
-            Some((rect, l, r)) => {
-                rect.rectify_into(pair, l, r)?;
-                (&*l, &*r)
-            }
-            None => (pair.left(), pair.right()),
-        };
-        b.matcher
-            .compute(&view(l), &view(r), &mut self.map)
-            .map_err(|e| crate::Internal(e.to_string()))?;
-        Ok(t.elapsed().as_secs_f64() * 1e3)
-    }
-
-    fn map(&self) -> &DisparityMap {
-        &self.map
-    }
-
-    fn max_disp(&self) -> f32 {
-        self.params.range.max() as f32
-    }
-
-    fn images<'a>(&'a self, pair: &'a StereoPair) -> (&'a GrayFrame, &'a GrayFrame) {
-        match self.built.as_ref().and_then(|b| b.rectify.as_ref()) {
-            Some((_, l, r)) => (l, r),
-            None => (pair.left(), pair.right()),
-        }
-    }
-}
-
-/// Faults the tests inject through the environment, in debug builds only (a release build
-/// ignores the variable): `STEREOPILOT_TEST_FAULT=slow-perception=MS` sleeps `MS`
-/// milliseconds before every map, as a slow machine would; `panic-after=N` panics in the loop
-/// on the map after `N` maps, to prove that a panic stops the motors.
-pub fn with_test_faults(inner: Box<dyn Perception>) -> Box<dyn Perception> {
-    if !cfg!(debug_assertions) {
-        return inner;
-    }
-    let Ok(spec) = std::env::var("STEREOPILOT_TEST_FAULT") else {
-        return inner;
-    };
-    let number = |key: &str| spec.strip_prefix(key).and_then(|v| v.parse::<u64>().ok());
-    let fault = if let Some(ms) = number("slow-perception=") {
-        Fault::Slow(Duration::from_millis(ms))
-    } else if let Some(n) = number("panic-after=") {
-        Fault::PanicAfter(n)
-    } else {
-        return inner;
-    };
-    Box::new(Faulty {
-        inner,
-        fault,
-        maps: 0,
-    })
-}
-
-enum Fault {
-    Slow(Duration),
-    PanicAfter(u64),
-}
-
-struct Faulty {
-    inner: Box<dyn Perception>,
-    fault: Fault,
-    maps: u64,
-}
-
-impl Perception for Faulty {
-    fn perceive(&mut self, pair: &StereoPair) -> Result<f64> {
-        match self.fault {
-            Fault::Slow(d) => std::thread::sleep(d),
-            Fault::PanicAfter(n) if self.maps >= n => {
-                panic!("test fault: panic in the loop after {n} maps")
-            }
-            Fault::PanicAfter(_) => {}
-        }
-        self.maps += 1;
-        self.inner.perceive(pair)
-    }
-    fn map(&self) -> &DisparityMap {
-        self.inner.map()
-    }
-    fn max_disp(&self) -> f32 {
-        self.inner.max_disp()
-    }
-    fn images<'a>(&'a self, pair: &'a StereoPair) -> (&'a GrayFrame, &'a GrayFrame) {
-        self.inner.images(pair)
-    }
 }
 
 /// An obstacle memory as the loop uses it: fed every map, the left image it came from and
@@ -567,7 +400,7 @@ impl Motors {
         }
         log(&format!(
             "motor port failed: {}; reopening (the firmware failsafe stops the motors)",
-            crate::one_line(&anyhow!(e))
+            one_line(&anyhow!(e))
         ));
         self.keepalive = None;
         self.stopper.set(None);
@@ -624,22 +457,17 @@ impl<W: std::io::Write> MotorSink for EchoSink<W> {
     }
 }
 
-/// The extra columns `run` and `sim` recordings carry after the fixed ones: matching
-/// milliseconds, each region's robust nearness as measured, and what the obstacle memory
-/// remembered per region (empty without a memory), and why the policy decided as it did;
-/// `-` for nothing.
-pub const RECORD_COLUMNS: [&str; 4] = ["match_ms", "nearness", "remembered", "reason"];
-
 /// What the loop does besides deciding.
 pub struct Options {
     /// Stop the motors when no pair came for this long (200 ms).
     pub stall: Duration,
     /// Print a status line this often on stderr (`None`: never).
     pub status_every: Option<Duration>,
-    /// Rewrite this preview picture once a second.
-    pub preview: Option<PathBuf>,
-    /// Record every pair with its decision.
-    pub record: Option<Recorder>,
+    /// What watches every frame (recorder, preview, ...), in this order; finished when the
+    /// loop ends.
+    pub taps: Vec<Box<dyn Tap>>,
+    /// What may override the decider's speeds (`None`: the decider drives).
+    pub command: Option<CommandInput>,
     /// Motor byte nibble order.
     pub order: NibbleOrder,
     /// The clock of every timer above (and of the motors' keepalive: open them on the same).
@@ -653,8 +481,8 @@ impl Options {
         Self {
             stall: Duration::from_millis(200),
             status_every: None,
-            preview: None,
-            record: None,
+            taps: Vec::new(),
+            command: None,
             order,
             clock: Clock::Wall,
             interrupted: Arc::new(AtomicBool::new(false)),
@@ -779,10 +607,9 @@ pub fn run_loop(
     let mut corrupt_logged = false;
     let mut window = Window::new(clock.now());
     let mut last_status = clock.now();
-    let mut last_preview: Option<Duration> = None;
     let mut last_decision = "stop".to_string();
     let mut last_motion: Option<(Duration, Speeds)> = None;
-    let mut remembered_text = String::new();
+    let mut remembered: Vec<f32> = Vec::new();
     let tick = Duration::from_millis(100);
 
     let result = loop {
@@ -873,7 +700,7 @@ pub fn run_loop(
                 };
                 let map = perception.map();
                 let view = DisparityView::new(map.as_slice(), map.width(), map.height(), max_disp)?;
-                remembered_text.clear();
+                remembered.clear();
                 let outcome = match memory.as_deref_mut() {
                     Some(m) => {
                         let (speeds, dt) = match last_motion {
@@ -882,30 +709,25 @@ pub fn run_loop(
                         };
                         let (left, _) = perception.images(&pair);
                         let senses = m.update(&view, left, speeds, dt);
-                        if opts.record.is_some() {
-                            for (i, d) in senses.remembered.iter().enumerate() {
-                                if i > 0 {
-                                    remembered_text.push(' ');
-                                }
-                                if avoid::is_valid(*d) {
-                                    remembered_text.push_str(&format!("{d:.1}"));
-                                } else {
-                                    remembered_text.push('-');
-                                }
-                            }
-                        }
+                        remembered.extend_from_slice(senses.remembered);
                         decider.decide_sensed(&view, &senses)?
                     }
                     None => decider.decide(&view)?,
                 };
-                let byte = crate::cmd_decide::encode(&outcome, opts.order)?;
-                let label = outcome.decision.as_str();
+                let sent = match &opts.command {
+                    Some(c) => c.resolve(&outcome, Instant::now()),
+                    None => Sent::auto(&outcome),
+                };
+                let byte = Command::new(sent.speeds.left.into(), sent.speeds.right.into())
+                    .map_err(|e| Internal(format!("invalid wheel speeds {:?}: {e}", sent.speeds)))?
+                    .encode(opts.order);
+                let label = sent.label(&outcome);
                 motors.send(byte, label, clock.now(), log);
                 if motors.closed {
-                    break Err(crate::safety::StdoutClosed.into());
+                    break Err(StdoutClosed.into());
                 }
                 let written = Instant::now();
-                last_motion = Some((pair.timestamp(), outcome.speeds));
+                last_motion = Some((pair.timestamp(), sent.speeds));
                 let total_ms = (written - received).as_secs_f64() * 1e3;
                 let latency_ms = written.saturating_duration_since(captured).as_secs_f64() * 1e3;
                 summary.pairs += 1;
@@ -922,38 +744,25 @@ pub fn run_loop(
                 last_decision.push_str(outcome.reason.as_str());
                 last_decision.push(')');
 
-                if let Some(rec) = opts.record.as_mut() {
-                    let ms = format!("{match_ms:.3}");
-                    let near: Vec<String> = outcome
-                        .regions
-                        .iter()
-                        .map(|r| r.near.map_or("-".into(), |d| format!("{d:.1}")))
-                        .collect();
-                    let near = near.join(" ");
-                    let extra = [
-                        ms.as_str(),
-                        near.as_str(),
-                        remembered_text.as_str(),
-                        outcome.reason.as_str(),
-                    ];
-                    rec.record(
-                        &pair,
-                        &Annotation {
-                            decision: Some(label),
-                            byte: Some(byte),
-                            extra: &extra,
-                        },
-                    )
-                    .context("recording")?;
-                }
-                if let Some(path) = &opts.preview
-                    && last_preview
-                        .is_none_or(|t| clock.now().saturating_sub(t) >= Duration::from_secs(1))
-                {
-                    let (l, r) = perception.images(&pair);
-                    let pic = crate::preview::compose(l, r, map, max_disp, decider, &outcome);
-                    stereopilot_io::write_png_rgb(path, &pic)?;
-                    last_preview = Some(clock.now());
+                let (left, right) = perception.images(&pair);
+                let report = FrameReport {
+                    pair: &pair,
+                    left,
+                    right,
+                    map,
+                    max_disp,
+                    decider,
+                    outcome: &outcome,
+                    remembered: memory.is_some().then_some(remembered.as_slice()),
+                    sent,
+                    byte,
+                    label,
+                    match_ms,
+                    latency_ms,
+                    now: clock.now(),
+                };
+                if let Err(e) = opts.taps.iter_mut().try_for_each(|t| t.frame(&report)) {
+                    break Err(e);
                 }
             }
             Ok(None) => break Ok(End::Finished),
@@ -990,6 +799,8 @@ pub fn run_loop(
         }
     };
     motors.stop("stop", clock.now(), log);
+    let finished = opts.taps.iter_mut().try_for_each(|t| t.finish());
+    let result = result.and_then(|end| finished.map(|()| end));
     summary.motor_reopens = motors.reopens();
     summary.seconds = started.elapsed().as_secs_f64();
     result.map(|end| (end, summary))
@@ -1001,6 +812,51 @@ mod tests {
     use camera::replay::MemorySource;
     use camera::testing::{Fault, FaultySource};
     use stereo::synthetic::Scene;
+    use stereo::{ImageView, MatchParams, Matcher};
+
+    /// Perception by plain matching, for the loop's tests.
+    struct Plain {
+        params: MatchParams,
+        matcher: Option<Matcher>,
+        map: DisparityMap,
+    }
+
+    impl Plain {
+        fn new(params: MatchParams) -> Self {
+            Self {
+                params,
+                matcher: None,
+                map: DisparityMap::new(0, 0),
+            }
+        }
+    }
+
+    impl Perception for Plain {
+        fn perceive(&mut self, pair: &StereoPair) -> Result<f64> {
+            let (w, h) = (pair.width(), pair.height());
+            let matcher = match &mut self.matcher {
+                Some(m) => m,
+                None => {
+                    self.map = DisparityMap::new(w, h);
+                    self.matcher.insert(Matcher::new(self.params, w, h)?)
+                }
+            };
+            fn view(f: &GrayFrame) -> ImageView<'_> {
+                ImageView::new(f.data(), f.width(), f.height(), f.stride()).unwrap()
+            }
+            matcher.compute(&view(pair.left()), &view(pair.right()), &mut self.map)?;
+            Ok(0.0)
+        }
+        fn map(&self) -> &DisparityMap {
+            &self.map
+        }
+        fn max_disp(&self) -> f32 {
+            self.params.range.max() as f32
+        }
+        fn images<'a>(&'a self, pair: &'a StereoPair) -> (&'a GrayFrame, &'a GrayFrame) {
+            (pair.left(), pair.right())
+        }
+    }
 
     /// Pairs of a box that drifts across the view and comes nearer: forward, turns, stops.
     fn pairs(n: usize) -> Vec<StereoPair> {
@@ -1074,7 +930,7 @@ mod tests {
     /// What `decide` says on each pair in turn, with one decider (the policies keep state).
     fn expected(pairs: &[StereoPair]) -> Vec<u8> {
         let mut decider = avoid::DecisionParams::default().build().unwrap();
-        let mut m = Matching::new(params(), 1, None, crate::budget::Budget(1 << 30));
+        let mut m = Plain::new(params());
         pairs
             .iter()
             .map(|p| {
@@ -1091,10 +947,17 @@ mod tests {
     }
 
     fn run(source: &mut dyn FrameSource, sink: &Timed) -> (Result<(End, Summary)>, Vec<String>) {
+        run_with(source, sink, Options::new(NibbleOrder::LeftRight))
+    }
+
+    fn run_with(
+        source: &mut dyn FrameSource,
+        sink: &Timed,
+        mut opts: Options,
+    ) -> (Result<(End, Summary)>, Vec<String>) {
         let mut m = motors(sink.clone());
         let mut decider = avoid::DecisionParams::default().build().unwrap();
-        let mut perception = Matching::new(params(), 1, None, crate::budget::Budget(1 << 30));
-        let mut opts = Options::new(NibbleOrder::LeftRight);
+        let mut perception = Plain::new(params());
         let mut lines = Vec::new();
         let r = run_loop(
             source,
@@ -1114,6 +977,103 @@ mod tests {
         let mut out: Vec<u8> = v.to_vec();
         out.dedup();
         out
+    }
+
+    /// Keeps what every frame reported: the byte, the label, the sent mode.
+    #[derive(Clone, Default)]
+    struct Seen(Arc<Mutex<Vec<(u8, String, Mode)>>>, Arc<AtomicBool>);
+
+    impl Tap for Seen {
+        fn frame(&mut self, f: &FrameReport<'_>) -> Result<()> {
+            self.0
+                .lock()
+                .unwrap()
+                .push((f.byte, f.label.to_string(), f.sent.mode));
+            Ok(())
+        }
+        fn finish(&mut self) -> Result<()> {
+            self.1.store(true, Ordering::SeqCst);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn taps_see_every_frame_as_sent_and_are_finished() {
+        let ps = pairs(12);
+        let want = expected(&ps);
+        let seen = Seen::default();
+        let mut opts = Options::new(NibbleOrder::LeftRight);
+        opts.taps.push(Box::new(seen.clone()));
+        let (r, _) = run_with(&mut MemorySource::new(ps), &Timed::default(), opts);
+        r.unwrap();
+        let got = seen.0.lock().unwrap().clone();
+        assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), want);
+        assert!(got.iter().all(|g| g.2 == Mode::Auto));
+        assert!(seen.1.load(Ordering::SeqCst), "finished");
+    }
+
+    #[test]
+    fn manual_speeds_drive_until_they_expire_and_stopped_stops() {
+        let forward = Command::new(4, 3).unwrap().encode(NibbleOrder::LeftRight);
+        let manual = |guard: bool| {
+            // Fresh for the whole run.
+            let c = CommandInput::new(Duration::from_secs(3600));
+            c.set_mode(Mode::Manual);
+            c.set_guard(guard);
+            c.drive(Speeds { left: 4, right: 3 });
+            let seen = Seen::default();
+            let mut opts = Options::new(NibbleOrder::LeftRight);
+            opts.command = Some(c);
+            opts.taps.push(Box::new(seen.clone()));
+            let sink = Timed::default();
+            let (r, _) = run_with(&mut MemorySource::new(pairs(6)), &sink, opts);
+            r.unwrap();
+            let got: Vec<(u8, String)> = seen
+                .0
+                .lock()
+                .unwrap()
+                .iter()
+                .map(|g| (g.0, g.1.clone()))
+                .collect();
+            (got, sink.bytes())
+        };
+        // The guard off: every frame sends them, labelled manual.
+        let (got, bytes) = manual(false);
+        assert!(
+            got.iter().all(|g| *g == (forward, "manual".into())),
+            "{got:?}"
+        );
+        assert_eq!(runs(&bytes), [STOP_BYTE, forward, STOP_BYTE]);
+        // The guard on: where the decider turns away from the box, the forward part (3) is
+        // cut, leaving a turn in place (1, 0).
+        let turn = Command::new(1, 0).unwrap().encode(NibbleOrder::LeftRight);
+        let (got, _) = manual(true);
+        assert!(got.iter().any(|g| g.0 == turn), "{got:?}");
+        assert!(got.iter().all(|g| g.0 == forward || g.0 == turn), "{got:?}");
+
+        // Given long ago: expired, every frame stops.
+        let c = CommandInput::new(Duration::from_millis(300));
+        c.set_mode(Mode::Manual);
+        c.drive_at(
+            Speeds { left: 4, right: 3 },
+            Instant::now() - Duration::from_secs(1),
+        );
+        let mut opts = Options::new(NibbleOrder::LeftRight);
+        opts.command = Some(c);
+        let sink = Timed::default();
+        let (r, _) = run_with(&mut MemorySource::new(pairs(6)), &sink, opts);
+        r.unwrap();
+        assert_eq!(runs(&sink.bytes()), [STOP_BYTE]);
+
+        // Stopped: stop whatever the decider says (it would drive forward first).
+        let c = CommandInput::default();
+        c.set_mode(Mode::Stopped);
+        let mut opts = Options::new(NibbleOrder::LeftRight);
+        opts.command = Some(c);
+        let sink = Timed::default();
+        let (r, _) = run_with(&mut MemorySource::new(pairs(6)), &sink, opts);
+        r.unwrap();
+        assert_eq!(runs(&sink.bytes()), [STOP_BYTE]);
     }
 
     #[test]
@@ -1266,7 +1226,7 @@ mod tests {
         let mut decider = avoid::DecisionParams::default().build().unwrap();
         let (end, summary) = run_loop(
             &mut src,
-            &mut Matching::new(params(), 1, None, crate::budget::Budget(1 << 30)),
+            &mut Plain::new(params()),
             &mut decider,
             None,
             &mut m,
