@@ -283,8 +283,7 @@ pub fn run(a: Args) -> Result<()> {
             )?)));
     }
     if let Some(path) = &a.preview {
-        opts.taps
-            .push(Box::new(crate::preview::PreviewTap::new(path.clone())));
+        opts.taps.push(Box::new(crate::preview::tap(path.clone())?));
     }
     opts.stall = Duration::from_millis(a.stall_ms);
     opts.status_every = (!a.quiet).then_some(Duration::from_secs(1));

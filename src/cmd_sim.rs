@@ -325,8 +325,7 @@ impl Planned {
             opts.taps.push(Box::new(RecordTap::new(r)));
         }
         if let Some(path) = preview {
-            opts.taps
-                .push(Box::new(crate::preview::PreviewTap::new(path)));
+            opts.taps.push(Box::new(crate::preview::tap(path)?));
         }
         if let Some(flag) = interrupted {
             opts.interrupted = flag;

@@ -2,7 +2,7 @@
 //! disparity side by side, with the region boundaries, the rows used, close regions and the
 //! decision drawn on it.
 
-use avoid::{Decider, Decision, Outcome};
+use avoid::{Decision, DecisionParams, Outcome};
 use camera::GrayFrame;
 use stereo::DisparityMap;
 use stereopilot_io::{RgbImage, colorize, side_by_side};
@@ -28,12 +28,12 @@ pub fn compose(
     right: &GrayFrame,
     map: &DisparityMap,
     max_disp: f32,
-    decider: &Decider,
+    params: &DecisionParams,
     outcome: &Outcome,
 ) -> RgbImage {
     let mut disp = colorize(map, max_disp);
     let h = map.height() as i64;
-    let rows = decider.params().rows.rows(map.height());
+    let rows = params.rows.rows(map.height());
     for r in &outcome.regions {
         let (x0, x1) = (r.columns.start as i64, r.columns.end as i64);
         if r.close {
@@ -94,27 +94,11 @@ pub fn compose(
     out
 }
 
-/// The preview as a loop tap: rewrites the picture at most once a second (loop clock).
-pub struct PreviewTap {
-    path: std::path::PathBuf,
-    last: Option<std::time::Duration>,
-}
-
-impl PreviewTap {
-    pub fn new(path: std::path::PathBuf) -> Self {
-        Self { path, last: None }
-    }
-}
-
-impl pilot::Tap for PreviewTap {
-    fn frame(&mut self, f: &pilot::FrameReport<'_>) -> anyhow::Result<()> {
-        let second = std::time::Duration::from_secs(1);
-        if self.last.is_some_and(|t| f.now.saturating_sub(t) < second) {
-            return Ok(());
-        }
-        let pic = compose(f.left, f.right, f.map, f.max_disp, f.decider, f.outcome);
-        stereopilot_io::write_png_rgb(&self.path, &pic)?;
-        self.last = Some(f.now);
-        Ok(())
-    }
+/// The preview as a loop tap on a thread of its own: the picture is rewritten at most once a
+/// second of the loop's clock, and writing it never delays a motor byte.
+pub fn tap(path: std::path::PathBuf) -> anyhow::Result<pilot::Detached> {
+    pilot::Detached::spawn("preview", std::time::Duration::from_secs(1), move |f| {
+        let pic = compose(&f.left, &f.right, &f.map, f.max_disp, &f.params, &f.outcome);
+        Ok(stereopilot_io::write_png_rgb(&path, &pic)?)
+    })
 }

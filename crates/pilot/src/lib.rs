@@ -37,7 +37,7 @@ mod command;
 mod tap;
 
 pub use command::{CommandInput, Mode, Sent};
-pub use tap::{FrameReport, RECORD_COLUMNS, RecordTap, Tap};
+pub use tap::{Detached, FrameReport, RECORD_COLUMNS, RecordTap, Snapshot, Tap};
 
 /// An error that is stereopilot's fault, not the input's (the binary exits with 1).
 #[derive(Debug, thiserror::Error)]
@@ -1010,6 +1010,50 @@ mod tests {
         assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), want);
         assert!(got.iter().all(|g| g.2 == Mode::Auto));
         assert!(seen.1.load(Ordering::SeqCst), "finished");
+    }
+
+    #[test]
+    fn a_slow_detached_tap_drops_frames_and_never_holds_the_loop() {
+        // A worker that takes 200 ms a frame, on 12 pairs the loop handles in a few ms each:
+        // the loop does not wait for it, and it ends on the newest frame.
+        let ps = pairs(12);
+        let want = expected(&ps);
+        let seen = Arc::new(Mutex::new(Vec::new()));
+        let theirs = seen.clone();
+        let tap = Detached::spawn("slow", Duration::ZERO, move |f| {
+            std::thread::sleep(Duration::from_millis(200));
+            theirs.lock().unwrap().push(f.sequence);
+            Ok(())
+        })
+        .unwrap();
+        let dropped = tap.dropped.clone();
+        let mut opts = Options::new(NibbleOrder::LeftRight);
+        opts.taps.push(Box::new(tap));
+        let sink = Timed::default();
+        let (r, _) = run_with(&mut MemorySource::new(ps), &sink, opts);
+        r.unwrap();
+        let seen = seen.lock().unwrap().clone();
+        assert!(seen.len() < 12, "frames dropped: {seen:?}");
+        assert_eq!(seen.len() as u64 + dropped.load(Ordering::Relaxed), 12);
+        assert_eq!(seen.last(), Some(&11), "the newest frame is the last worked on");
+        // Every byte was sent as without the tap.
+        let got = sink.bytes();
+        let mut body = runs(&got[1..]);
+        while body.last() == Some(&STOP_BYTE) && runs(&want).last() != Some(&STOP_BYTE) {
+            body.pop();
+        }
+        assert_eq!(body, runs(&want));
+
+        // A worker's error ends the worker, not the loop; the run reports it at the end.
+        let tap = Detached::spawn("failing", Duration::ZERO, |_| anyhow::bail!("disk full"))
+            .unwrap();
+        let mut opts = Options::new(NibbleOrder::LeftRight);
+        opts.taps.push(Box::new(tap));
+        let sink = Timed::default();
+        let (r, _) = run_with(&mut MemorySource::new(pairs(12)), &sink, opts);
+        assert!(r.unwrap_err().to_string().contains("disk full"));
+        assert_eq!(*sink.bytes().last().unwrap(), STOP_BYTE);
+        assert!(sink.bytes().len() > 2, "the loop went on");
     }
 
     #[test]

@@ -2,10 +2,12 @@
 //! sent, so nothing a tap does delays that byte; a tap that is slow itself should hand the
 //! frame to a thread of its own and drop frames while that thread is busy.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex, PoisonError};
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use avoid::{Decider, Outcome};
+use avoid::{Decider, DecisionParams, Outcome};
 use camera::replay::{Annotation, Recorder};
 use camera::{GrayFrame, StereoPair};
 use stereo::DisparityMap;
@@ -111,6 +113,175 @@ impl Tap for RecordTap {
         match self.recorder.take() {
             Some(r) => r.finish().map(|_| ()).context("finishing the recording"),
             None => Ok(()),
+        }
+    }
+}
+
+/// An owned copy of one frame's results, for a tap that works on a thread of its own
+/// ([`Detached`]).
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    /// The pair's sequence number.
+    pub sequence: u64,
+    /// The images the map was computed from.
+    pub left: GrayFrame,
+    pub right: GrayFrame,
+    pub map: DisparityMap,
+    pub max_disp: f32,
+    /// The decider's settings (its regions and rows, for pictures).
+    pub params: DecisionParams,
+    pub outcome: Outcome,
+    pub remembered: Option<Vec<f32>>,
+    pub sent: Sent,
+    pub byte: u8,
+    pub label: String,
+    pub match_ms: f64,
+    pub latency_ms: f64,
+    pub now: Duration,
+}
+
+impl Snapshot {
+    pub fn of(f: &FrameReport<'_>) -> Self {
+        Self {
+            sequence: f.pair.sequence(),
+            left: f.left.clone(),
+            right: f.right.clone(),
+            map: f.map.clone(),
+            max_disp: f.max_disp,
+            params: f.decider.params().clone(),
+            outcome: f.outcome.clone(),
+            remembered: f.remembered.map(<[f32]>::to_vec),
+            sent: f.sent,
+            byte: f.byte,
+            label: f.label.to_string(),
+            match_ms: f.match_ms,
+            latency_ms: f.latency_ms,
+            now: f.now,
+        }
+    }
+}
+
+struct Slot {
+    next: Option<Snapshot>,
+    done: bool,
+    error: Option<anyhow::Error>,
+}
+
+/// A tap on a thread of its own, so that a slow one never delays the loop: the loop copies
+/// a frame ([`Snapshot`]) into a one-frame slot, at most once per `every` of the loop's
+/// clock, and goes on; the thread works on the newest frame it finds. A frame still waiting
+/// when the next one comes is replaced (counted in [`dropped`](Self::dropped)). An error of
+/// the worker ends its thread and is returned by [`Tap::finish`]; the loop goes on.
+pub struct Detached {
+    shared: Arc<(Mutex<Slot>, Condvar)>,
+    pub(crate) dropped: Arc<AtomicU64>,
+    every: Duration,
+    last: Option<Duration>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Detached {
+    /// Starts the thread `name`, calling `work` on frames at most once per `every`.
+    pub fn spawn(
+        name: &str,
+        every: Duration,
+        mut work: impl FnMut(Snapshot) -> Result<()> + Send + 'static,
+    ) -> Result<Self> {
+        let shared = Arc::new((
+            Mutex::new(Slot {
+                next: None,
+                done: false,
+                error: None,
+            }),
+            Condvar::new(),
+        ));
+        let theirs = shared.clone();
+        let thread = std::thread::Builder::new()
+            .name(name.to_string())
+            .spawn(move || {
+                let (slot, ready) = &*theirs;
+                loop {
+                    let snapshot = {
+                        let mut s = slot.lock().unwrap_or_else(PoisonError::into_inner);
+                        while s.next.is_none() && !s.done {
+                            s = ready.wait(s).unwrap_or_else(PoisonError::into_inner);
+                        }
+                        match s.next.take() {
+                            Some(f) => f,
+                            None => return,
+                        }
+                    };
+                    if let Err(e) = work(snapshot) {
+                        let mut s = slot.lock().unwrap_or_else(PoisonError::into_inner);
+                        s.error = Some(e);
+                        s.done = true;
+                        return;
+                    }
+                }
+            })
+            .with_context(|| format!("starting the {name} thread"))?;
+        Ok(Self {
+            shared,
+            dropped: Arc::new(AtomicU64::new(0)),
+            every,
+            last: None,
+            thread: Some(thread),
+        })
+    }
+
+    /// Frames replaced before the thread took them.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+}
+
+impl Tap for Detached {
+    fn frame(&mut self, f: &FrameReport<'_>) -> Result<()> {
+        if self
+            .last
+            .is_some_and(|t| f.now.saturating_sub(t) < self.every)
+        {
+            return Ok(());
+        }
+        self.last = Some(f.now);
+        let (slot, ready) = &*self.shared;
+        let mut s = slot.lock().unwrap_or_else(PoisonError::into_inner);
+        if s.done {
+            return Ok(());
+        }
+        if s.next.replace(Snapshot::of(f)).is_some() {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+        ready.notify_one();
+        Ok(())
+    }
+
+    /// Lets the thread finish the frame it has (a waiting one is still handed over) and
+    /// returns its error, if any.
+    fn finish(&mut self) -> Result<()> {
+        let (slot, ready) = &*self.shared;
+        slot.lock().unwrap_or_else(PoisonError::into_inner).done = true;
+        ready.notify_one();
+        if let Some(t) = self.thread.take() {
+            t.join()
+                .map_err(|_| anyhow::anyhow!("a detached tap's thread panicked"))?;
+        }
+        match slot
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .error
+            .take()
+        {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for Detached {
+    fn drop(&mut self) {
+        if self.thread.is_some() {
+            let _ = self.finish();
         }
     }
 }
