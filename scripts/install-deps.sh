@@ -20,6 +20,8 @@ packages=(
   libc6-dev-arm64-cross
   libc6-dev-armhf-cross
   qemu-user
+  # the phone remote's page in a headless browser (web-tests/, driven by playwright-core)
+  chromium
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # What the run loop adds beyond matching, at QVGA: replays N copies of a scene scaled to
 # 320x240 through `stereopilot run` as fast as possible, once to the dry-run sink and once
-# to a real pty (socat), and prints run's closing line (median matching ms, loop overhead ms
-# = delivery to byte written minus matching, latency ms).
+# to a real pty (socat), and once to the dry-run sink with the phone remote on and a client
+# reading its three views, and prints run's closing line (median matching ms, loop overhead
+# ms = delivery to byte written minus matching, latency ms).
 #   bash scripts/loop-bench.sh [SCENE_DIR] [PAIRS] [method flags...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,7 +15,7 @@ flags=("$@")
 command -v ffmpeg >/dev/null || { echo "ffmpeg is not installed" >&2; exit 2; }
 cargo build --release --quiet
 tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"; [ -n "${socat_pid:-}" ] && kill "$socat_pid" 2>/dev/null || true' EXIT
+trap 'rm -rf "$tmp"; [ -n "${socat_pid:-}" ] && kill "$socat_pid" 2>/dev/null; kill $(jobs -p) 2>/dev/null || true' EXIT
 mkdir -p "$tmp/seq/left" "$tmp/seq/right"
 ffmpeg -loglevel error -i "$scene/im0.png" -vf scale=320:240 -pix_fmt gray "$tmp/l.png"
 ffmpeg -loglevel error -i "$scene/im1.png" -vf scale=320:240 -pix_fmt gray "$tmp/r.png"
@@ -33,4 +34,21 @@ if command -v socat >/dev/null; then
   echo "pty sink (socat), ${flags[*]}:"
   ./target/release/stereopilot run --replay "$tmp/seq" --motor "$tmp/a" --pace fastest --quiet \
     --max-disp 64 "${flags[@]}" 2>&1 | grep finished
+fi
+if command -v curl >/dev/null; then
+  port=$((20000 + RANDOM % 20000))
+  token=loopbench$RANDOM$RANDOM
+  (
+    for _ in $(seq 100); do
+      curl -s -o /dev/null "http://127.0.0.1:$port/?token=$token" && break
+      sleep 0.05
+    done
+    for v in left right disparity; do
+      curl -s -o /dev/null "http://127.0.0.1:$port/stream/$v.mjpg?token=$token" &
+    done
+    wait
+  ) &
+  echo "dry-run sink with the remote on and a client reading its views, ${flags[*]}:"
+  ./target/release/stereopilot run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
+    --max-disp 64 --remote "127.0.0.1:$port" --remote-token "$token" "${flags[@]}" 2>&1 >/dev/null | grep finished
 fi

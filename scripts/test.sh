@@ -33,3 +33,10 @@ step "Python tools" python_tools
 # Closed loop: every bundled world with every policy, 60 simulated seconds each (release
 # build), checked against the claims in README.md; and the same run under qemu-x86_64.
 step "simulator suite" bash scripts/sim-suite.sh
+# The phone remote's page in headless Chromium at a phone's viewport, against sim --remote
+# (the release build the suite made): views, tilt driving, release stops, the joystick.
+web_tests() {
+  npm ci --prefix web-tests --no-audit --no-fund --silent
+  node web-tests/remote.test.mjs target/release/stereopilot
+}
+step "remote page in Chromium" web_tests

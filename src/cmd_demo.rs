@@ -111,7 +111,8 @@ fn simulation(out: &std::path::Path, budget: Budget) -> Result<()> {
         world.name,
         world.description
     )?;
-    let f = plan(&world, SimPolicy::Default, &setup)?.run(None, Some(preview.clone()), None)?;
+    let f =
+        plan(&world, SimPolicy::Default, &setup)?.run(None, Some(preview.clone()), None, None)?;
     let o = &f.outcome;
     let plot = out.join("sim-plot.png");
     write_plot(&plot, &world, &[o])?;

@@ -50,6 +50,8 @@ pub struct Args {
     /// Rewrite this PNG once a second: left, right, disparity, regions and decision.
     #[arg(long, value_name = "FILE.png")]
     pub preview: Option<PathBuf>,
+    #[command(flatten)]
+    pub remote: crate::phone::RemoteArgs,
     /// Replay and video speed: recorded, fastest or a frame rate.
     #[arg(long, default_value = "recorded")]
     pub pace: Pacing,
@@ -268,6 +270,15 @@ pub fn run(a: Args) -> Result<()> {
     crate::safety::arm(&stopper);
     let mut opts = Options::new(a.decision.order);
     let caught = crate::safety::on_signals(stopper, opts.interrupted.clone())?;
+    let note = |line: &str| eprintln!("{line}");
+    let _remote = match a.remote.start(&note)? {
+        Some(s) => {
+            opts.command = Some(s.command);
+            opts.taps.push(Box::new(s.tap));
+            Some(s.remote)
+        }
+        None => None,
+    };
     // The last thing that can fail before the loop, after everything that can be refused.
     if let Some(dir) = &a.record {
         opts.taps

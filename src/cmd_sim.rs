@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use avoid::floor::{FloorDetector, FloorParams};
@@ -92,7 +92,7 @@ pub struct Args {
     #[arg(long, value_name = "OUT")]
     pub json: Option<PathBuf>,
     /// Every bundled world with every policy; one table.
-    #[arg(long, conflicts_with_all = ["world", "policy", "record", "preview"])]
+    #[arg(long, conflicts_with_all = ["world", "policy", "record", "preview", "remote"])]
     pub suite: bool,
     /// With --suite: only these worlds (comma-separated).
     #[arg(long, value_delimiter = ',', requires = "suite")]
@@ -103,6 +103,8 @@ pub struct Args {
     /// List the bundled worlds.
     #[arg(long)]
     pub list: bool,
+    #[command(flatten)]
+    pub remote: crate::phone::RemoteArgs,
     /// Matching flags (default: --preset steer).
     #[command(flatten)]
     pub method: MethodArgs,
@@ -296,6 +298,43 @@ pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> 
     })
 }
 
+/// A simulation someone watches or drives (`--remote`): paced to real time, with the
+/// remote's command input and taps.
+pub struct Live {
+    pub command: pilot::CommandInput,
+    pub taps: Vec<Box<dyn pilot::Tap>>,
+}
+
+/// The simulated cameras, delivering each pair at its simulated time of the wall clock when
+/// `start` is set (as fast as they render otherwise).
+struct RealTime {
+    inner: sim::SimSource,
+    start: Option<Instant>,
+}
+
+impl camera::FrameSource for RealTime {
+    fn next_pair(
+        &mut self,
+        timeout: std::time::Duration,
+    ) -> Result<Option<camera::StereoPair>, camera::SourceError> {
+        let pair = self.inner.next_pair(timeout)?;
+        if let (Some(start), Some(p)) = (self.start, &pair) {
+            let due = start + p.timestamp();
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+        }
+        Ok(pair)
+    }
+    fn info(&self) -> camera::SourceInfo {
+        self.inner.info()
+    }
+    fn stats(&self) -> camera::SourceStats {
+        self.inner.stats()
+    }
+}
+
 impl Planned {
     /// Runs the simulation through the run loop, on simulated time.
     pub fn run(
@@ -303,9 +342,14 @@ impl Planned {
         record: Option<Recorder>,
         preview: Option<PathBuf>,
         interrupted: Option<Arc<AtomicBool>>,
+        live: Option<Live>,
     ) -> Result<Finished> {
         let order = NibbleOrder::LeftRight;
-        let (mut source, sink, handle) = sim::connect(self.simulation);
+        let (source, sink, handle) = sim::connect(self.simulation);
+        let mut source = RealTime {
+            inner: source,
+            start: live.is_some().then(Instant::now),
+        };
         let mut perception = self.perception.unwrap_or_else(|| {
             Box::new(Oracle {
                 handle: handle.clone(),
@@ -329,6 +373,10 @@ impl Planned {
         }
         if let Some(flag) = interrupted {
             opts.interrupted = flag;
+        }
+        if let Some(live) = live {
+            opts.command = Some(live.command);
+            opts.taps.extend(live.taps);
         }
         let result = run_loop(
             &mut source,
@@ -496,6 +544,17 @@ pub fn run(a: Args) -> Result<()> {
     let planned = plan(&world, a.policy, &setup)?;
     let interrupted = Arc::new(AtomicBool::new(false));
     let caught = crate::safety::on_signals(Default::default(), interrupted.clone())?;
+    let started = a.remote.start(&note)?;
+    let (live, _remote) = match started {
+        Some(s) => (
+            Some(Live {
+                command: s.command,
+                taps: vec![Box::new(s.tap)],
+            }),
+            Some(s.remote),
+        ),
+        None => (None, None),
+    };
     let record = match &a.record {
         Some(dir) => Some(Recorder::create_with_columns(
             dir,
@@ -523,7 +582,7 @@ pub fn run(a: Args) -> Result<()> {
             describe(&setup.method)
         }
     ));
-    let f = planned.run(record, a.preview.clone(), Some(interrupted))?;
+    let f = planned.run(record, a.preview.clone(), Some(interrupted), live)?;
     if let Some(sig) = caught.name() {
         note(&format!(
             "interrupted by {sig} after {:.1} simulated seconds",
@@ -605,7 +664,8 @@ fn suite(a: &Args, setup: &Setup) -> Result<()> {
     let results: Vec<Result<Finished>> = jobs
         .par_iter()
         .map(|&(w, p)| {
-            let r = plan(&worlds[w], p, setup).and_then(|planned| planned.run(None, None, None));
+            let r =
+                plan(&worlds[w], p, setup).and_then(|planned| planned.run(None, None, None, None));
             bar.set_message(format!("{} {}", worlds[w].name, p.name()));
             bar.inc(1);
             r

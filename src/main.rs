@@ -15,6 +15,7 @@ mod cmd_sim;
 mod method;
 mod output;
 mod perception;
+mod phone;
 mod preview;
 mod safety;
 

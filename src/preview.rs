@@ -11,7 +11,7 @@ const WHITE: [u8; 3] = [255, 255, 255];
 const RED: [u8; 3] = [230, 30, 30];
 const BAR: [u8; 3] = [20, 20, 20];
 
-fn rgb(f: &GrayFrame) -> RgbImage {
+pub fn rgb(f: &GrayFrame) -> RgbImage {
     let mut img = RgbImage::new(f.width(), f.height());
     for y in 0..f.height() {
         let row = f.row(y).expect("row inside the frame");
@@ -31,25 +31,7 @@ pub fn compose(
     params: &DecisionParams,
     outcome: &Outcome,
 ) -> RgbImage {
-    let mut disp = colorize(map, max_disp);
-    let h = map.height() as i64;
-    let rows = params.rows.rows(map.height());
-    for r in &outcome.regions {
-        let (x0, x1) = (r.columns.start as i64, r.columns.end as i64);
-        if r.close {
-            disp.outline_rect(x0, rows.start as i64, x1, rows.end as i64, 2, RED);
-        }
-        if x0 > 0 {
-            disp.fill_rect(x0, 0, x0 + 1, h, WHITE);
-        }
-    }
-    for y in [rows.start as i64, rows.end as i64 - 1] {
-        if y > 0 && y < h - 1 {
-            for x in (0..map.width() as i64).step_by(4) {
-                disp.fill_rect(x, y, x + 2, y + 1, WHITE);
-            }
-        }
-    }
+    let disp = disparity_panel(map, max_disp, params, outcome);
     let panels = side_by_side(&[&rgb(left), &rgb(right), &disp], 4);
     // A bar below with the decision and the wheel speeds.
     let bar_h = 22;
@@ -92,6 +74,36 @@ pub fn compose(
         );
     }
     out
+}
+
+/// The colour-mapped disparity with the region boundaries, the rows used and the close
+/// regions drawn on it.
+pub fn disparity_panel(
+    map: &DisparityMap,
+    max_disp: f32,
+    params: &DecisionParams,
+    outcome: &Outcome,
+) -> RgbImage {
+    let mut disp = colorize(map, max_disp);
+    let h = map.height() as i64;
+    let rows = params.rows.rows(map.height());
+    for r in &outcome.regions {
+        let (x0, x1) = (r.columns.start as i64, r.columns.end as i64);
+        if r.close {
+            disp.outline_rect(x0, rows.start as i64, x1, rows.end as i64, 2, RED);
+        }
+        if x0 > 0 {
+            disp.fill_rect(x0, 0, x0 + 1, h, WHITE);
+        }
+    }
+    for y in [rows.start as i64, rows.end as i64 - 1] {
+        if y > 0 && y < h - 1 {
+            for x in (0..map.width() as i64).step_by(4) {
+                disp.fill_rect(x, y, x + 2, y + 1, WHITE);
+            }
+        }
+    }
+    disp
 }
 
 /// The preview as a loop tap on a thread of its own: the picture is rewritten at most once a

@@ -1035,7 +1035,11 @@ mod tests {
         let seen = seen.lock().unwrap().clone();
         assert!(seen.len() < 12, "frames dropped: {seen:?}");
         assert_eq!(seen.len() as u64 + dropped.load(Ordering::Relaxed), 12);
-        assert_eq!(seen.last(), Some(&11), "the newest frame is the last worked on");
+        assert_eq!(
+            seen.last(),
+            Some(&11),
+            "the newest frame is the last worked on"
+        );
         // Every byte was sent as without the tap.
         let got = sink.bytes();
         let mut body = runs(&got[1..]);
@@ -1045,8 +1049,8 @@ mod tests {
         assert_eq!(body, runs(&want));
 
         // A worker's error ends the worker, not the loop; the run reports it at the end.
-        let tap = Detached::spawn("failing", Duration::ZERO, |_| anyhow::bail!("disk full"))
-            .unwrap();
+        let tap =
+            Detached::spawn("failing", Duration::ZERO, |_| anyhow::bail!("disk full")).unwrap();
         let mut opts = Options::new(NibbleOrder::LeftRight);
         opts.taps.push(Box::new(tap));
         let sink = Timed::default();
