@@ -9,18 +9,18 @@ use remote::{Config, Remote};
 /// The remote's flags.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct RemoteArgs {
-    /// Serve the phone remote (live views, driving) on ADDR:PORT [default: 127.0.0.1:8443].
-    /// Plain HTTP for now: on loopback only, unless --remote-insecure.
-    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = "127.0.0.1:8443")]
+    /// Serve the phone remote (live views, driving) over HTTPS on ADDR:PORT [default:
+    /// 0.0.0.0:8443, every interface].
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = "0.0.0.0:8443")]
     pub remote: Option<String>,
     /// The pairing token the page needs [default: a random one, printed at start].
     #[arg(long, value_name = "TOKEN", requires = "remote")]
     pub remote_token: Option<String>,
-    /// Allow the remote on an address other than loopback over plain HTTP: anyone on the
-    /// network can read the traffic (the token included), and phones give tilt to secure
-    /// pages only (the page falls back to its joystick).
+    /// Plain HTTP instead of HTTPS: anyone on the network can read the traffic (the token
+    /// included), and phones give tilt to secure pages only (the page falls back to its
+    /// joystick). Meant for loopback and desktops.
     #[arg(long, requires = "remote")]
-    pub remote_insecure: bool,
+    pub remote_http: bool,
 }
 
 /// A started remote: its command input and the tap feeding its views.
@@ -39,12 +39,6 @@ impl RemoteArgs {
         let addr: SocketAddr = spec
             .parse()
             .with_context(|| format!("--remote {spec}: expected ADDR:PORT, e.g. 0.0.0.0:8443"))?;
-        if !addr.ip().is_loopback() && !self.remote_insecure {
-            bail!(
-                "--remote {addr}: plain HTTP is allowed on loopback only (HTTPS is not built yet); \
-                 add --remote-insecure to serve it on the network anyway"
-            );
-        }
         let token = match &self.remote_token {
             Some(t) if t.len() < 8 || !t.bytes().all(|b| b.is_ascii_alphanumeric()) => {
                 bail!("--remote-token: at least 8 letters or digits")
@@ -52,12 +46,38 @@ impl RemoteArgs {
             Some(t) => t.clone(),
             None => remote::random_token()?,
         };
+        let tls = if self.remote_http {
+            if !addr.ip().is_loopback() {
+                note(
+                    "remote: plain HTTP on the network: the traffic and the token can be read by anyone on it",
+                );
+            }
+            None
+        } else {
+            let dir = remote::tls::config_dir()?;
+            let id = remote::tls::load_or_create(&dir, &remote::tls::names_for(addr))?;
+            note(&format!(
+                "remote: HTTPS with the {} certificate {} (SHA-256 {})",
+                if id.created { "new" } else { "kept" },
+                id.cert_path.display(),
+                id.fingerprint
+            ));
+            if id.created {
+                note(
+                    "remote: the phone warns about it once: check the fingerprint and accept it (see the README, Drive from your phone)",
+                );
+            }
+            Some((remote::tls::server_config(&id)?, id.fingerprint))
+        };
+        let (tls, fingerprint) = tls.unzip();
         let command = CommandInput::default();
         let remote = Remote::start(
             Config {
                 addr,
                 token,
                 fps: 10.0,
+                tls,
+                fingerprint,
             },
             command.clone(),
             |line| eprintln!("{line}"),
@@ -70,11 +90,23 @@ impl RemoteArgs {
             ]
         })?;
         let host = if addr.ip().is_unspecified() {
-            "THIS-MACHINE".to_string()
+            remote::tls::route_address().map_or("localhost".to_string(), |ip| ip.to_string())
         } else {
             addr.ip().to_string()
         };
-        note(&format!("remote: open {}", remote.url(&host)));
+        let url = remote.url(&host);
+        note(&format!("remote: open {url}"));
+        if let Ok(code) = qrcode::QrCode::new(url.as_bytes()) {
+            use qrcode::render::unicode::Dense1x2;
+            note(
+                &code
+                    .render::<Dense1x2>()
+                    .dark_color(Dense1x2::Light)
+                    .light_color(Dense1x2::Dark)
+                    .quiet_zone(true)
+                    .build(),
+            );
+        }
         Ok(Some(Started {
             remote,
             command,

@@ -147,7 +147,6 @@ fn bad_worlds_and_settings_are_refused_in_one_line() {
             vec!["--suite", "--worlds", "atlantis"],
             "no bundled world `atlantis`",
         ),
-        (vec!["--remote", "0.0.0.0:8443"], "loopback only"),
         (vec!["--remote", "phone"], "expected ADDR:PORT"),
         (
             vec!["--remote", "127.0.0.1:0", "--remote-token", "abc"],

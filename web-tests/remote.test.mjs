@@ -1,35 +1,50 @@
 // The phone remote's page in headless Chromium at a phone's viewport, against
-// `stereopilot sim --remote` on loopback (a secure context for the browser, so tilt is
-// delivered): the three views load and update, holding "drive" with an emulated device
+// `stereopilot sim --remote` over HTTPS with the certificate it generates (in a fresh
+// config folder): the three views load and update, holding "drive" with an emulated device
 // orientation drives the simulated robot forward, releasing stops it within 500 ms, and the
-// joystick drives when there is no tilt. A screenshot of the driving page goes to
-// $SCREENSHOT (default target/remote.png; the README's is docs/figures/remote.png).
+// joystick drives on plain HTTP (`--remote-http`), where there is no tilt. A screenshot of
+// the driving page goes to $SCREENSHOT (default target/remote.png; the README's is
+// docs/figures/remote.png).
 //
 //   node web-tests/remote.test.mjs [path/to/stereopilot]
 
 import { spawn } from "node:child_process";
+import { mkdtempSync, rmSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { join } from "node:path";
 import { strict as assert } from "node:assert";
 import { chromium } from "playwright-core";
 
 const bin = process.argv[2] ?? "target/release/stereopilot";
 const token = "browsertest123456";
-const port = 20000 + Math.floor(Math.random() * 20000);
-const base = `http://127.0.0.1:${port}`;
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const sims = [];
 
-const sim = spawn(bin, ["sim", "--world", "room", "--seconds", "120", "--remote", `127.0.0.1:${port}`,
-  "--remote-token", token], { stdio: ["ignore", "ignore", "pipe"] });
-let simLog = "";
-sim.stderr.on("data", (d) => { simLog += d; });
-const stopSim = () => { if (sim.exitCode === null) sim.kill("SIGINT"); };
-
-async function waitForServer() {
-  for (let i = 0; i < 100; i++) {
-    try { if ((await fetch(`${base}/`)).status === 401) return; } catch (_) {}
-    await sleep(100);
-  }
-  throw new Error(`the remote did not come up:\n${simLog}`);
+/** `sim --remote` on a free loopback port (HTTPS unless `http`); resolves to the page URL it prints. */
+function startSim(http) {
+  const port = 20000 + Math.floor(Math.random() * 20000);
+  const config = mkdtempSync(join(tmpdir(), "stereopilot-web-"));
+  const args = ["sim", "--world", "room", "--seconds", "120", "--remote", `127.0.0.1:${port}`, "--remote-token", token];
+  if (http) args.push("--remote-http");
+  const proc = spawn(bin, args, { stdio: ["ignore", "ignore", "pipe"], env: { ...process.env, XDG_CONFIG_HOME: config } });
+  const sim = { proc, log: "", config };
+  sims.push(sim);
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`no URL from sim --remote:\n${sim.log}`)), 20000);
+    proc.stderr.on("data", (d) => {
+      sim.log += d;
+      const m = sim.log.match(/remote: open (\S+)/);
+      if (m) { clearTimeout(timer); resolve(m[1]); }
+    });
+    proc.on("exit", (code) => reject(new Error(`sim exited with ${code}:\n${sim.log}`)));
+  });
 }
+const stopSims = () => {
+  for (const s of sims) {
+    if (s.proc.exitCode === null) s.proc.kill("SIGINT");
+    rmSync(s.config, { recursive: true, force: true });
+  }
+};
 
 /** The status line, parsed: fields from "sent manual L7 R7 | mode manual". */
 async function status(page) {
@@ -50,19 +65,23 @@ async function until(page, what, pred, ms = 5000) {
 }
 
 async function main() {
-  await waitForServer();
+  const [secure, plain] = await Promise.all([startSim(false), startSim(true)]);
+  assert.ok(secure.startsWith("https://127.0.0.1:"), secure);
+  assert.ok(plain.startsWith("http://127.0.0.1:"), plain);
   const browser = await chromium.launch({
     executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
     args: ["--no-sandbox"],
   });
   try {
-    // A phone: 390x844, touch.
-    const context = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true });
+    // A phone: 390x844, touch, over HTTPS with the generated certificate (accepted, as the
+    // user does once on the phone).
+    const context = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true, ignoreHTTPSErrors: true });
     const page = await context.newPage();
     const cdp = await context.newCDPSession(page);
     // Level first: the page calibrates its zero from this.
     await cdp.send("DeviceOrientation.setDeviceOrientationOverride", { alpha: 0, beta: 0, gamma: 0 });
-    await page.goto(`${base}/?token=${token}`);
+    await page.goto(secure);
+    assert.ok(await page.evaluate(() => window.isSecureContext), "a secure page, so tilt is delivered");
 
     // The three views load and update.
     for (const id of ["left", "right", "disparity"]) {
@@ -96,10 +115,10 @@ async function main() {
     console.log(`tilt drove forward; stopped ${stopped.ms} ms after release`);
     await context.close();
 
-    // No tilt (a desktop, or a page without it): the joystick.
+    // No tilt (a desktop; plain HTTP): the joystick.
     const desk = await browser.newContext({ viewport: { width: 1000, height: 800 } });
     const p2 = await desk.newPage();
-    await p2.goto(`${base}/?token=${token}`);
+    await p2.goto(plain);
     await p2.waitForSelector("#pad", { state: "visible", timeout: 5000 });
     const pad = await (await p2.$("#pad")).boundingBox();
     await p2.mouse.move(pad.x + pad.width / 2, pad.y + pad.height / 2);
@@ -116,8 +135,8 @@ async function main() {
   }
 }
 
-main().then(() => { stopSim(); console.log("remote page: ok"); }, (e) => {
-  stopSim();
-  console.error(`FAIL: ${e.stack ?? e}\n--- sim stderr ---\n${simLog}`);
+main().then(() => { stopSims(); console.log("remote page: ok"); }, (e) => {
+  stopSims();
+  console.error(`FAIL: ${e.stack ?? e}\n--- sim stderr ---\n${sims.map((s) => s.log).join("\n---\n")}`);
   process.exit(1);
 });

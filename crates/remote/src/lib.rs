@@ -17,7 +17,7 @@
 //! * **Frames** come from the loop through a [`pilot::Detached`] tap at a capped rate; a
 //!   slow client gets the newest frame when it is ready for one, never a queue.
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, PoisonError};
@@ -44,6 +44,25 @@ const COOKIE: &str = "stereopilot";
 
 const PAGE: &str = include_str!("page.html");
 
+pub mod tls;
+
+/// A client connection: plain TCP or TLS over it.
+trait Conn: Read + Write + Send {
+    fn tcp(&self) -> &TcpStream;
+}
+
+impl Conn for TcpStream {
+    fn tcp(&self) -> &TcpStream {
+        self
+    }
+}
+
+impl Conn for rustls::StreamOwned<rustls::ServerConnection, TcpStream> {
+    fn tcp(&self) -> &TcpStream {
+        &self.sock
+    }
+}
+
 /// The three views of one frame, encoded.
 #[derive(Debug, Clone, Default)]
 struct Views {
@@ -67,6 +86,8 @@ struct Driver {
 
 struct Shared {
     token: String,
+    tls: Option<Arc<rustls::ServerConfig>>,
+    page: String,
     command: CommandInput,
     views: Mutex<Views>,
     ready: Condvar,
@@ -90,6 +111,10 @@ pub struct Config {
     pub token: String,
     /// Views per second at most (the loop's clock).
     pub fps: f32,
+    /// HTTPS with these settings ([`tls::server_config`]); plain HTTP when `None`.
+    pub tls: Option<Arc<rustls::ServerConfig>>,
+    /// The certificate's fingerprint, shown on the page.
+    pub fingerprint: Option<String>,
 }
 
 /// A running remote server.
@@ -137,6 +162,14 @@ impl Remote {
         let addr = listener.local_addr()?;
         let shared = Arc::new(Shared {
             token: config.token,
+            tls: config.tls,
+            page: PAGE.replace(
+                "{{FINGERPRINT}}",
+                config
+                    .fingerprint
+                    .as_deref()
+                    .unwrap_or("(none: this page is plain HTTP)"),
+            ),
             command,
             views: Mutex::new(Views::default()),
             ready: Condvar::new(),
@@ -166,8 +199,13 @@ impl Remote {
 
     /// The page's address with the token, for `host`.
     pub fn url(&self, host: &str) -> String {
+        let scheme = if self.shared.tls.is_some() {
+            "https"
+        } else {
+            "http"
+        };
         format!(
-            "http://{host}:{}/?token={}",
+            "{scheme}://{host}:{}/?token={}",
             self.addr.port(),
             self.shared.token
         )
@@ -295,7 +333,15 @@ fn accept(listener: TcpListener, shared: Arc<Shared>) {
             .name("remote client".into())
             .spawn(move || {
                 let peer = stream.peer_addr().ok();
-                let _ = serve(stream, peer, &shared);
+                let conn: Option<Box<dyn Conn>> = match &shared.tls {
+                    None => Some(Box::new(stream)),
+                    Some(cfg) => rustls::ServerConnection::new(cfg.clone())
+                        .ok()
+                        .map(|c| Box::new(rustls::StreamOwned::new(c, stream)) as Box<dyn Conn>),
+                };
+                if let Some(conn) = conn {
+                    let _ = serve(conn, peer, &shared);
+                }
                 shared.connections.fetch_sub(1, Ordering::SeqCst);
             });
         if spawned.is_err() {
@@ -305,7 +351,7 @@ fn accept(listener: TcpListener, shared: Arc<Shared>) {
 }
 
 fn respond(
-    s: &mut impl Write,
+    s: &mut (impl Write + ?Sized),
     status: &str,
     kind: &str,
     body: &[u8],
@@ -357,24 +403,28 @@ impl Request {
     }
 }
 
-/// Reads a request head (up to the blank line, at most [`MAX_HEAD`] bytes).
-fn read_head(r: &mut BufReader<TcpStream>) -> Result<Option<Request>> {
+/// Reads a request head (up to the blank line, at most [`MAX_HEAD`] bytes); also returns
+/// the bytes read past it.
+fn read_head(r: &mut dyn Conn) -> Result<Option<(Request, Vec<u8>)>> {
     let mut raw = Vec::new();
-    loop {
-        let n = r.by_ref().take(1024).read_until(b'\n', &mut raw)?;
+    let mut chunk = [0u8; 1024];
+    let end = loop {
+        let n = r.read(&mut chunk)?;
         if n == 0 {
             return Ok(None);
         }
-        if raw.ends_with(b"\r\n\r\n") || raw.ends_with(b"\n\n") {
-            break;
+        let from = raw.len().saturating_sub(3);
+        raw.extend_from_slice(&chunk[..n]);
+        if let Some(i) = raw[from..].windows(4).position(|w| w == b"\r\n\r\n") {
+            break from + i + 4;
         }
         if raw.len() > MAX_HEAD {
             anyhow::bail!("request head over {MAX_HEAD} bytes");
         }
-    }
+    };
     let mut headers = [httparse::EMPTY_HEADER; 32];
     let mut req = httparse::Request::new(&mut headers);
-    if !req.parse(&raw)?.is_complete() {
+    if !req.parse(&raw[..end])?.is_complete() {
         anyhow::bail!("incomplete request head");
     }
     if req.method != Some("GET") {
@@ -382,7 +432,7 @@ fn read_head(r: &mut BufReader<TcpStream>) -> Result<Option<Request>> {
     }
     let target = req.path.unwrap_or("/");
     let (path, query) = target.split_once('?').unwrap_or((target, ""));
-    Ok(Some(Request {
+    let request = Request {
         path: path.to_string(),
         query: query.to_string(),
         headers: req
@@ -395,7 +445,8 @@ fn read_head(r: &mut BufReader<TcpStream>) -> Result<Option<Request>> {
                 )
             })
             .collect(),
-    }))
+    };
+    Ok(Some((request, raw[end..].to_vec())))
 }
 
 impl Shared {
@@ -426,17 +477,15 @@ impl Shared {
     }
 }
 
-fn serve(stream: TcpStream, peer: Option<SocketAddr>, shared: &Arc<Shared>) -> Result<()> {
-    stream.set_read_timeout(Some(Duration::from_secs(10)))?;
-    stream.set_write_timeout(Some(Duration::from_secs(5)))?;
-    let mut reader = BufReader::new(stream.try_clone()?);
-    let mut out = stream;
-    let req = match read_head(&mut reader) {
+fn serve(mut out: Box<dyn Conn>, peer: Option<SocketAddr>, shared: &Arc<Shared>) -> Result<()> {
+    out.tcp().set_read_timeout(Some(Duration::from_secs(10)))?;
+    out.tcp().set_write_timeout(Some(Duration::from_secs(5)))?;
+    let (req, leftover) = match read_head(&mut *out) {
         Ok(Some(r)) => r,
         Ok(None) => return Ok(()),
         Err(e) => {
             let _ = respond(
-                &mut out,
+                &mut *out,
                 "400 Bad Request",
                 "text/plain",
                 b"bad request\n",
@@ -467,21 +516,22 @@ fn serve(stream: TcpStream, peer: Option<SocketAddr>, shared: &Arc<Shared>) -> R
         Ok(true) => {}
     }
     let cookie = format!(
-        "Set-Cookie: {COOKIE}={}; HttpOnly; SameSite=Strict; Path=/",
-        shared.token
+        "Set-Cookie: {COOKIE}={}; HttpOnly; SameSite=Strict; Path=/{}",
+        shared.token,
+        if shared.tls.is_some() { "; Secure" } else { "" }
     );
     match req.path.as_str() {
         "/" => Ok(respond(
             &mut out,
             "200 OK",
             "text/html; charset=utf-8",
-            PAGE.as_bytes(),
+            shared.page.as_bytes(),
             &[cookie],
         )?),
-        "/stream/left.mjpg" => mjpeg(out, shared, 0),
-        "/stream/right.mjpg" => mjpeg(out, shared, 1),
-        "/stream/disparity.mjpg" => mjpeg(out, shared, 2),
-        "/ws" => websocket(reader, out, &req, shared),
+        "/stream/left.mjpg" => mjpeg(&mut *out, shared, 0),
+        "/stream/right.mjpg" => mjpeg(&mut *out, shared, 1),
+        "/stream/disparity.mjpg" => mjpeg(&mut *out, shared, 2),
+        "/ws" => websocket(out, leftover, &req, shared),
         _ => Ok(respond(
             &mut out,
             "404 Not Found",
@@ -510,7 +560,7 @@ fn next_views(shared: &Shared, after: u64) -> Option<Views> {
     (v.sequence > after).then(|| v.clone())
 }
 
-fn mjpeg(mut out: TcpStream, shared: &Shared, view: usize) -> Result<()> {
+fn mjpeg(out: &mut dyn Conn, shared: &Shared, view: usize) -> Result<()> {
     out.write_all(
         b"HTTP/1.1 200 OK\r\nContent-Type: multipart/x-mixed-replace; boundary=frame\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n",
     )?;
@@ -534,8 +584,8 @@ fn mjpeg(mut out: TcpStream, shared: &Shared, view: usize) -> Result<()> {
 }
 
 fn websocket(
-    reader: BufReader<TcpStream>,
-    mut out: TcpStream,
+    mut out: Box<dyn Conn>,
+    leftover: Vec<u8>,
     req: &Request,
     shared: &Arc<Shared>,
 ) -> Result<()> {
@@ -543,7 +593,7 @@ fn websocket(
         (Some(u), Some(k)) if u.eq_ignore_ascii_case("websocket") => k.to_string(),
         _ => {
             return Ok(respond(
-                &mut out,
+                &mut *out,
                 "400 Bad Request",
                 "text/plain",
                 b"a WebSocket upgrade was expected\n",
@@ -557,8 +607,8 @@ fn websocket(
         "HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Accept: {accept}\r\n\r\n"
     )?;
     out.flush()?;
-    let leftover = reader.buffer().to_vec();
-    out.set_read_timeout(Some(Duration::from_millis(50)))?;
+    out.tcp()
+        .set_read_timeout(Some(Duration::from_millis(50)))?;
     let config = tungstenite::protocol::WebSocketConfig::default()
         .max_message_size(Some(MAX_MESSAGE))
         .max_frame_size(Some(MAX_MESSAGE));
@@ -584,11 +634,11 @@ fn websocket(
     result
 }
 
-fn send(ws: &mut tungstenite::WebSocket<TcpStream>, v: &Value) -> tungstenite::Result<()> {
+fn send(ws: &mut tungstenite::WebSocket<Box<dyn Conn>>, v: &Value) -> tungstenite::Result<()> {
     ws.send(tungstenite::Message::text(v.to_string()))
 }
 
-fn session(ws: &mut tungstenite::WebSocket<TcpStream>, id: u64, shared: &Shared) -> Result<()> {
+fn session(ws: &mut tungstenite::WebSocket<Box<dyn Conn>>, id: u64, shared: &Shared) -> Result<()> {
     let mut last = 0;
     send(
         ws,

@@ -121,6 +121,10 @@ struct Rig {
 
 impl Rig {
     fn start() -> Rig {
+        Rig::start_with(None)
+    }
+
+    fn start_with(tls: Option<Arc<rustls::ServerConfig>>) -> Rig {
         let command = CommandInput::default();
         let lines = Arc::new(Mutex::new(Vec::new()));
         let theirs = lines.clone();
@@ -129,6 +133,8 @@ impl Rig {
                 addr: "127.0.0.1:0".parse().unwrap(),
                 token: TOKEN.into(),
                 fps: 20.0,
+                tls,
+                fingerprint: None,
             },
             command.clone(),
             move |l| theirs.lock().unwrap().push(l.to_string()),
@@ -495,5 +501,86 @@ fn malformed_and_oversized_messages_are_refused_and_the_loop_goes_on() {
         .as_u64()
         .unwrap();
     assert!(b > a);
+    rig.finish().unwrap();
+}
+
+#[test]
+fn over_https_with_the_generated_certificate() {
+    let dir = tempfile::tempdir().unwrap();
+    let addr: SocketAddr = "127.0.0.1:0".parse().unwrap();
+    let names = remote::tls::names_for(addr);
+    let id = remote::tls::load_or_create(dir.path(), &names).unwrap();
+    assert!(id.created);
+    assert_eq!(id.fingerprint.len(), 32 * 3 - 1, "{}", id.fingerprint);
+    // Kept: the second start loads the same one.
+    let again = remote::tls::load_or_create(dir.path(), &names).unwrap();
+    assert!(!again.created);
+    assert_eq!(again.fingerprint, id.fingerprint);
+    // The key is its owner's only.
+    use std::os::unix::fs::PermissionsExt;
+    let mode = std::fs::metadata(dir.path().join("remote-key.pem"))
+        .unwrap()
+        .permissions()
+        .mode();
+    assert_eq!(mode & 0o077, 0, "{mode:o}");
+    // Another address: a new certificate that names it.
+    let moved = remote::tls::load_or_create(
+        dir.path(),
+        &[names.clone(), vec!["10.1.2.3".into()]].concat(),
+    )
+    .unwrap();
+    assert!(moved.created);
+    assert_ne!(moved.fingerprint, id.fingerprint);
+
+    let rig = Rig::start_with(Some(remote::tls::server_config(&moved).unwrap()));
+    assert!(rig.remote.url("127.0.0.1").starts_with("https://"));
+    // A client that trusts the certificate (as a phone does once told to).
+    let mut roots = rustls::RootCertStore::empty();
+    use rustls::pki_types::pem::PemObject;
+    roots
+        .add(rustls::pki_types::CertificateDer::from_pem_slice(moved.cert_pem.as_bytes()).unwrap())
+        .unwrap();
+    #[allow(deprecated)]
+    let provider = Arc::new(rustls::crypto::ring::default_provider());
+    let config = Arc::new(
+        rustls::ClientConfig::builder_with_provider(provider)
+            .with_safe_default_protocol_versions()
+            .unwrap()
+            .with_root_certificates(roots)
+            .with_no_client_auth(),
+    );
+    let connect = || {
+        let tcp = TcpStream::connect(rig.addr()).unwrap();
+        tcp.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        let name = rustls::pki_types::ServerName::try_from("127.0.0.1").unwrap();
+        rustls::StreamOwned::new(
+            rustls::ClientConnection::new(config.clone(), name).unwrap(),
+            tcp,
+        )
+    };
+    let mut s = connect();
+    write!(s, "GET /?token={TOKEN} HTTP/1.1\r\nHost: t\r\n\r\n").unwrap();
+    let mut head = String::new();
+    BufReader::new(&mut s).read_line(&mut head).unwrap();
+    assert!(head.contains("200"), "{head}");
+    let (mut ws, _) =
+        tungstenite::client(format!("ws://{}/ws?token={TOKEN}", rig.addr()), connect()).unwrap();
+    let until = Instant::now() + Duration::from_secs(5);
+    let mut status = false;
+    while !status && Instant::now() < until {
+        if let Message::Text(t) = ws.read().unwrap() {
+            status = t.as_str().contains("\"t\":\"status\"");
+        }
+    }
+    assert!(status, "status over wss");
+    // A plain-HTTP request to the HTTPS port gets nothing served.
+    let mut plain = TcpStream::connect(rig.addr()).unwrap();
+    plain
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    write!(plain, "GET /?token={TOKEN} HTTP/1.1\r\nHost: t\r\n\r\n").unwrap();
+    let mut reply = Vec::new();
+    let _ = plain.read_to_end(&mut reply);
+    assert!(!String::from_utf8_lossy(&reply).contains("200 OK"));
     rig.finish().unwrap();
 }
