@@ -40,15 +40,17 @@ if command -v curl >/dev/null; then
   token=loopbench$RANDOM$RANDOM
   (
     for _ in $(seq 100); do
-      curl -s -o /dev/null "http://127.0.0.1:$port/?token=$token" && break
+      curl -sk -o /dev/null "https://127.0.0.1:$port/?token=$token" && break
       sleep 0.05
     done
     for v in left right disparity; do
-      curl -s -o /dev/null "http://127.0.0.1:$port/stream/$v.mjpg?token=$token" &
+      curl -sk -o /dev/null "https://127.0.0.1:$port/stream/$v.mjpg?token=$token" &
     done
     wait
   ) &
   echo "dry-run sink with the remote on and a client reading its views, ${flags[*]}:"
-  ./target/release/stereopilot run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
-    --max-disp 64 --remote "127.0.0.1:$port" --remote-token "$token" "${flags[@]}" 2>&1 >/dev/null | grep finished
+  # (Its certificate goes to a throwaway config folder.)
+  XDG_CONFIG_HOME="$tmp/config" ./target/release/stereopilot run --replay "$tmp/seq" --motor dry-run \
+    --pace fastest --quiet --max-disp 64 --remote "127.0.0.1:$port" --remote-token "$token" \
+    "${flags[@]}" 2>&1 >/dev/null | grep finished
 fi

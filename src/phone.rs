@@ -3,7 +3,7 @@
 use std::net::SocketAddr;
 
 use anyhow::{Context, Result, bail};
-use pilot::{CommandInput, Detached};
+use pilot::CommandInput;
 use remote::{Config, Remote};
 
 /// The remote's flags.
@@ -27,7 +27,7 @@ pub struct RemoteArgs {
 pub struct Started {
     pub remote: Remote,
     pub command: CommandInput,
-    pub tap: Detached,
+    pub tap: remote::RemoteTap,
 }
 
 impl RemoteArgs {
@@ -86,7 +86,11 @@ impl RemoteArgs {
             [
                 crate::preview::rgb(&f.left),
                 crate::preview::rgb(&f.right),
-                crate::preview::disparity_panel(&f.map, f.max_disp, &f.params, &f.outcome),
+                crate::preview::with_decision(
+                    &crate::preview::disparity_panel(&f.map, f.max_disp, &f.params, &f.outcome),
+                    &f.outcome,
+                    false,
+                ),
             ]
         })?;
         let host = if addr.ip().is_unspecified() {

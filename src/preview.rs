@@ -33,7 +33,12 @@ pub fn compose(
 ) -> RgbImage {
     let disp = disparity_panel(map, max_disp, params, outcome);
     let panels = side_by_side(&[&rgb(left), &rgb(right), &disp], 4);
-    // A bar below with the decision and the wheel speeds.
+    with_decision(&panels, outcome, true)
+}
+
+/// `panels` with a bar below: the decision and the wheel speeds, and (with `close`) which
+/// regions are close.
+pub fn with_decision(panels: &RgbImage, outcome: &Outcome, close: bool) -> RgbImage {
     let bar_h = 22;
     let mut out = RgbImage::new(panels.width, panels.height + bar_h);
     out.data[..panels.data.len()].copy_from_slice(&panels.data);
@@ -56,14 +61,14 @@ pub fn compose(
         outcome.speeds.right
     );
     out.text(6, panels.height as i64 + 4, &label, 2, colour);
-    let close: Vec<&str> = ["L", "C", "R"]
+    let names: Vec<&str> = ["L", "C", "R"]
         .iter()
         .zip(&outcome.regions)
         .filter(|(_, r)| r.close)
         .map(|(n, _)| *n)
         .collect();
-    if outcome.regions.len() == 3 && !close.is_empty() {
-        let t = format!("close: {}", close.join(" "));
+    if close && outcome.regions.len() == 3 && !names.is_empty() {
+        let t = format!("close: {}", names.join(" "));
         let w = stereopilot_io::draw::text_width(&t, 2);
         out.text(
             out.width as i64 - w - 6,

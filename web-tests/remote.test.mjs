@@ -90,7 +90,8 @@ async function main() {
     const dims = await page.evaluate(() => ["left", "right", "disparity"].map((id) => {
       const i = document.getElementById(id); return [i.naturalWidth, i.naturalHeight];
     }));
-    assert.deepEqual(dims, [[320, 240], [320, 240], [320, 240]]);
+    // The disparity view carries the decision bar below it, as the preview does.
+    assert.deepEqual(dims, [[320, 240], [320, 240], [320, 262]]);
     const first = await until(page, "status", (s) => s.mode === "auto");
     await sleep(500);
     const later = await status(page);

@@ -68,7 +68,6 @@ impl Conn for rustls::StreamOwned<rustls::ServerConnection, TcpStream> {
 struct Views {
     sequence: u64,
     jpeg: [Arc<Vec<u8>>; 3],
-    status: Value,
 }
 
 /// Where the failed attempts stand.
@@ -91,6 +90,8 @@ struct Shared {
     command: CommandInput,
     views: Mutex<Views>,
     ready: Condvar,
+    /// The newest frame's status message, with a count of the frames so far.
+    status: Mutex<(u64, Value)>,
     driver: Mutex<Driver>,
     failures: Mutex<Failures>,
     next_id: AtomicU64,
@@ -173,6 +174,7 @@ impl Remote {
             command,
             views: Mutex::new(Views::default()),
             ready: Condvar::new(),
+            status: Mutex::new((0, Value::Null)),
             driver: Mutex::new(Driver::default()),
             failures: Mutex::new(Failures::default()),
             next_id: AtomicU64::new(1),
@@ -211,32 +213,58 @@ impl Remote {
         )
     }
 
-    /// The loop tap that feeds the views: `render` turns a frame into the left, right and
-    /// disparity pictures (on the tap's thread, at most `fps` times a second).
+    /// The loop tap that feeds the page: the status of every frame (cheap, on the loop's
+    /// thread), and the views, which `render` turns a frame into (left, right, disparity) on
+    /// a thread of their own, at most `fps` times a second.
     pub fn tap(
         &self,
         mut render: impl FnMut(&Snapshot) -> [RgbImage; 3] + Send + 'static,
-    ) -> Result<pilot::Detached> {
+    ) -> Result<RemoteTap> {
         let shared = self.shared.clone();
         let every = Duration::from_secs_f32(1.0 / self.fps);
-        let mut rate = Rate::default();
-        pilot::Detached::spawn("remote views", every, move |f| {
+        let views = pilot::Detached::spawn("remote views", every, move |f| {
             let pictures = render(&f);
             let mut jpeg: [Arc<Vec<u8>>; 3] = Default::default();
             for (out, p) in jpeg.iter_mut().zip(&pictures) {
                 *out = Arc::new(encode_jpeg(p)?);
             }
-            let fps = rate.tick(f.now);
-            let status = status(&f, fps);
             let mut v = lock(&shared.views);
             *v = Views {
                 sequence: f.sequence + 1,
                 jpeg,
-                status,
             };
             shared.ready.notify_all();
             Ok(())
+        })?;
+        Ok(RemoteTap {
+            shared: self.shared.clone(),
+            views,
+            rate: Rate::default(),
         })
+    }
+}
+
+/// The remote's loop tap ([`Remote::tap`]).
+pub struct RemoteTap {
+    shared: Arc<Shared>,
+    views: pilot::Detached,
+    rate: Rate,
+}
+
+impl pilot::Tap for RemoteTap {
+    fn frame(&mut self, f: &pilot::FrameReport<'_>) -> Result<()> {
+        let fps = self.rate.tick(f.now);
+        let value = status(f, fps);
+        {
+            let mut st = lock(&self.shared.status);
+            st.0 += 1;
+            st.1 = value;
+        }
+        self.views.frame(f)
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.views.finish()
     }
 }
 
@@ -291,10 +319,10 @@ fn encode_jpeg(p: &RgbImage) -> Result<Vec<u8>> {
     Ok(out)
 }
 
-fn status(f: &Snapshot, fps: f64) -> Value {
+fn status(f: &pilot::FrameReport<'_>, fps: f64) -> Value {
     json!({
         "t": "status",
-        "sequence": f.sequence,
+        "sequence": f.pair.sequence(),
         "fps": (fps * 10.0).round() / 10.0,
         "latency_ms": (f.latency_ms * 100.0).round() / 100.0,
         "match_ms": (f.match_ms * 100.0).round() / 100.0,
@@ -672,8 +700,8 @@ fn session(ws: &mut tungstenite::WebSocket<Box<dyn Conn>>, id: u64, shared: &Sha
         }
         // The newest status, once per frame.
         let fresh = {
-            let v = lock(&shared.views);
-            (v.sequence > last).then(|| (v.sequence, v.status.clone()))
+            let st = lock(&shared.status);
+            (st.0 > last).then(|| (st.0, st.1.clone()))
         };
         if let Some((seq, mut status)) = fresh {
             last = seq;
