@@ -160,24 +160,22 @@ impl Memory for Remembering {
         dt_s: f32,
     ) -> Senses<'_> {
         self.memory.advance(speeds, dt_s);
-        let mut sees_floor = false;
-        let mut observed = false;
-        if let Some(f) = &mut self.floor {
-            let m = self.memory.params().motion.motion(speeds, dt_s.max(0.0));
-            f.advance(m.distance_m, m.rotation_rad);
-            if let Some(image) =
-                GrayView::new(left.data(), left.width(), left.height(), left.stride())
-            {
+        let sees_floor = match &mut self.floor {
+            Some(f) => {
+                let m = self.memory.params().motion.motion(speeds, dt_s.max(0.0));
+                f.advance(m.distance_m, m.rotation_rad);
+                let image = GrayView::new(left.data(), left.width(), left.height(), left.stride())
+                    .expect("a GrayFrame is always a valid image");
                 let step = f.params().step;
                 let ends = f.observe(&image, Some(map));
                 self.memory.observe_with_floor(map, ends, step);
-                observed = true;
-                sees_floor = f.sees_floor_ahead(self.memory.params().corridor_m, SEES_FLOOR_M);
+                f.sees_floor_ahead(self.memory.params().corridor_m, SEES_FLOOR_M)
             }
-        }
-        if !observed {
-            self.memory.observe(map);
-        }
+            None => {
+                self.memory.observe(map);
+                false
+            }
+        };
         self.memory.remembered_for(map, &mut self.out);
         let near = self.memory.nearest_floor_m(map.height());
         Senses {

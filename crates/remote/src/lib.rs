@@ -96,6 +96,8 @@ struct Shared {
     failures: Mutex<Failures>,
     next_id: AtomicU64,
     connections: AtomicUsize,
+    /// WebSocket sessions open: without any, no status message is made.
+    watchers: AtomicUsize,
     stop: AtomicBool,
     log: Box<dyn Fn(&str) + Send + Sync>,
 }
@@ -179,6 +181,7 @@ impl Remote {
             failures: Mutex::new(Failures::default()),
             next_id: AtomicU64::new(1),
             connections: AtomicUsize::new(0),
+            watchers: AtomicUsize::new(0),
             stop: AtomicBool::new(false),
             log: Box::new(log),
         });
@@ -213,8 +216,8 @@ impl Remote {
         )
     }
 
-    /// The loop tap that feeds the page: the status of every frame (cheap, on the loop's
-    /// thread), and the views, which `render` turns a frame into (left, right, disparity) on
+    /// The loop tap that feeds the page: the status of every frame while a page is
+    /// connected (cheap, on the loop's thread), and the views, which `render` turns a frame into (left, right, disparity) on
     /// a thread of their own, at most `fps` times a second.
     pub fn tap(
         &self,
@@ -254,8 +257,8 @@ pub struct RemoteTap {
 impl pilot::Tap for RemoteTap {
     fn frame(&mut self, f: &pilot::FrameReport<'_>) -> Result<()> {
         let fps = self.rate.tick(f.now);
-        let value = status(f, fps);
-        {
+        if self.shared.watchers.load(Ordering::Relaxed) > 0 {
+            let value = status(f, fps);
             let mut st = lock(&self.shared.status);
             st.0 += 1;
             st.1 = value;
@@ -356,24 +359,25 @@ fn accept(listener: TcpListener, shared: Arc<Shared>) {
             );
             continue;
         }
-        let shared = shared.clone();
+        let theirs = shared.clone();
         let spawned = std::thread::Builder::new()
             .name("remote client".into())
             .spawn(move || {
                 let peer = stream.peer_addr().ok();
-                let conn: Option<Box<dyn Conn>> = match &shared.tls {
+                let conn: Option<Box<dyn Conn>> = match &theirs.tls {
                     None => Some(Box::new(stream)),
                     Some(cfg) => rustls::ServerConnection::new(cfg.clone())
                         .ok()
                         .map(|c| Box::new(rustls::StreamOwned::new(c, stream)) as Box<dyn Conn>),
                 };
                 if let Some(conn) = conn {
-                    let _ = serve(conn, peer, &shared);
+                    let _ = serve(conn, peer, &theirs);
                 }
-                shared.connections.fetch_sub(1, Ordering::SeqCst);
+                theirs.connections.fetch_sub(1, Ordering::SeqCst);
             });
         if spawned.is_err() {
-            // Out of threads: this connection is dropped; the count is off by one, safely.
+            // Out of threads: the connection is dropped, and not counted.
+            shared.connections.fetch_sub(1, Ordering::SeqCst);
         }
     }
 }
@@ -647,7 +651,9 @@ fn websocket(
         Some(config),
     );
     let id = shared.next_id.fetch_add(1, Ordering::SeqCst);
+    shared.watchers.fetch_add(1, Ordering::SeqCst);
     let result = session(&mut ws, id, shared);
+    shared.watchers.fetch_sub(1, Ordering::SeqCst);
     // Gone: a driver lets go, and a manual robot stops.
     let mut d = lock(&shared.driver);
     if d.id == Some(id) {
