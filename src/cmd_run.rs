@@ -19,7 +19,7 @@ use avoid::floor::{FloorDetector, FloorParams};
 use avoid::memory::{CameraGeometry, MemoryParams, MotionModel, ObstacleMemory};
 use pilot::{
     Clock, EchoSink, End, Label, Memory, Motors, OpenSink, Options, RecordTap, Remembering,
-    run_loop,
+    StatusLine, run_loop,
 };
 
 #[derive(Debug, clap::Args)]
@@ -297,13 +297,15 @@ pub fn run(a: Args) -> Result<()> {
         opts.taps.push(Box::new(crate::preview::tap(path.clone())?));
     }
     opts.stall = Duration::from_millis(a.stall_ms);
-    opts.status_every = (!a.quiet).then_some(Duration::from_secs(1));
+    if !a.quiet {
+        opts.taps.push(Box::new(StatusLine::new(
+            Duration::from_secs(1),
+            |line: &str| eprintln!("{line}"),
+        )));
+    }
 
-    let quiet = a.quiet;
     let mut log = |line: &str| {
-        if !quiet || !line.contains(" fps |") {
-            let _ = writeln!(std::io::stderr(), "{line}");
-        }
+        let _ = writeln!(std::io::stderr(), "{line}");
     };
     log(&format!("source: {}", info.description));
     for d in &info.details {

@@ -28,7 +28,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, anyhow};
 use avoid::floor::{FloorDetector, GrayView};
 use avoid::memory::ObstacleMemory;
-use avoid::{Decider, DisparityView, Outcome, Senses, Speeds};
+use avoid::{Decider, DisparityView, Senses, Speeds};
 use camera::{FrameSource, GrayFrame, Recovery, StereoPair};
 use motor::{Command, Keepalive, MotorSink, NibbleOrder, STOP_BYTE, StopHandle};
 use stereo::DisparityMap;
@@ -37,7 +37,9 @@ mod command;
 mod tap;
 
 pub use command::{CommandInput, Mode, Sent};
-pub use tap::{Detached, FrameReport, RECORD_COLUMNS, RecordTap, Snapshot, Tap};
+pub use tap::{
+    Detached, FrameReport, Health, RECORD_COLUMNS, RecordTap, Snapshot, StatusLine, Tap, Tick,
+};
 
 /// An error that is stereopilot's fault, not the input's (the binary exits with 1).
 #[derive(Debug, thiserror::Error)]
@@ -459,8 +461,6 @@ impl<W: std::io::Write> MotorSink for EchoSink<W> {
 pub struct Options {
     /// Stop the motors when no pair came for this long (200 ms).
     pub stall: Duration,
-    /// Print a status line this often on stderr (`None`: never).
-    pub status_every: Option<Duration>,
     /// What watches every frame (recorder, preview, ...), in this order; finished when the
     /// loop ends.
     pub taps: Vec<Box<dyn Tap>>,
@@ -478,7 +478,6 @@ impl Options {
     pub fn new(order: NibbleOrder) -> Self {
         Self {
             stall: Duration::from_millis(200),
-            status_every: None,
             taps: Vec::new(),
             command: None,
             order,
@@ -510,7 +509,9 @@ pub struct Summary {
     pub source_reopens: u64,
     pub motor_reopens: u64,
     pub corrupt: u64,
-    pub decisions: [u64; 4],
+    /// Bytes sent per label: forward, left, right, stop (the decider's, in auto mode; an
+    /// expired or stopped manual command) and manual.
+    pub sent: [u64; 5],
     pub seconds: f64,
 }
 
@@ -538,16 +539,17 @@ impl Summary {
     pub fn line(&self) -> String {
         format!(
             "{} pairs in {:.1} s; median matching {:.2} ms, loop overhead {:.2} ms, latency {:.2} ms; \
-             forward/left/right/stop {}/{}/{}/{}; stalls {}, camera reopens {}, motor reopens {}, corrupt frames {}",
+             forward/left/right/stop/manual {}/{}/{}/{}/{}; stalls {}, camera reopens {}, motor reopens {}, corrupt frames {}",
             self.pairs,
             self.seconds,
             self.median_match_ms(),
             self.median_overhead_ms(),
             self.median_latency_ms(),
-            self.decisions[0],
-            self.decisions[1],
-            self.decisions[2],
-            self.decisions[3],
+            self.sent[0],
+            self.sent[1],
+            self.sent[2],
+            self.sent[3],
+            self.sent[4],
             self.stalls,
             self.source_reopens,
             self.motor_reopens,
@@ -556,33 +558,8 @@ impl Summary {
     }
 }
 
-/// Per-second figures for the status line.
-struct Window {
-    start: Duration,
-    pairs: u64,
-    match_ms: f64,
-    latency_ms: f64,
-}
-
-impl Window {
-    fn new(start: Duration) -> Self {
-        Self {
-            start,
-            pairs: 0,
-            match_ms: 0.0,
-            latency_ms: 0.0,
-        }
-    }
-}
-
-fn decision_index(o: &Outcome) -> usize {
-    match o.decision {
-        avoid::Decision::Forward => 0,
-        avoid::Decision::Left => 1,
-        avoid::Decision::Right => 2,
-        avoid::Decision::Stop => 3,
-    }
-}
+/// The labels [`Summary::sent`] counts, in its order.
+const LABELS: [&str; 5] = ["forward", "left", "right", "stop", "manual"];
 
 /// The loop. Returns how it ended and its figures; errors are fatal source or
 /// configuration errors (the motors are stopped before returning either way).
@@ -603,9 +580,6 @@ pub fn run_loop(
     let mut stalled = false;
     let mut lost: Option<(Duration, Duration, u64)> = None; // next try, backoff, attempts
     let mut corrupt_logged = false;
-    let mut window = Window::new(clock.now());
-    let mut last_status = clock.now();
-    let mut last_decision = "stop".to_string();
     let mut last_motion: Option<(Duration, Speeds)> = None;
     let mut remembered: Vec<f32> = Vec::new();
     let tick = Duration::from_millis(100);
@@ -615,36 +589,19 @@ pub fn run_loop(
             break Ok(End::Interrupted);
         }
         motors.tick(clock.now(), log);
-        if let Some(every) = opts.status_every
-            && clock.now().saturating_sub(last_status) >= every
-        {
-            let secs = clock
-                .now()
-                .saturating_sub(window.start)
-                .as_secs_f64()
-                .max(1e-9);
-            let n = window.pairs.max(1) as f64;
-            let stats = source.stats();
-            let state = if lost.is_some() {
-                "camera lost".to_string()
+        let turn = Tick {
+            now: clock.now(),
+            health: if lost.is_some() {
+                Health::CameraLost
             } else if stalled {
-                "stalled".to_string()
+                Health::Stalled
             } else {
-                last_decision.clone()
-            };
-            log(&format!(
-                "{:5.1} fps | match {:6.2} ms | latency {:6.2} ms | {state} | skew {} ms | dropped {} corrupt {}",
-                window.pairs as f64 / secs,
-                window.match_ms / n,
-                window.latency_ms / n,
-                stats
-                    .last_skew
-                    .map_or("-".into(), |s| format!("{:.1}", s.as_secs_f64() * 1e3)),
-                stats.dropped_frames,
-                stats.corrupt_frames,
-            ));
-            window = Window::new(clock.now());
-            last_status = clock.now();
+                Health::Running
+            },
+            source: source.stats(),
+        };
+        if let Err(e) = opts.taps.iter_mut().try_for_each(|t| t.tick(&turn)) {
+            break Err(e);
         }
 
         if let Some((next_try, backoff, attempts)) = lost.as_mut() {
@@ -732,15 +689,9 @@ pub fn run_loop(
                 summary.match_ms.push(match_ms);
                 summary.overhead_ms.push((total_ms - match_ms).max(0.0));
                 summary.latency_ms.push(latency_ms);
-                summary.decisions[decision_index(&outcome)] += 1;
-                window.pairs += 1;
-                window.match_ms += match_ms;
-                window.latency_ms += latency_ms;
-                last_decision.clear();
-                last_decision.push_str(label);
-                last_decision.push_str(" (");
-                last_decision.push_str(outcome.reason.as_str());
-                last_decision.push(')');
+                if let Some(i) = LABELS.iter().position(|&l| l == label) {
+                    summary.sent[i] += 1;
+                }
 
                 let (left, right) = perception.images(&pair);
                 let report = FrameReport {
@@ -1085,6 +1036,7 @@ mod tests {
         };
         // The guard off: every frame sends them, labelled manual.
         let (got, bytes) = manual(false);
+        assert_eq!(got.len(), 6);
         assert!(
             got.iter().all(|g| *g == (forward, "manual".into())),
             "{got:?}"
@@ -1108,8 +1060,13 @@ mod tests {
         opts.command = Some(c);
         let sink = Timed::default();
         let (r, _) = run_with(&mut MemorySource::new(pairs(6)), &sink, opts);
-        r.unwrap();
+        let (_, summary) = r.unwrap();
         assert_eq!(runs(&sink.bytes()), [STOP_BYTE]);
+        assert_eq!(
+            summary.sent,
+            [0, 0, 0, 6, 0],
+            "expired: counted as stop bytes"
+        );
 
         // Stopped: stop whatever the decider says (it would drive forward first).
         let c = CommandInput::default();
@@ -1211,6 +1168,74 @@ mod tests {
         // No line per failed attempt.
         assert!(lines.len() <= 3, "{lines:?}");
         assert!(sink.bytes().contains(&STOP_BYTE));
+    }
+
+    /// Keeps the health of every turn, repeats removed.
+    #[derive(Clone, Default)]
+    struct Healths(Arc<Mutex<Vec<Health>>>);
+
+    impl Tap for Healths {
+        fn frame(&mut self, _: &FrameReport<'_>) -> Result<()> {
+            Ok(())
+        }
+        fn tick(&mut self, t: &Tick) -> Result<()> {
+            let mut v = self.0.lock().unwrap();
+            if v.last() != Some(&t.health) {
+                v.push(t.health);
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn taps_see_stalls_and_lost_cameras_between_frames() {
+        let status = Arc::new(Mutex::new(Vec::<String>::new()));
+        let healths = Healths::default();
+        let mut opts = Options::new(NibbleOrder::LeftRight);
+        opts.taps.push(Box::new(healths.clone()));
+        let theirs = status.clone();
+        opts.taps.push(Box::new(StatusLine::new(
+            Duration::from_millis(50),
+            move |l: &str| theirs.lock().unwrap().push(l.to_string()),
+        )));
+        let mut src = FaultySource::new(MemorySource::new(pairs(6)))
+            .at(3, Fault::Stall(Duration::from_millis(700)));
+        let (r, _) = run_with(&mut src, &Timed::default(), opts);
+        r.unwrap();
+        use Health::*;
+        assert_eq!(*healths.0.lock().unwrap(), [Running, Stalled, Running]);
+        let status = status.lock().unwrap().clone();
+        assert!(
+            status.iter().any(|l| l.contains("| stalled |")),
+            "{status:?}"
+        );
+        assert!(
+            status.iter().all(|l| l.contains(" fps | match ")),
+            "{status:?}"
+        );
+
+        let healths = Healths::default();
+        let mut opts = Options::new(NibbleOrder::LeftRight);
+        opts.taps.push(Box::new(healths.clone()));
+        let mut src = FaultySource::new(MemorySource::new(pairs(6)))
+            .at(2, Fault::Disconnect { failed_reopens: 2 });
+        let (r, _) = run_with(&mut src, &Timed::default(), opts);
+        r.unwrap();
+        assert_eq!(*healths.0.lock().unwrap(), [Running, CameraLost, Running]);
+    }
+
+    #[test]
+    fn the_summary_counts_what_was_sent() {
+        let seen = Seen::default();
+        let mut opts = Options::new(NibbleOrder::LeftRight);
+        opts.taps.push(Box::new(seen.clone()));
+        let (r, _) = run_with(&mut MemorySource::new(pairs(12)), &Timed::default(), opts);
+        let (_, summary) = r.unwrap();
+        let seen = seen.0.lock().unwrap().clone();
+        let counts = LABELS.map(|l| seen.iter().filter(|s| s.1 == l).count() as u64);
+        assert_eq!(summary.sent, counts);
+        assert_eq!(summary.sent.iter().sum::<u64>(), 12);
+        assert!(summary.sent[1] + summary.sent[2] > 0, "{counts:?}");
     }
 
     #[test]

@@ -9,7 +9,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use avoid::{Decider, DecisionParams, Outcome};
 use camera::replay::{Annotation, Recorder};
-use camera::{GrayFrame, StereoPair};
+use camera::{GrayFrame, SourceStats, StereoPair};
 use stereo::DisparityMap;
 
 use crate::Sent;
@@ -46,10 +46,46 @@ pub struct FrameReport<'a> {
     pub now: Duration,
 }
 
+/// The loop's health between frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Health {
+    /// Pairs are coming.
+    Running,
+    /// No pair for longer than the stall limit: the motors are stopped.
+    Stalled,
+    /// The cameras failed and are being reopened: the motors are stopped.
+    CameraLost,
+}
+
+impl Health {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Health::Running => "running",
+            Health::Stalled => "stalled",
+            Health::CameraLost => "camera lost",
+        }
+    }
+}
+
+/// The loop's state at one turn, frame or not (at least every 100 ms of the loop's clock).
+#[derive(Debug, Clone, Copy)]
+pub struct Tick {
+    /// The loop's clock ([`crate::Clock`]).
+    pub now: Duration,
+    pub health: Health,
+    /// The source's counters.
+    pub source: SourceStats,
+}
+
 /// Something that watches every frame.
 pub trait Tap {
     /// One frame; an error ends the loop (after the stop byte).
     fn frame(&mut self, frame: &FrameReport<'_>) -> Result<()>;
+    /// One turn of the loop, with or without a frame (stalls and lost cameras are seen
+    /// here); an error ends the loop.
+    fn tick(&mut self, _tick: &Tick) -> Result<()> {
+        Ok(())
+    }
     /// The loop ended: flush what is kept.
     fn finish(&mut self) -> Result<()> {
         Ok(())
@@ -114,6 +150,77 @@ impl Tap for RecordTap {
             Some(r) => r.finish().map(|_| ()).context("finishing the recording"),
             None => Ok(()),
         }
+    }
+}
+
+/// The status line: once per `every` of the loop's clock, frames per second, mean matching
+/// time and latency, what was sent and why (or the stall / lost camera), the pair skew and
+/// the source's dropped and corrupt frames, written to `out` (stderr for `run`).
+pub struct StatusLine {
+    every: Duration,
+    out: Box<dyn FnMut(&str)>,
+    start: Option<Duration>,
+    pairs: u64,
+    match_ms: f64,
+    latency_ms: f64,
+    last: String,
+}
+
+impl StatusLine {
+    pub fn new(every: Duration, out: impl FnMut(&str) + 'static) -> Self {
+        Self {
+            every,
+            out: Box::new(out),
+            start: None,
+            pairs: 0,
+            match_ms: 0.0,
+            latency_ms: 0.0,
+            last: "stop".into(),
+        }
+    }
+}
+
+impl Tap for StatusLine {
+    fn frame(&mut self, f: &FrameReport<'_>) -> Result<()> {
+        self.pairs += 1;
+        self.match_ms += f.match_ms;
+        self.latency_ms += f.latency_ms;
+        self.last.clear();
+        self.last.push_str(f.label);
+        self.last.push_str(" (");
+        self.last.push_str(f.outcome.reason.as_str());
+        self.last.push(')');
+        Ok(())
+    }
+
+    fn tick(&mut self, t: &Tick) -> Result<()> {
+        let start = *self.start.get_or_insert(t.now);
+        let span = t.now.saturating_sub(start);
+        if span < self.every {
+            return Ok(());
+        }
+        let n = self.pairs.max(1) as f64;
+        let state = match t.health {
+            Health::Running => self.last.as_str(),
+            other => other.as_str(),
+        };
+        let line = format!(
+            "{:5.1} fps | match {:6.2} ms | latency {:6.2} ms | {state} | skew {} ms | dropped {} corrupt {}",
+            self.pairs as f64 / span.as_secs_f64().max(1e-9),
+            self.match_ms / n,
+            self.latency_ms / n,
+            t.source
+                .last_skew
+                .map_or("-".into(), |s| format!("{:.1}", s.as_secs_f64() * 1e3)),
+            t.source.dropped_frames,
+            t.source.corrupt_frames,
+        );
+        (self.out)(&line);
+        self.start = Some(t.now);
+        self.pairs = 0;
+        self.match_ms = 0.0;
+        self.latency_ms = 0.0;
+        Ok(())
     }
 }
 

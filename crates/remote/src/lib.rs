@@ -243,6 +243,7 @@ impl Remote {
             shared: self.shared.clone(),
             views,
             rate: Rate::default(),
+            health: pilot::Health::Running,
         })
     }
 }
@@ -252,6 +253,7 @@ pub struct RemoteTap {
     shared: Arc<Shared>,
     views: pilot::Detached,
     rate: Rate,
+    health: pilot::Health,
 }
 
 impl pilot::Tap for RemoteTap {
@@ -264,6 +266,28 @@ impl pilot::Tap for RemoteTap {
             st.1 = value;
         }
         self.views.frame(f)
+    }
+
+    /// A stall or a lost camera goes out at once (no frame would carry it): the last
+    /// status with the motors stopped and the health.
+    fn tick(&mut self, t: &pilot::Tick) -> Result<()> {
+        if t.health == self.health {
+            return Ok(());
+        }
+        self.health = t.health;
+        if t.health != pilot::Health::Running && self.shared.watchers.load(Ordering::Relaxed) > 0 {
+            let mut st = lock(&self.shared.status);
+            if !st.1.is_object() {
+                st.1 = json!({"t": "status"});
+            }
+            st.1["health"] = json!(t.health.as_str());
+            st.1["sent"] = json!("stop");
+            st.1["left"] = json!(0);
+            st.1["right"] = json!(0);
+            st.1["fps"] = json!(0.0);
+            st.0 += 1;
+        }
+        Ok(())
     }
 
     fn finish(&mut self) -> Result<()> {
@@ -325,6 +349,7 @@ fn encode_jpeg(p: &RgbImage) -> Result<Vec<u8>> {
 fn status(f: &pilot::FrameReport<'_>, fps: f64) -> Value {
     json!({
         "t": "status",
+        "health": "running",
         "sequence": f.pair.sequence(),
         "fps": (fps * 10.0).round() / 10.0,
         "latency_ms": (f.latency_ms * 100.0).round() / 100.0,

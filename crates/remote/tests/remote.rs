@@ -21,17 +21,21 @@ const H: usize = 48;
 const MAX_DISP: f32 = 16.0;
 const TOKEN: &str = "0123456789abcdef0123456789abcdef";
 
-/// Pairs every 20 ms until told to stop.
+/// Pairs every 20 ms until told to stop; none while paused (a stalled camera).
 struct Paced {
     n: u64,
     stop: Arc<AtomicBool>,
+    paused: Arc<AtomicBool>,
 }
 
 impl FrameSource for Paced {
-    fn next_pair(&mut self, _timeout: Duration) -> Result<Option<StereoPair>, SourceError> {
-        std::thread::sleep(Duration::from_millis(20));
+    fn next_pair(&mut self, timeout: Duration) -> Result<Option<StereoPair>, SourceError> {
+        std::thread::sleep(Duration::from_millis(20).min(timeout));
         if self.stop.load(Ordering::SeqCst) {
             return Ok(None);
+        }
+        if self.paused.load(Ordering::SeqCst) {
+            return Err(SourceError::Timeout { waited: timeout });
         }
         let f = GrayFrame::new(W, H, vec![(self.n % 200) as u8; W * H]).unwrap();
         let p = StereoPair::new(
@@ -115,6 +119,7 @@ struct Rig {
     sink: Kept,
     near: Arc<AtomicBool>,
     stop: Arc<AtomicBool>,
+    paused: Arc<AtomicBool>,
     lines: Arc<Mutex<Vec<String>>>,
     thread: Option<JoinHandle<anyhow::Result<()>>>,
 }
@@ -153,7 +158,9 @@ impl Rig {
         let sink = Kept::default();
         let near = Arc::new(AtomicBool::new(false));
         let stop = Arc::new(AtomicBool::new(false));
+        let paused = Arc::new(AtomicBool::new(false));
         let (s, n, st, c) = (sink.clone(), near.clone(), stop.clone(), command.clone());
+        let p = paused.clone();
         let thread = std::thread::spawn(move || {
             let mut motors = Motors::open(
                 Box::new(move || Ok(Box::new(s.clone()) as Box<dyn MotorSink + Send>)),
@@ -165,7 +172,11 @@ impl Rig {
             opts.command = Some(c);
             let mut decider = avoid::DecisionParams::default().build()?;
             let r = run_loop(
-                &mut Paced { n: 0, stop: st },
+                &mut Paced {
+                    n: 0,
+                    stop: st,
+                    paused: p,
+                },
                 &mut Fixed {
                     near: n,
                     map: DisparityMap::new(W, H),
@@ -185,6 +196,7 @@ impl Rig {
             sink,
             near,
             stop,
+            paused,
             lines,
             thread: Some(thread),
         }
@@ -359,6 +371,17 @@ fn the_streams_are_jpegs_of_the_views_and_status_messages_arrive() {
     assert_eq!(st["mode"], "auto");
     assert_eq!(st["decision"], "forward");
     assert_eq!(st["you_drive"], false);
+    assert_eq!(st["health"], "running");
+    // A stalled camera sends no frames: the page still hears of it, and of it ending.
+    rig.paused.store(true, Ordering::SeqCst);
+    let st = status_where(&mut ws, |s| s["health"] != "running");
+    assert_eq!(st["health"], "stalled");
+    assert_eq!(
+        (&st["sent"], &st["left"], &st["right"]),
+        (&"stop".into(), &0.into(), &0.into())
+    );
+    rig.paused.store(false, Ordering::SeqCst);
+    status_where(&mut ws, |s| s["health"] == "running");
     rig.finish().unwrap();
 }
 
