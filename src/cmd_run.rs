@@ -131,7 +131,7 @@ impl Args {
         }
     }
 
-    #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+    #[cfg(target_os = "linux")]
     fn cameras(&self, left: &str, right: &str) -> Result<Box<dyn FrameSource + Send>> {
         use camera::negotiate::FormatChoice;
         use camera::v4l2::{V4l2Config, V4l2Source};
@@ -154,9 +154,9 @@ impl Args {
         Ok(Box::new(V4l2Source::open(b.build()?)?))
     }
 
-    #[cfg(not(all(target_os = "linux", target_pointer_width = "64")))]
+    #[cfg(not(target_os = "linux"))]
     fn cameras(&self, _left: &str, _right: &str) -> Result<Box<dyn FrameSource + Send>> {
-        bail!("camera capture needs Video4Linux on 64-bit Linux; use video:FILE or --replay")
+        bail!("camera capture needs Video4Linux (Linux); use video:FILE or --replay")
     }
 }
 

@@ -49,18 +49,29 @@ enum Command {
     /// Drive a simulated robot through a rendered world with the same loop as run.
     Sim(Box<cmd_sim::Args>),
     /// List video devices with their formats and controls.
-    Cameras,
+    Cameras {
+        /// The devices to inspect, e.g. /dev/v4l/by-id/* (default: every /dev/video*).
+        #[arg(value_name = "DEVICE")]
+        devices: Vec<std::path::PathBuf>,
+    },
     /// Run on the Tsukuba scene bundled in the binary and a short simulation; pictures to demo-out/.
     Demo(cmd_demo::Args),
 }
 
 pub use pilot::{Internal, one_line};
 
-fn cameras() -> anyhow::Result<()> {
-    #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
-    out!("{}", camera::v4l2::list_cameras())?;
-    #[cfg(not(all(target_os = "linux", target_pointer_width = "64")))]
-    outln!("camera listing needs Video4Linux on 64-bit Linux (this build has no V4L2 capture)")?;
+fn cameras(devices: &[std::path::PathBuf]) -> anyhow::Result<()> {
+    #[cfg(target_os = "linux")]
+    if devices.is_empty() {
+        out!("{}", camera::v4l2::list_cameras())?;
+    } else {
+        out!("{}", camera::v4l2::list_devices(devices))?;
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = devices;
+        outln!("camera listing needs Video4Linux (Linux); this build has no V4L2 capture")?;
+    }
     Ok(())
 }
 
@@ -122,7 +133,7 @@ fn main() -> ExitCode {
         Command::Motor(a) => cmd_motor::run(a),
         Command::Run(a) => cmd_run::run(*a),
         Command::Sim(a) => cmd_sim::run(*a),
-        Command::Cameras => cameras(),
+        Command::Cameras { devices } => cameras(&devices),
         Command::Demo(a) => cmd_demo::run(a),
     };
     match result {

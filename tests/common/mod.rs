@@ -10,6 +10,8 @@ use std::time::Instant;
 use stereo::synthetic::Scene;
 use stereopilot_io as sio;
 
+pub mod fake;
+
 /// The built `stereopilot` binary.
 pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_stereopilot"))

@@ -59,7 +59,7 @@ pub mod pairing;
 pub mod replay;
 pub mod source;
 pub mod testing;
-#[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+#[cfg(target_os = "linux")]
 pub mod v4l2;
 pub mod video;
 
@@ -79,7 +79,7 @@ mod tests {
         assert_send::<replay::MemorySource>();
         assert_send::<video::VideoSource>();
         assert_send::<testing::FaultySource<replay::MemorySource>>();
-        #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+        #[cfg(target_os = "linux")]
         assert_send::<v4l2::V4l2Source>();
         assert_send::<calib::Rectifier>();
     }

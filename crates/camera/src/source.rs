@@ -142,7 +142,8 @@ pub struct SourceStats {
     /// Pairs delivered.
     pub pairs: u64,
     /// Frames thrown away because no partner came within the maximum skew, or because
-    /// a newer frame of the same camera made them stale.
+    /// a newer frame of the same camera made them stale, and frames a camera driver
+    /// skipped (gaps in its sequence numbers: nobody dequeued in time).
     pub dropped_frames: u64,
     /// Frames that could not be decoded.
     pub corrupt_frames: u64,

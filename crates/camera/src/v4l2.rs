@@ -7,18 +7,20 @@
 //! in [`negotiate`], [`controls`],
 //! [`pairing`](crate::pairing) and [`convert`], tested without a camera.
 //!
-//! It uses the pure-Rust `linuxvideo` crate, so the default build needs no system
-//! packages (no libv4l, no libclang).
+//! It talks to the kernel through [`sys`], our own small layer over `libc` (the requests
+//! capture needs, with the kernel's structure layouts for 32- and 64-bit targets), so the
+//! build needs no system packages (no libv4l, no libclang) and every call goes through the
+//! C library, where the tests' fake webcam (`LD_PRELOAD`) can answer it.
 //!
 //! # Threads and time
 //!
 //! Each camera gets a thread that waits for a filled buffer (`poll` with a 100 ms tick so
 //! it notices when it should stop), converts it to grey right there (two cameras decode
 //! MJPEG in parallel), stamps it with the monotonic time of dequeueing, and sends it down
-//! one channel shared by both threads. `linuxvideo` does not expose the kernel's buffer
-//! timestamps; since the thread dequeues as soon as `poll` wakes it, the dequeue time is
-//! within a fraction of a millisecond of the driver's, which is far below the skew of two
-//! free-running webcams.
+//! one channel shared by both threads. A frame's time is the driver's buffer timestamp
+//! when it is on the monotonic clock (UVC: the start of the frame's transfer), so that two
+//! frames keep their true skew even when a thread is late to dequeue; otherwise (or when
+//! the stamp is implausible) the time of dequeueing.
 //!
 //! A thread that gets `ENODEV` (or any other error from the device) sends a
 //! "disconnected" event and ends; [`FrameSource::next_pair`] then returns
@@ -39,9 +41,9 @@ use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use linuxvideo::controls::{Cid, ControlFlags, CtrlType};
-use linuxvideo::format::{FrameIntervals, FrameSizes, PixFormat};
-use linuxvideo::{BufType, CapabilityFlags, Device, Fract};
+mod sys;
+
+use sys::{Device, Fract};
 
 use crate::controls::{self, ControlError, ControlInfo, ControlKind, ControlSetting};
 use crate::convert::{self, FourCc, PixelFormat};
@@ -124,10 +126,8 @@ pub fn scan_devices(dir: &Path) -> Vec<DeviceEntry> {
 /// Reads everything [`DeviceInfo`] holds from one node.
 pub fn inspect(path: &Path) -> Result<DeviceInfo, String> {
     let device = Device::open(path).map_err(|e| open_hint(path, &e))?;
-    let caps = device.capabilities().map_err(|e| e.to_string())?;
-    let capture = caps
-        .device_capabilities()
-        .contains(CapabilityFlags::VIDEO_CAPTURE);
+    let caps = device.capability().map_err(|e| query_hint(&e))?;
+    let capture = caps.node_caps() & sys::CAP_VIDEO_CAPTURE != 0;
     let formats = if capture {
         read_formats(&device)
     } else {
@@ -135,21 +135,26 @@ pub fn inspect(path: &Path) -> Result<DeviceInfo, String> {
     };
     let controls = if capture {
         read_controls(&device)
-            .into_iter()
-            .map(|(info, _)| info)
-            .collect()
     } else {
         Vec::new()
     };
     Ok(DeviceInfo {
         path: path.to_path_buf(),
-        card: caps.card().to_string(),
-        driver: caps.driver().to_string(),
-        bus: caps.bus_info().to_string(),
+        card: sys::text(&caps.card),
+        driver: sys::text(&caps.driver),
+        bus: sys::text(&caps.bus_info),
         capture,
         formats,
         controls,
     })
+}
+
+/// A failed `VIDIOC_QUERYCAP`: a file or device that is not a V4L2 node.
+fn query_hint(e: &std::io::Error) -> String {
+    match e.raw_os_error() {
+        Some(libc::ENOTTY) | Some(libc::EINVAL) => format!("{e} (not a V4L2 device)"),
+        _ => e.to_string(),
+    }
 }
 
 /// An explanation of an open error that says what to do about it.
@@ -169,47 +174,41 @@ fn open_hint(path: &Path, e: &std::io::Error) -> String {
 
 fn read_formats(device: &Device) -> Vec<OfferedFormat> {
     let mut out = Vec::new();
-    for desc in device.formats(BufType::VIDEO_CAPTURE).flatten() {
-        let pf = desc.pixel_format();
-        let fourcc = FourCc(pf.as_fourcc());
+    for desc in device.formats() {
+        let pf = desc.pixelformat;
         let mut sizes = Vec::new();
-        match device.frame_sizes(pf) {
-            Ok(FrameSizes::Discrete(list)) => {
-                for s in list {
-                    let fps = match device.frame_intervals(pf, s.width(), s.height()) {
-                        Ok(FrameIntervals::Discrete(ivals)) => {
-                            ivals.iter().filter_map(|i| fract_fps(i.fract())).collect()
-                        }
-                        Ok(FrameIntervals::Stepwise(iv)) | Ok(FrameIntervals::Continuous(iv)) => {
-                            [fract_fps(iv.min()), fract_fps(iv.max())]
-                                .into_iter()
-                                .flatten()
-                                .collect()
-                        }
-                        Err(_) => Vec::new(),
-                    };
-                    sizes.push(SizeOffer::Discrete {
-                        width: s.width(),
-                        height: s.height(),
-                        fps,
-                    });
-                }
-            }
-            Ok(FrameSizes::Stepwise(s)) | Ok(FrameSizes::Continuous(s)) => {
+        for s in device.frame_sizes(pf) {
+            let z = s.size;
+            if s.type_ != sys::FRMSIZE_TYPE_DISCRETE {
                 sizes.push(SizeOffer::Stepwise {
-                    min_width: s.min_width(),
-                    max_width: s.max_width(),
-                    step_width: s.step_width(),
-                    min_height: s.min_height(),
-                    max_height: s.max_height(),
-                    step_height: s.step_height(),
+                    min_width: z.min_width,
+                    max_width: z.max_width,
+                    step_width: z.step_width,
+                    min_height: z.min_height,
+                    max_height: z.max_height,
+                    step_height: z.step_height,
                 });
+                continue;
             }
-            Err(_) => {}
+            // Discrete: width and height are the union's first two words.
+            let (width, height) = (z.min_width, z.max_width);
+            let fps = device
+                .frame_intervals(pf, width, height)
+                .iter()
+                .flat_map(|i| {
+                    if i.type_ == sys::FRMIVAL_TYPE_DISCRETE {
+                        vec![fract_fps(&i.ival[0])]
+                    } else {
+                        vec![fract_fps(&i.ival[0]), fract_fps(&i.ival[1])]
+                    }
+                })
+                .flatten()
+                .collect();
+            sizes.push(SizeOffer::Discrete { width, height, fps });
         }
         out.push(OfferedFormat {
-            fourcc,
-            description: desc.description().to_string(),
+            fourcc: FourCc(pf.to_le_bytes()),
+            description: sys::text(&desc.description),
             sizes,
         });
     }
@@ -218,73 +217,43 @@ fn read_formats(device: &Device) -> Vec<OfferedFormat> {
 
 /// Frames per second of a frame interval (`numerator / denominator` seconds).
 fn fract_fps(f: &Fract) -> Option<f64> {
-    (f.numerator() > 0).then(|| f64::from(f.denominator()) / f64::from(f.numerator()))
+    (f.numerator > 0 && f.denominator > 0)
+        .then(|| f64::from(f.denominator) / f64::from(f.numerator))
 }
 
-// `linuxvideo::controls::Cid` is `#[repr(transparent)]` over the kernel's `u32` control id
-// (see its `ffi_enum!` macro) but keeps the field private; these two convert through the
-// identical layout. A size mismatch would fail to compile.
-fn cid_to_u32(cid: Cid) -> u32 {
-    // SAFETY: `Cid` is `#[repr(transparent)]` around a `u32`, so both have the same size
-    // and layout, and every bit pattern is a valid `u32`.
-    unsafe { std::mem::transmute::<Cid, u32>(cid) }
-}
-
-fn read_controls(device: &Device) -> Vec<(ControlInfo, Cid)> {
+fn read_controls(device: &Device) -> Vec<ControlInfo> {
     let mut out = Vec::new();
-    for desc in device.controls().flatten() {
-        let ty = desc.control_type();
-        if ty == CtrlType::CTRL_CLASS {
-            continue;
-        }
-        let kind = if ty == CtrlType::INTEGER {
-            ControlKind::Integer
-        } else if ty == CtrlType::BOOLEAN {
-            ControlKind::Boolean
-        } else if ty == CtrlType::MENU {
-            ControlKind::Menu(
-                device
-                    .enumerate_menu(&desc)
-                    .flatten()
-                    .map(|item| (item.index() as i32, item.name().to_string()))
-                    .collect(),
-            )
-        } else if ty == CtrlType::BUTTON {
-            ControlKind::Button
-        } else {
-            ControlKind::Other(ctrl_type_code(ty))
+    for q in device.controls() {
+        let kind = match q.type_ {
+            sys::CTRL_TYPE_CTRL_CLASS => continue,
+            sys::CTRL_TYPE_INTEGER => ControlKind::Integer,
+            sys::CTRL_TYPE_BOOLEAN => ControlKind::Boolean,
+            sys::CTRL_TYPE_MENU => ControlKind::Menu(device.menu(&q)),
+            sys::CTRL_TYPE_BUTTON => ControlKind::Button,
+            other => ControlKind::Other(other),
         };
         let settable = matches!(
             kind,
             ControlKind::Integer | ControlKind::Boolean | ControlKind::Menu(_)
         );
-        let current = if settable && !desc.flags().contains(ControlFlags::WRITE_ONLY) {
-            device.read_control_raw(desc.id()).ok()
+        let current = if settable && q.flags & sys::CTRL_FLAG_WRITE_ONLY == 0 {
+            device.get_control(q.id).ok()
         } else {
             None
         };
-        out.push((
-            ControlInfo {
-                id: cid_to_u32(desc.id()),
-                name: desc.name().to_string(),
-                kind,
-                min: desc.minimum(),
-                max: desc.maximum(),
-                step: desc.step(),
-                default: desc.default_value(),
-                current,
-                read_only: desc.flags().contains(ControlFlags::READ_ONLY),
-            },
-            desc.id(),
-        ));
+        out.push(ControlInfo {
+            id: q.id,
+            name: sys::text(&q.name),
+            kind,
+            min: q.minimum,
+            max: q.maximum,
+            step: q.step,
+            default: q.default_value,
+            current,
+            read_only: q.flags & sys::CTRL_FLAG_READ_ONLY != 0,
+        });
     }
     out
-}
-
-fn ctrl_type_code(ty: CtrlType) -> u32 {
-    // SAFETY: `CtrlType` is `#[repr(transparent)]` around a `u32` (linuxvideo's
-    // `ffi_enum!`), so the layouts are identical and any value is a valid `u32`.
-    unsafe { std::mem::transmute::<CtrlType, u32>(ty) }
 }
 
 /// The human-readable listing behind `stereopilot cameras`.
@@ -407,6 +376,21 @@ pub fn format_listing(entries: &[DeviceEntry], looked_in: &Path) -> String {
 pub fn list_cameras() -> String {
     let dir = Path::new(DEVICE_DIR);
     format_listing(&scan_devices(dir), dir)
+}
+
+/// Inspects the given nodes (e.g. `/dev/v4l/by-id/*`) and formats the listing.
+pub fn list_devices(paths: &[PathBuf]) -> String {
+    let entries: Vec<DeviceEntry> = paths
+        .iter()
+        .map(|path| match inspect(path) {
+            Ok(info) => DeviceEntry::Found(info),
+            Err(reason) => DeviceEntry::Unusable {
+                path: path.clone(),
+                reason,
+            },
+        })
+        .collect();
+    format_listing(&entries, Path::new(DEVICE_DIR))
 }
 
 /// Settings for [`V4l2Source`], built with [`V4l2Config::builder`].
@@ -588,7 +572,8 @@ impl CameraReport {
 }
 
 enum Event {
-    Frame(Side, Duration, GrayFrame),
+    /// A frame, with the frames the driver skipped before it (sequence gaps).
+    Frame(Side, Duration, GrayFrame, u32),
     Corrupt(Side, String),
     Lost(Side, String),
 }
@@ -619,6 +604,8 @@ pub struct V4l2Source {
     lost: Option<(Side, String)>,
     sequence: u64,
     last_timestamp: Duration,
+    /// Frames the drivers skipped (gaps in their sequence numbers).
+    skipped: u64,
     stats: SourceStats,
 }
 
@@ -653,6 +640,7 @@ impl V4l2Source {
             lost: None,
             sequence: 0,
             last_timestamp: Duration::ZERO,
+            skipped: 0,
             stats: SourceStats::default(),
         };
         s.start()?;
@@ -693,6 +681,7 @@ impl V4l2Source {
             let job = CaptureJob {
                 side,
                 stream,
+                sequence: None,
                 format: report.format,
                 width: report.width as usize,
                 height: report.height as usize,
@@ -721,43 +710,42 @@ impl V4l2Source {
     }
 }
 
+/// Buffers per camera: one being filled, one being read, two to absorb a late thread.
+const BUFFERS: u32 = 4;
+
 /// Opens one camera: negotiation, controls, format, rate, streaming.
 fn open_camera(
     config: &V4l2Config,
     side: Side,
-) -> Result<(linuxvideo::stream::ReadStream, CameraReport, usize), SourceError> {
+) -> Result<(sys::Stream, CameraReport, usize), SourceError> {
     let path = config.device(side);
     let what = format!("{side} camera {}", path.display());
     let fail = |reason: String| SourceError::Open {
         what: what.clone(),
         reason,
     };
-    let mut device = Device::open(path).map_err(|e| fail(open_hint(path, &e)))?;
-    let caps = device.capabilities().map_err(|e| fail(e.to_string()))?;
-    if !caps
-        .device_capabilities()
-        .contains(CapabilityFlags::VIDEO_CAPTURE)
-    {
+    let device = Device::open(path).map_err(|e| fail(open_hint(path, &e)))?;
+    let caps = device.capability().map_err(|e| fail(query_hint(&e)))?;
+    if caps.node_caps() & sys::CAP_VIDEO_CAPTURE == 0 {
         return Err(fail(
             "not a video capture node (a UVC camera's second node carries metadata; try the other one)".into(),
         ));
     }
+    if caps.node_caps() & sys::CAP_STREAMING == 0 {
+        return Err(fail(
+            "the driver cannot stream (no V4L2 streaming I/O)".into(),
+        ));
+    }
     let offered = read_formats(&device);
     let asked = negotiate::negotiate(&offered, &config.request).map_err(|e| fail(e.to_string()))?;
-    let controls_info = read_controls(&device);
-    let infos: Vec<ControlInfo> = controls_info.iter().map(|(i, _)| i.clone()).collect();
+    let infos = read_controls(&device);
     let device_name = path.display().to_string();
     let mut controls_set = Vec::new();
     for setting in config.controls.iter().filter(|s| s.target.includes(side)) {
         let (id, value) = controls::resolve(&device_name, setting, &infos)
             .map_err(|e: ControlError| fail(e.to_string()))?;
-        let cid = controls_info
-            .iter()
-            .find(|(i, _)| i.id == id)
-            .map(|(_, c)| *c)
-            .ok_or_else(|| fail(format!("control {id:#x} vanished")))?;
         device
-            .write_control_raw(cid, value)
+            .set_control(id, value)
             .map_err(|e| fail(format!("setting {setting}: {e}")))?;
         let key = infos
             .iter()
@@ -766,36 +754,38 @@ fn open_camera(
             .unwrap_or_default();
         controls_set.push(format!("{key}={value}"));
     }
-    let pix = linuxvideo::format::PixelFormat::from_fourcc(asked.format.fourcc().0);
-    let capture = device
-        .video_capture(PixFormat::new(asked.width, asked.height, pix))
+    let actual = device
+        .set_format(
+            asked.width,
+            asked.height,
+            u32::from_le_bytes(asked.format.fourcc().0),
+        )
         .map_err(|e| fail(format!("setting format {asked}: {e}")))?;
-    let actual = capture.format();
     let format =
-        PixelFormat::from_fourcc(FourCc(actual.pixel_format().as_fourcc())).ok_or_else(|| {
+        PixelFormat::from_fourcc(FourCc(actual.pixelformat.to_le_bytes())).ok_or_else(|| {
             fail(format!(
                 "driver switched to {} which stereopilot cannot decode",
-                FourCc(actual.pixel_format().as_fourcc())
+                FourCc(actual.pixelformat.to_le_bytes())
             ))
         })?;
-    let (width, height, stride) = (
-        actual.width(),
-        actual.height(),
-        actual.bytes_per_line() as usize,
-    );
+    let (width, height, stride) = (actual.width, actual.height, actual.bytesperline as usize);
     let den = (asked.fps * 1000.0).round().max(1.0) as u32;
-    let fps = capture
-        .set_frame_interval(Fract::new(1000, den))
+    let fps = device
+        .set_frame_interval(Fract {
+            numerator: 1000,
+            denominator: den,
+        })
         .ok()
+        .flatten()
         .and_then(|f| fract_fps(&f));
-    let stream = capture
-        .into_stream()
+    let stream = device
+        .stream(BUFFERS)
         .map_err(|e| fail(format!("starting the stream: {e}")))?;
     Ok((
         stream,
         CameraReport {
             path: path.to_path_buf(),
-            card: caps.card().to_string(),
+            card: sys::text(&caps.card),
             asked,
             format,
             width,
@@ -809,7 +799,9 @@ fn open_camera(
 
 struct CaptureJob {
     side: Side,
-    stream: linuxvideo::stream::ReadStream,
+    stream: sys::Stream,
+    /// The driver's sequence number of the last frame.
+    sequence: Option<u32>,
     format: PixelFormat,
     width: usize,
     height: usize,
@@ -832,18 +824,28 @@ impl CaptureJob {
                 }
             }
             let (format, w, h, stride) = (self.format, self.width, self.height, self.stride);
+            let epoch = self.epoch;
+            let last = self.sequence;
             let result = self.stream.dequeue(|buf| {
-                let at = self.epoch.elapsed();
-                if buf.is_error() {
-                    return Ok(Err("driver flagged the buffer as corrupt".to_string()));
+                let at = frame_time(epoch, &buf);
+                let skipped = last.map_or(0, |l| buf.sequence.wrapping_sub(l).wrapping_sub(1));
+                // A wrap or a restarted counter is no gap.
+                let skipped = if skipped < 1000 { skipped } else { 0 };
+                let sequence = buf.sequence;
+                if buf.flags & sys::BUF_FLAG_ERROR != 0 {
+                    return Err("driver flagged the buffer as corrupt".to_string());
                 }
-                Ok(convert::to_gray(format, &buf, w, h, stride)
-                    .map(|f| (at, f))
-                    .map_err(|e| e.to_string()))
+                convert::to_gray(format, buf.data, w, h, stride)
+                    .map(|f| (at, f, skipped, sequence))
+                    .map_err(|e| e.to_string())
             });
             let event = match result {
-                Ok(Ok((at, frame))) => Event::Frame(side, at, frame),
-                Ok(Err(reason)) => Event::Corrupt(side, reason),
+                Ok(None) => continue,
+                Ok(Some(Ok((at, frame, skipped, sequence)))) => {
+                    self.sequence = Some(sequence);
+                    Event::Frame(side, at, frame, skipped)
+                }
+                Ok(Some(Err(reason))) => Event::Corrupt(side, reason),
                 Err(e) => {
                     let _ = self.tx.send(Event::Lost(side, e.to_string()));
                     return;
@@ -855,6 +857,34 @@ impl CaptureJob {
                 return;
             }
         }
+    }
+}
+
+/// A dequeued frame's time since `epoch`: the driver's stamp when it is on the monotonic
+/// clock (which `Instant` also reads on Linux) and at most a second old, else now.
+// The casts widen on 32-bit ARM (i32 fields) and are no-ops elsewhere.
+#[allow(clippy::unnecessary_cast, clippy::useless_conversion)]
+fn frame_time(epoch: Instant, buf: &sys::Filled<'_>) -> Duration {
+    let now = epoch.elapsed();
+    if buf.flags & sys::BUF_FLAG_TIMESTAMP_MASK != sys::BUF_FLAG_TIMESTAMP_MONOTONIC {
+        return now;
+    }
+    let mut mono: libc::timespec = sys::zeroed();
+    // SAFETY: `mono` is a valid timespec for the call to fill.
+    if unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut mono) } != 0 {
+        return now;
+    }
+    // i32 fields on 32-bit ARM, i64 elsewhere.
+    let (ts, tu) = (
+        i64::from(buf.timestamp.tv_sec),
+        i64::from(buf.timestamp.tv_usec),
+    );
+    let age_us = (i64::from(mono.tv_sec) - ts) * 1_000_000 + (i64::from(mono.tv_nsec) / 1000 - tu);
+    match u64::try_from(age_us) {
+        Ok(age) if age <= 1_000_000 && (ts, tu) != (0, 0) => {
+            now.saturating_sub(Duration::from_micros(age))
+        }
+        _ => now,
     }
 }
 
@@ -902,7 +932,7 @@ impl FrameSource for V4l2Source {
             .ok_or_else(|| SourceError::Unsupported("cameras are not open".into()))?;
         loop {
             if let Some(m) = self.pairer.pop() {
-                self.stats.dropped_frames = self.pairer.dropped();
+                self.stats.dropped_frames = self.pairer.dropped() + self.skipped;
                 // Pairs of one camera pair can never go backwards, but reopening restarts
                 // the queues; clamp so timestamps stay monotonic.
                 let ts = m.timestamp.max(self.last_timestamp);
@@ -918,7 +948,7 @@ impl FrameSource for V4l2Source {
             let event = match rx.recv_timeout(remaining) {
                 Ok(e) => e,
                 Err(mpsc::RecvTimeoutError::Timeout) => {
-                    self.stats.dropped_frames = self.pairer.dropped();
+                    self.stats.dropped_frames = self.pairer.dropped() + self.skipped;
                     return Err(SourceError::Timeout { waited: timeout });
                 }
                 Err(mpsc::RecvTimeoutError::Disconnected) => {
@@ -926,7 +956,10 @@ impl FrameSource for V4l2Source {
                 }
             };
             match event {
-                Event::Frame(side, at, frame) => self.pairer.push(side, at, frame),
+                Event::Frame(side, at, frame, skipped) => {
+                    self.skipped += u64::from(skipped);
+                    self.pairer.push(side, at, frame)
+                }
                 Event::Corrupt(side, reason) => {
                     self.stats.corrupt_frames += 1;
                     return Err(SourceError::Corrupt {
