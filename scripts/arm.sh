@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# ARM checks: cross-build for the robot's boards, run the matcher tests under qemu-user, and
-# check that disparity maps are bit-identical to the x86-64 ones.
+# ARM checks: cross-build for the robot's boards, run the matcher tests under qemu-user,
+# check that disparity maps are bit-identical to the x86-64 ones, and run the camera tests
+# and the V4L2 capture path (against fake webcams) on armv7.
 #
 # Under qemu every instruction is emulated (10 to 30 times slower), so the property tests run
 # a quarter of their cases here (x86-64 runs them all); the exhaustive NEON-against-portable
@@ -50,3 +51,14 @@ for target in aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf; do
   done
   echo "$target bit-identical maps: $same passed, 0 failed ($(($(date +%s) - t)) s)"
 done
+# The camera crate (negotiation, conversion, controls, pairing, the V4L2 layer's kernel
+# layouts) on the 32-bit board, then the binary's capture path end to end against the
+# preloaded fake webcams (tests/fake-v4l2), the armv7 build under qemu-arm.
+target=armv7-unknown-linux-gnueabihf
+t=$(date +%s)
+echo "== $target: camera tests under qemu"
+cargo test -q -p camera --target "$target"
+echo "== $target: V4L2 capture against the fake webcams"
+cargo build -q --target "$target" --bin stereopilot
+STEREOPILOT_FAKE_TARGET=$target cargo test -q --test cli_v4l2
+echo "== $target: camera and capture: $(($(date +%s) - t)) s"

@@ -2,8 +2,8 @@
 //! library and preloaded, streaming a synthetic pair sequence as YUYV or MJPEG.
 //!
 //! `STEREOPILOT_FAKE_TARGET=armv7-unknown-linux-gnueabihf` runs the armv7 build of the
-//! binary under qemu-arm instead (scripts/arm.sh builds it), with the library built by
-//! the cross compiler.
+//! binary (`cargo build --target armv7-unknown-linux-gnueabihf`, as scripts/arm.sh does)
+//! under qemu-arm instead, with the library built by the cross compiler.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -36,7 +36,7 @@ impl Target {
             },
             Some(t @ "armv7-unknown-linux-gnueabihf") => {
                 let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-                let bin = root.join(format!("target/{t}/release/stereopilot"));
+                let bin = root.join(format!("target/{t}/debug/stereopilot"));
                 assert!(bin.exists(), "build it first: {}", bin.display());
                 Target {
                     runner: vec![
@@ -78,13 +78,15 @@ impl Target {
     /// The binary with `args`, the fake preloaded and answering for `spec`'s devices.
     pub fn command(&self, lib: &Path, spec: &str, args: &[&str]) -> Command {
         let mut c = Command::new(&self.runner[0]);
+        // qemu-user hands its own environment to the guest; only the preload must not
+        // reach qemu itself (`-E`, which splits at commas: none in the library's path).
+        c.env("FAKE_V4L2", spec);
         if self.qemu {
             c.args(&self.runner[1..self.runner.len() - 1]);
             c.arg("-E").arg(format!("LD_PRELOAD={}", lib.display()));
-            c.arg("-E").arg(format!("FAKE_V4L2={spec}"));
             c.arg(&self.runner[self.runner.len() - 1]);
         } else {
-            c.env("LD_PRELOAD", lib).env("FAKE_V4L2", spec);
+            c.env("LD_PRELOAD", lib);
         }
         c.args(args);
         c

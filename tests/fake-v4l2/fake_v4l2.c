@@ -15,6 +15,8 @@
  *                POLLHUP, and opening it fails with ENOENT
  *     loop       start again after the last frame (else the stream stalls there)
  *
+ * FAKE_V4L2_TRACE=1 prints every request it answers, with the result, on stderr.
+ *
  * Like a UVC camera it offers its format at its size, and 640x480 too (which it refuses
  * to stream), 30 and 15 fps, three controls (brightness, auto exposure as a menu, auto
  * white balance) and mmap streaming with monotonic timestamps. Frame k of every device
@@ -76,6 +78,7 @@ struct device {
 static struct device devices[MAX_DEVICES];
 static int ndevices = -1;
 static double t0 = -1;
+static int trace;
 /* The two capture threads call in at once: every fake call holds this. */
 static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 
@@ -146,6 +149,7 @@ __attribute__((constructor)) static void init(void) {
     real_mmap = dlsym(RTLD_NEXT, "mmap");
     real_mmap64 = dlsym(RTLD_NEXT, "mmap64");
     real_poll = dlsym(RTLD_NEXT, "poll");
+    trace = getenv("FAKE_V4L2_TRACE") != NULL;
     const char *spec = getenv("FAKE_V4L2");
     if (!spec)
         return;
@@ -609,6 +613,8 @@ int ioctl(int fd, unsigned long req, ...) {
     pthread_mutex_lock(&lock);
     int r = fake_ioctl(d, req, arg);
     int e = errno;
+    if (trace)
+        fprintf(stderr, "fake_v4l2: %s ioctl %#lx -> %s\n", d->path, req, r < 0 ? strerror(e) : "ok");
     pthread_mutex_unlock(&lock);
     errno = e;
     return r;

@@ -149,10 +149,13 @@ pub fn inspect(path: &Path) -> Result<DeviceInfo, String> {
     })
 }
 
-/// A failed `VIDIOC_QUERYCAP`: a file or device that is not a V4L2 node.
+/// A failed `VIDIOC_QUERYCAP`: a file or device that is not a V4L2 node (`ENOSYS` is what
+/// qemu-user says for a request it does not know).
 fn query_hint(e: &std::io::Error) -> String {
     match e.raw_os_error() {
-        Some(libc::ENOTTY) | Some(libc::EINVAL) => format!("{e} (not a V4L2 device)"),
+        Some(libc::ENOTTY) | Some(libc::EINVAL) | Some(libc::ENOSYS) => {
+            format!("{e} (not a V4L2 device)")
+        }
         _ => e.to_string(),
     }
 }
