@@ -160,7 +160,7 @@ impl Args {
     }
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32)> {
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
     let bad = || anyhow::anyhow!("--size {s}: expected WxH, e.g. 320x240");
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
     Ok((

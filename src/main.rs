@@ -8,6 +8,7 @@ mod cmd_bench;
 mod cmd_decide;
 mod cmd_demo;
 mod cmd_disparity;
+mod cmd_doctor;
 mod cmd_eval;
 mod cmd_motor;
 mod cmd_run;
@@ -54,6 +55,8 @@ enum Command {
         #[arg(value_name = "DEVICE")]
         devices: Vec<std::path::PathBuf>,
     },
+    /// Check that this machine is ready to drive: cameras, serial port, calibration, CPU, disk.
+    Doctor(cmd_doctor::Args),
     /// Run on the Tsukuba scene bundled in the binary and a short simulation; pictures to demo-out/.
     Demo(cmd_demo::Args),
 }
@@ -135,6 +138,7 @@ fn main() -> ExitCode {
         Command::Sim(a) => cmd_sim::run(*a),
         Command::Cameras { devices } => cameras(&devices),
         Command::Demo(a) => cmd_demo::run(a),
+        Command::Doctor(a) => cmd_doctor::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

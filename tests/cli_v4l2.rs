@@ -39,8 +39,8 @@ fn cameras_lists_the_fake_webcams_through_the_real_ioctls() {
     assert!(o.status.success(), "{o:?}");
     let out = text(&o.stdout);
     for want in [
-        "video0: Fake Webcam (uvcvideo, usb-fake-1)",
-        "video1: Fake Webcam (uvcvideo, usb-fake-2)",
+        "video0: Fake Webcam (uvcvideo, usb-fake.1-1)",
+        "video1: Fake Webcam (uvcvideo, usb-fake.2-1)",
         "YUYV (YUYV 4:2:2)",
         "120x60 @ 30, 15 fps",
         "640x480 @ 30, 15 fps",
@@ -317,4 +317,69 @@ fn a_vanishing_camera_stops_the_motors_and_is_looked_for() {
     // The stop went out when the camera went, not only at the end.
     let stops = r.out.iter().filter(|l| l.starts_with("0x00")).count();
     assert!(stops >= 2, "{:?}", r.out);
+}
+
+#[test]
+fn doctor_checks_the_fake_webcams_the_port_and_the_calibration() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = Target::from_env();
+    let lib = t.build_fake(dir.path());
+    let (spec, nodes, _) = fake::cameras(dir.path(), 200, Format::Yuyv, ["", ""]);
+    let (l, r) = (
+        nodes[0].display().to_string(),
+        nodes[1].display().to_string(),
+    );
+    let doctor = |extra: &[&str], env: &[(&str, &str)]| {
+        let mut args = vec![
+            "doctor", "--left", &l, "--right", &r, "--size", SIZE, "--fps", "15",
+        ];
+        args.extend(extra);
+        let mut c = t.command(&lib, &spec, &args);
+        c.current_dir(dir.path());
+        for (k, v) in env {
+            c.env(k, v);
+        }
+        let o = c.output().unwrap();
+        (o.status.code(), text(&o.stdout), text(&o.stderr))
+    };
+    let (code, out, err) = doctor(&[], &[]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    for want in [
+        "OK   camera      ",
+        "Fake Webcam on usb-fake.1-1 (YUYV), offers 120x60",
+        "OK   streaming   5 pairs in",
+        "OK   cpu         ",
+        "OK   disk        ",
+        "doctor: nothing failed (0 warning(s))",
+    ] {
+        assert!(out.contains(want), "{want:?} missing from:\n{out}");
+    }
+    // Both on one USB controller: a warning, with what to do.
+    let (code, out, _) = doctor(&[], &[("FAKE_V4L2_ONE_BUS", "1")]);
+    assert_eq!(code, Some(0), "{out}");
+    assert!(out.contains("WARN streaming"), "{out}");
+    assert!(out.contains("--format mjpeg or another port"), "{out}");
+    // A size the cameras do not offer, a missing port, a calibration of another shape.
+    let calib = dir.path().join("calib.yaml");
+    std::fs::write(
+        &calib,
+        std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("crates/camera/tests/fixtures/opencv_stereo.yaml"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let (code, out, err) = doctor(
+        &["--motor", "/nonexistent/ttyUSB9", "--calib", "calib.yaml"],
+        &[],
+    );
+    assert_ne!(code, Some(0), "{out}");
+    assert!(err.contains("doctor: 2 check(s) failed"), "{err}");
+    assert!(
+        out.contains("FAIL motor       /nonexistent/ttyUSB9 does not exist"),
+        "{out}"
+    );
+    assert!(out.contains("FAIL calibration calib.yaml: "), "{out}");
+    assert!(out.contains("calibrate at the size you drive at"), "{out}");
 }

@@ -15,6 +15,7 @@
  *                POLLHUP, and opening it fails with ENOENT
  *     loop       start again after the last frame (else the stream stalls there)
  *
+ * FAKE_V4L2_ONE_BUS=1 puts both on one USB controller (bus_info usb-fake.1-1, -2).
  * FAKE_V4L2_TRACE=1 prints every request it answers, with the result, on stderr.
  *
  * Like a UVC camera it offers its format at its size, and 640x480 too (which it refuses
@@ -469,7 +470,12 @@ static int fake_ioctl(struct device *d, unsigned long req, void *arg) {
         memset(c, 0, sizeof *c);
         name(c->driver, sizeof c->driver, "uvcvideo");
         name(c->card, sizeof c->card, "Fake Webcam");
-        snprintf((char *)c->bus_info, sizeof c->bus_info, "usb-fake-%d", (int)(d - devices) + 1);
+        /* Each on a controller of its own, or ports of one (FAKE_V4L2_ONE_BUS). */
+        int n = (int)(d - devices) + 1;
+        if (getenv("FAKE_V4L2_ONE_BUS"))
+            snprintf((char *)c->bus_info, sizeof c->bus_info, "usb-fake.1-%d", n);
+        else
+            snprintf((char *)c->bus_info, sizeof c->bus_info, "usb-fake.%d-1", n);
         c->version = 0x060100;
         c->device_caps = V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING;
         c->capabilities = c->device_caps | V4L2_CAP_DEVICE_CAPS;

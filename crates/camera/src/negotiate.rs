@@ -55,6 +55,33 @@ pub enum SizeOffer {
     },
 }
 
+impl SizeOffer {
+    /// Whether frames of exactly `width` x `height` can be had.
+    pub fn contains(&self, width: u32, height: u32) -> bool {
+        let on = |v: u32, min: u32, max: u32, step: u32| {
+            (min..=max).contains(&v) && (v - min).is_multiple_of(step.max(1))
+        };
+        match *self {
+            SizeOffer::Discrete {
+                width: w,
+                height: h,
+                ..
+            } => (w, h) == (width, height),
+            SizeOffer::Stepwise {
+                min_width,
+                max_width,
+                step_width,
+                min_height,
+                max_height,
+                step_height,
+            } => {
+                on(width, min_width, max_width, step_width)
+                    && on(height, min_height, max_height, step_height)
+            }
+        }
+    }
+}
+
 /// One format a camera offers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OfferedFormat {
@@ -308,6 +335,29 @@ fn snap(want: u32, min: u32, max: u32, step: u32) -> u32 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn size_offers_contain_exact_sizes_only() {
+        let d = SizeOffer::Discrete {
+            width: 320,
+            height: 240,
+            fps: vec![30.0],
+        };
+        assert!(d.contains(320, 240));
+        assert!(!d.contains(320, 180));
+        let s = SizeOffer::Stepwise {
+            min_width: 160,
+            max_width: 640,
+            step_width: 16,
+            min_height: 120,
+            max_height: 480,
+            step_height: 8,
+        };
+        assert!(s.contains(320, 240));
+        assert!(!s.contains(328, 240), "off the width step");
+        assert!(!s.contains(320, 490), "above the range");
+        assert!(!s.contains(100, 240), "below the range");
+    }
+
     use super::*;
 
     fn discrete(w: u32, h: u32, fps: &[f64]) -> SizeOffer {

@@ -57,3 +57,46 @@ pub use params::{
     Speckle, Subpixel, Window,
 };
 pub use segment::{Confidence, SegmentParams};
+
+/// Which vector unit the matching kernels use on this CPU, and whether that is the fast
+/// path: AVX2 where the CPU has it (x86-64 picks at run time), NEON on AArch64 and on
+/// 32-bit ARM builds with NEON enabled (the project's armv7 build), else portable code.
+pub fn vector_unit() -> (bool, String) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if prepare::detect_avx2() {
+            (true, "x86-64 with AVX2: the AVX2 kernels run".into())
+        } else {
+            (
+                false,
+                "x86-64 without AVX2: the portable (SSE2) kernels run, about half as fast".into(),
+            )
+        }
+    }
+    #[cfg(target_arch = "aarch64")]
+    {
+        (true, "AArch64: the NEON kernels run".into())
+    }
+    #[cfg(all(target_arch = "arm", target_feature = "neon"))]
+    {
+        (
+            true,
+            "32-bit ARM built with NEON: the kernels are vectorised with NEON".into(),
+        )
+    }
+    #[cfg(all(target_arch = "arm", not(target_feature = "neon")))]
+    {
+        (
+            false,
+            "32-bit ARM built without NEON: scalar kernels (build with -C target-feature=+neon)"
+                .into(),
+        )
+    }
+    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "arm")))]
+    {
+        (
+            false,
+            "no vector kernels for this CPU: portable code".into(),
+        )
+    }
+}
