@@ -274,8 +274,43 @@ fn fmt_secs(until: Instant) -> String {
 
 /// Whether the matcher's vector kernels run on this CPU.
 fn vector_unit() -> Check {
-    let (level, text) = stereo::vector_unit();
-    Check::new(if level { Level::Ok } else { Level::Warn }, "cpu", text)
+    let (fast, mut text) = stereo::vector_unit();
+    let mut level = if fast { Level::Ok } else { Level::Warn };
+    // The armv7 build is compiled for NEON: a CPU without it cannot run the kernels.
+    if cfg!(target_arch = "arm") {
+        match std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|i| cpu_has_neon(&i))
+        {
+            Some(true) => text.push_str("; this CPU has NEON"),
+            Some(false) => {
+                level = Level::Fail;
+                text.push_str("; this CPU lists no NEON in /proc/cpuinfo: build for armv7 without +neon (.cargo/config.toml)");
+            }
+            None => {
+                level = Level::Warn;
+                text.push_str(
+                    "; /proc/cpuinfo lists no ARM features (an emulator?): cannot check for NEON",
+                );
+            }
+        }
+    }
+    Check::new(level, "cpu", text)
+}
+
+/// Whether a 32-bit ARM `/proc/cpuinfo` lists NEON among the CPU's features (`None`: it
+/// has no `Features` line, as under qemu-user, which shows the host's).
+fn cpu_has_neon(cpuinfo: &str) -> Option<bool> {
+    let mut seen = None;
+    for l in cpuinfo.lines() {
+        if let Some((k, v)) = l.split_once(':')
+            && k.trim() == "Features"
+        {
+            let has = v.split_whitespace().any(|f| f == "neon" || f == "asimd");
+            seen = Some(seen.unwrap_or(false) || has);
+        }
+    }
+    seen
 }
 
 fn serial(port: &str, baud: u32, probe: bool) -> Vec<Check> {
@@ -423,6 +458,17 @@ mod tests {
         assert_eq!(usb_controller("usb-0000:00:14.0-2.1"), Some("0000:00:14.0"));
         assert_eq!(usb_controller("usb-xhci-hcd.0-1"), Some("xhci-hcd.0"));
         assert_eq!(usb_controller("platform:vivid-000"), None);
+    }
+
+    #[test]
+    fn neon_is_read_from_cpuinfo() {
+        let pi = "processor\t: 0\nFeatures\t: half thumb fastmult vfp edsp neon vfpv3 tls\n";
+        assert_eq!(cpu_has_neon(pi), Some(true));
+        assert_eq!(
+            cpu_has_neon("Features\t: half thumb fastmult vfp edsp vfpv3\n"),
+            Some(false)
+        );
+        assert_eq!(cpu_has_neon("flags\t: fpu sse2 neon-like\n"), None);
     }
 
     #[test]

@@ -344,13 +344,17 @@ fn doctor_checks_the_fake_webcams_the_port_and_the_calibration() {
     };
     let (code, out, err) = doctor(&[], &[]);
     assert_eq!(code, Some(0), "{out}{err}");
+    // AVX2 or NEON here; under qemu-arm a warning (no ARM /proc/cpuinfo to read).
+    assert!(
+        out.contains("OK   cpu  ") || out.contains("WARN cpu  "),
+        "{out}"
+    );
     for want in [
         "OK   camera      ",
         "Fake Webcam on usb-fake.1-1 (YUYV), offers 120x60",
         "OK   streaming   5 pairs in",
-        "OK   cpu         ",
         "OK   disk        ",
-        "doctor: nothing failed (0 warning(s))",
+        "doctor: nothing failed (",
     ] {
         assert!(out.contains(want), "{want:?} missing from:\n{out}");
     }

@@ -59,8 +59,8 @@ pub use params::{
 pub use segment::{Confidence, SegmentParams};
 
 /// Which vector unit the matching kernels use on this CPU, and whether that is the fast
-/// path: AVX2 where the CPU has it (x86-64 picks at run time), NEON on AArch64 and on
-/// 32-bit ARM builds with NEON enabled (the project's armv7 build), else portable code.
+/// path: AVX2 where the CPU has it (x86-64 picks at run time), NEON on AArch64, on 32-bit
+/// ARM the portable kernels as the compiler vectorised them, else portable code.
 pub fn vector_unit() -> (bool, String) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -77,19 +77,13 @@ pub fn vector_unit() -> (bool, String) {
     {
         (true, "AArch64: the NEON kernels run".into())
     }
-    #[cfg(all(target_arch = "arm", target_feature = "neon"))]
+    // `target_feature = "neon"` is unstable on 32-bit ARM, so stable Rust cannot see it
+    // here even where the build enables it (.cargo/config.toml does for armv7).
+    #[cfg(target_arch = "arm")]
     {
         (
             true,
-            "32-bit ARM built with NEON: the kernels are vectorised with NEON".into(),
-        )
-    }
-    #[cfg(all(target_arch = "arm", not(target_feature = "neon")))]
-    {
-        (
-            false,
-            "32-bit ARM built without NEON: scalar kernels (build with -C target-feature=+neon)"
-                .into(),
+            "32-bit ARM: the portable kernels, vectorised by the compiler for the build's target features (NEON in the project's armv7 build)".into(),
         )
     }
     #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "arm")))]
