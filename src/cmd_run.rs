@@ -25,6 +25,14 @@ use pilot::{
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["left", "replay"])))]
 pub struct Args {
+    /// Read the settings from this TOML file (see `stereopilot config example`); flags given
+    /// here win over its keys.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// The merged settings in force (file, command line, defaults), for the recording: set by
+    /// main from the parsed command line.
+    #[arg(skip)]
+    pub settings: serde_json::Value,
     /// Left camera: /dev/videoN, video:FILE (ffmpeg) or replay:DIR (same as --replay DIR).
     #[arg(long, value_name = "SRC")]
     pub left: Option<String>,
@@ -284,12 +292,7 @@ pub fn run(a: Args) -> Result<()> {
         opts.taps
             .push(Box::new(RecordTap::new(Recorder::create_with_columns(
                 dir,
-                &settings_json(
-                    &info.description,
-                    &params,
-                    &a.decision,
-                    serde_json::json!({}),
-                ),
+                &settings_json(&info.description, &params, &a.decision, a.settings.clone()),
                 &pilot::RECORD_COLUMNS,
             )?)));
     }

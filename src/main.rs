@@ -5,6 +5,7 @@
 
 mod budget;
 mod cmd_bench;
+mod cmd_config;
 mod cmd_decide;
 mod cmd_demo;
 mod cmd_disparity;
@@ -12,6 +13,7 @@ mod cmd_eval;
 mod cmd_motor;
 mod cmd_run;
 mod cmd_sim;
+mod config;
 mod method;
 mod output;
 mod perception;
@@ -50,6 +52,8 @@ enum Command {
     Sim(Box<cmd_sim::Args>),
     /// List video devices with their formats and controls.
     Cameras,
+    /// The config file of `run --config`: print a commented example, or check one.
+    Config(cmd_config::Args),
     /// Run on the Tsukuba scene bundled in the binary and a short simulation; pictures to demo-out/.
     Demo(cmd_demo::Args),
 }
@@ -99,18 +103,30 @@ fn usage_error(e: &clap::Error) -> String {
 
 fn main() -> ExitCode {
     safety::install_panic_hook();
-    let cli = match command()
-        .try_get_matches()
-        .and_then(|m| Cli::from_arg_matches(&m))
-    {
-        Ok(cli) => cli,
+    // `run --config FILE`: the file's values join the command line before clap parses it.
+    let expanded = match config::expand(&command(), std::env::args_os().collect()) {
+        Ok(e) => e,
+        Err(e) => {
+            let _ = writeln!(std::io::stderr(), "error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let parsed = command()
+        .try_get_matches_from(&expanded.argv)
+        .and_then(|m| {
+            let cli = Cli::from_arg_matches(&m)?;
+            Ok((cli, m))
+        });
+    let (cli, matches) = match parsed {
+        Ok(parsed) => parsed,
         Err(e) if !e.use_stderr() => {
             // --help and --version.
             let _ = e.print();
             return ExitCode::SUCCESS;
         }
         Err(e) => {
-            let _ = writeln!(std::io::stderr(), "{}", usage_error(&e));
+            let line = usage_error(&e);
+            let _ = writeln!(std::io::stderr(), "{line}{}", expanded.locate_usage(&line));
             return ExitCode::from(2);
         }
     };
@@ -120,7 +136,13 @@ fn main() -> ExitCode {
         Command::Bench(a) => cmd_bench::run(a),
         Command::Decide(a) => cmd_decide::run(a),
         Command::Motor(a) => cmd_motor::run(a),
-        Command::Run(a) => cmd_run::run(*a),
+        Command::Run(mut a) => {
+            if let Some(("run", m)) = matches.subcommand() {
+                a.settings = config::settings(m, &expanded);
+            }
+            cmd_run::run(*a)
+        }
+        Command::Config(a) => cmd_config::run(a, &command()),
         Command::Sim(a) => cmd_sim::run(*a),
         Command::Cameras => cameras(),
         Command::Demo(a) => cmd_demo::run(a),
@@ -129,7 +151,8 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.chain().any(|c| c.is::<safety::StdoutClosed>()) => ExitCode::SUCCESS,
         Err(e) => {
-            let _ = writeln!(std::io::stderr(), "error: {}", one_line(&e));
+            let line = one_line(&e);
+            let _ = writeln!(std::io::stderr(), "error: {line}{}", expanded.locate(&line));
             if e.chain().any(|c| c.is::<Internal>()) {
                 ExitCode::from(1)
             } else {
