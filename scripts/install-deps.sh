@@ -22,6 +22,11 @@ packages=(
   qemu-user
   # the phone remote's page in a headless browser (web-tests/, driven by playwright-core)
   chromium
+  # the Debian package: its postinst (adduser), systemd-analyze verify for the unit, and
+  # dpkg-shlibdeps for its dependencies (dpkg-dev)
+  adduser
+  systemd
+  dpkg-dev
 )
 missing=()
 for p in "${packages[@]}"; do
@@ -32,4 +37,9 @@ if [ ${#missing[@]} -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+# cargo-deb builds the Debian package (scripts/test.sh, scripts/release.sh).
+if ! command -v cargo-deb >/dev/null; then
+  echo "installing: cargo-deb"
+  cargo install --quiet --locked cargo-deb --version 3.8.0
 fi

@@ -40,3 +40,43 @@ web_tests() {
   node web-tests/remote.test.mjs target/release/stereopilot
 }
 step "remote page in Chromium" web_tests
+# The Debian package (cargo-deb) from the release build the simulator suite made, installed
+# with dpkg (as root) and run from /usr/bin; the unit verified where it is installed. The
+# cross-built packages and tarballs are scripts/release.sh (slow, not run here).
+package() {
+  make -s -C firmware hex
+  cargo build --release --quiet
+  rm -f target/debian/stereopilot_*.deb
+  cargo deb --no-build --quiet
+  local deb
+  deb=$(ls target/debian/stereopilot_*_amd64.deb)
+  echo "built $deb ($(du -k "$deb" | cut -f1) KiB)"
+  if [ "$(id -u)" != 0 ]; then
+    echo "SKIPPED: installing the package needs root"
+    return
+  fi
+  dpkg -i "$deb" >/dev/null
+  # Removed again when the step ends (a failure leaves it installed, to look at).
+  trap 'trap - RETURN; dpkg --purge stereopilot >/dev/null' RETURN
+  /usr/bin/stereopilot --version | grep -qx "stereopilot $(sed -n 's/^version = "\(.*\)"/\1/p' Cargo.toml | head -n 1)"
+  /usr/bin/stereopilot config example | cmp - /etc/stereopilot/robot.toml
+  /usr/bin/stereopilot config check /etc/stereopilot/robot.toml >/dev/null
+  id -nG stereopilot | tr ' ' '\n' | grep -qx dialout
+  id -nG stereopilot | tr ' ' '\n' | grep -qx video
+  test -s /usr/share/stereopilot/firmware/stereopilot-motor.hex
+  local unit
+  unit=$(dpkg -L stereopilot | grep '/stereopilot\.service$')
+  if command -v systemd-analyze >/dev/null; then
+    # Any word about the unit (an unknown key is only a warning) fails the step.
+    local said
+    said=$(systemd-analyze verify "$unit" 2>&1) || { echo "$said"; return 1; }
+    if grep stereopilot <<<"$said"; then
+      return 1
+    fi
+  else
+    echo "SKIPPED: systemd-analyze is not installed"
+  fi
+  # `stereopilot doctor` (checks of the cameras, the port and the config) goes here.
+  echo "installed, ran and removed $(basename "$deb")"
+}
+step "Debian package" package
