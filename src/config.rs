@@ -340,7 +340,7 @@ fn check_values(arg: &clap::Arg, tokens: &[String]) -> Result<(), String> {
     let mut probe = clap::Arg::new(arg.get_id().clone())
         .value_parser(arg.get_value_parser().clone())
         .action(arg.get_action().clone())
-        .allow_negative_numbers(true);
+        .allow_negative_numbers(arg.get_action().takes_values());
     if let Some(long) = arg.get_long() {
         probe = probe.long(long.to_string());
     }
