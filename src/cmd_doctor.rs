@@ -10,36 +10,91 @@ use crate::outln;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
+    /// The robot's config file (run --config): checked, and its cameras, size, motor port,
+    /// calibration and recording folder are what is checked unless given here.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
     /// Left camera (default: the first capture device found).
     #[arg(long, value_name = "DEV")]
     pub left: Option<PathBuf>,
     /// Right camera (default: the second capture device found).
     #[arg(long, value_name = "DEV")]
     pub right: Option<PathBuf>,
-    /// Capture size the robot uses, WxH.
-    #[arg(long, default_value = "320x240", value_name = "WxH")]
-    pub size: String,
-    /// Camera frame rate the robot uses.
-    #[arg(long, default_value_t = 30.0)]
-    pub fps: f64,
-    /// Camera pixel format: auto, yuyv or mjpeg.
-    #[arg(long, default_value = "auto")]
-    pub format: String,
+    /// Capture size the robot uses, WxH [default: 320x240].
+    #[arg(long, value_name = "WxH")]
+    pub size: Option<String>,
+    /// Camera frame rate the robot uses [default: 30].
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// Camera pixel format: auto, yuyv or mjpeg [default: auto].
+    #[arg(long)]
+    pub format: Option<String>,
     /// The motor controller's serial port (default: not checked).
     #[arg(long, value_name = "PORT")]
     pub motor: Option<String>,
-    /// Serial baud rate.
-    #[arg(long, default_value_t = 9600)]
-    pub baud: u32,
+    /// Serial baud rate [default: 9600].
+    #[arg(long)]
+    pub baud: Option<u32>,
     /// Send the stop byte to the firmware (it sends nothing back: see the line printed).
-    #[arg(long, requires = "motor")]
+    #[arg(long)]
     pub probe_firmware: bool,
     /// Stereo calibration file(s), as for run.
     #[arg(long, value_name = "FILE", num_args = 1..=2)]
     pub calib: Vec<PathBuf>,
-    /// Where recordings go (free space is checked there).
-    #[arg(long, value_name = "DIR", default_value = ".")]
-    pub record: PathBuf,
+    /// Where recordings go (free space is checked there) [default: the current folder].
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
+}
+
+/// What is checked: the flags, else the config file's values, else the defaults.
+struct Wanted {
+    left: Option<PathBuf>,
+    right: Option<PathBuf>,
+    size: String,
+    fps: f64,
+    format: String,
+    motor: Option<String>,
+    baud: u32,
+    probe_firmware: bool,
+    calib: Vec<PathBuf>,
+    record: PathBuf,
+}
+
+impl Wanted {
+    fn new(a: Args, run: Option<&crate::cmd_run::Args>) -> Self {
+        // Only camera nodes: video:FILE and replay:DIR have nothing to check here.
+        let node =
+            |s: &Option<String>| s.as_deref().filter(|s| !s.contains(':')).map(PathBuf::from);
+        // A recording folder's parent holds it (the folder itself is made by run).
+        let record = run
+            .and_then(|r| r.record.as_ref())
+            .map(|d| match d.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+                _ => PathBuf::from("."),
+            });
+        Wanted {
+            left: a.left.or_else(|| run.and_then(|r| node(&r.left))),
+            right: a.right.or_else(|| run.and_then(|r| node(&r.right))),
+            size: a
+                .size
+                .or_else(|| run.map(|r| r.size.clone()))
+                .unwrap_or_else(|| "320x240".into()),
+            fps: a.fps.or_else(|| run.map(|r| r.fps)).unwrap_or(30.0),
+            format: a
+                .format
+                .or_else(|| run.map(|r| r.format.clone()))
+                .unwrap_or_else(|| "auto".into()),
+            motor: a.motor.or_else(|| run.map(|r| r.motor.clone())),
+            baud: a.baud.or_else(|| run.map(|r| r.baud)).unwrap_or(9600),
+            probe_firmware: a.probe_firmware,
+            calib: if a.calib.is_empty() {
+                run.map(|r| r.calib.clone()).unwrap_or_default()
+            } else {
+                a.calib
+            },
+            record: a.record.or(record).unwrap_or_else(|| PathBuf::from(".")),
+        }
+    }
 }
 
 /// A check's verdict.
@@ -77,13 +132,35 @@ impl Check {
     }
 }
 
-pub fn run(a: Args) -> Result<()> {
-    let (w, h) = crate::cmd_run::parse_size(&a.size)?;
+pub fn run(a: Args, cli: &clap::Command) -> Result<()> {
     let mut checks = Vec::new();
+    let run = match &a.config {
+        Some(file) => match crate::config::load_run(cli, file) {
+            Ok((run, _)) => {
+                checks.push(Check::new(
+                    Level::Ok,
+                    "config",
+                    format!("{}: valid", file.display()),
+                ));
+                Some(run)
+            }
+            Err(e) => {
+                checks.push(Check::new(Level::Fail, "config", crate::one_line(&e)));
+                None
+            }
+        },
+        None => None,
+    };
+    let a = Wanted::new(a, run.as_deref());
+    let (w, h) = crate::cmd_run::parse_size(&a.size)?;
     cameras(&a, w, h, &mut checks);
     checks.push(vector_unit());
-    if let Some(port) = &a.motor {
-        checks.extend(serial(port, a.baud, a.probe_firmware));
+    match &a.motor {
+        Some(port) => checks.extend(serial(port, a.baud, a.probe_firmware)),
+        None if a.probe_firmware => {
+            anyhow::bail!("--probe-firmware needs --motor PORT (or a config file with one)")
+        }
+        None => {}
     }
     if !a.calib.is_empty() {
         checks.push(calibration(&a.calib, w as usize, h as usize));
@@ -102,7 +179,7 @@ pub fn run(a: Args) -> Result<()> {
 }
 
 #[cfg(target_os = "linux")]
-fn cameras(a: &Args, w: u32, h: u32, out: &mut Vec<Check>) {
+fn cameras(a: &Wanted, w: u32, h: u32, out: &mut Vec<Check>) {
     use camera::v4l2::{self, DeviceEntry};
     let named: Vec<PathBuf> = [&a.left, &a.right].into_iter().flatten().cloned().collect();
     let entries: Vec<DeviceEntry> = if named.is_empty() {
@@ -176,7 +253,7 @@ fn cameras(a: &Args, w: u32, h: u32, out: &mut Vec<Check>) {
 }
 
 #[cfg(not(target_os = "linux"))]
-fn cameras(_: &Args, _: u32, _: u32, out: &mut Vec<Check>) {
+fn cameras(_: &Wanted, _: u32, _: u32, out: &mut Vec<Check>) {
     out.push(Check::new(
         Level::Fail,
         "cameras",
@@ -193,7 +270,7 @@ pub fn usb_controller(bus: &str) -> Option<&str> {
 
 #[cfg(target_os = "linux")]
 fn two_streams(
-    a: &Args,
+    a: &Wanted,
     l: &camera::v4l2::DeviceInfo,
     r: &camera::v4l2::DeviceInfo,
     w: u32,

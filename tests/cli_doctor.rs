@@ -73,3 +73,47 @@ fn bad_arguments_are_one_line_errors() {
         assert!(err.contains(want), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn doctor_checks_what_the_config_file_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(p) = pty() else { return };
+    std::fs::write(
+        dir.path().join("robot.toml"),
+        format!(
+            "[camera]\nleft = \"/nonexistent/va\"\nright = \"/nonexistent/vb\"\n\n[motor]\nport = \"{}\"\n",
+            p.write
+        ),
+    )
+    .unwrap();
+    let o = run(&["doctor", "--config", "robot.toml"], dir.path());
+    let out = text(&o.stdout);
+    assert!(out.contains("OK   config      robot.toml: valid"), "{out}");
+    assert!(out.contains("FAIL camera      /nonexistent/va: "), "{out}");
+    assert!(out.contains("FAIL camera      /nonexistent/vb: "), "{out}");
+    assert!(
+        out.contains(&format!("OK   motor       {} opens at 9600 baud", p.write)),
+        "{out}"
+    );
+    // A flag wins over the file.
+    let o = run(
+        &["doctor", "--config", "robot.toml", "--motor", "dry-run"],
+        dir.path(),
+    );
+    assert!(
+        text(&o.stdout).contains("OK   motor       dry-run"),
+        "{o:?}"
+    );
+    // A bad file is a failed check with its line, and the rest still runs.
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        "[camera]\nleft = \"/dev/video0\"\nspeed = 3\n",
+    )
+    .unwrap();
+    let o = run(&["doctor", "--config", "bad.toml"], dir.path());
+    let out = text(&o.stdout);
+    assert_eq!(o.status.code(), Some(2), "{out}");
+    assert!(out.contains("FAIL config      "), "{out}");
+    assert!(out.contains("bad.toml:3"), "{out}");
+    assert!(out.contains(" cpu "), "{out}");
+}
