@@ -9,7 +9,7 @@
 //! is invalid.
 
 use crate::cost::{Lane, PixelCost};
-use crate::dense::reversed;
+use crate::dense::{PxBuffers, PxKind, reversed};
 use crate::disparity::DisparityMap;
 use crate::prepare::Plane;
 use crate::select::UNSEARCHED;
@@ -17,13 +17,24 @@ use crate::select::UNSEARCHED;
 /// Scratch and the block map, allocated once.
 #[derive(Debug)]
 pub(crate) struct GridScratch {
+    pub(crate) blocks: DisparityMap,
+    /// One worker per thread, each with a contiguous run of block rows
+    /// ([`crate::Matcher::with_threads`]); a single one without threads.
+    pub(crate) workers: Vec<GridWorker>,
+}
+
+/// What one thread of the grid matcher owns: its block row's sums and a block's curve.
+#[derive(Debug)]
+pub(crate) struct GridWorker {
     /// The current block row's costs, `[bx][k]`, in `u16` lanes where the block's bound fits
     /// ([`crate::cost::fits_u16`]; the other vector is then empty), else `u32`.
     acc16: Vec<u16>,
     acc32: Vec<u32>,
-    pub(crate) blocks: DisparityMap,
     /// One block's cost curve, [`UNSEARCHED`] where not searched, for selection.
     pub(crate) curve: Vec<u32>,
+    /// Its own reversed-row buffers where several workers run at once (the single worker
+    /// borrows the matcher's).
+    pub(crate) rev: Option<PxBuffers>,
     avx2: bool,
 }
 
@@ -32,23 +43,63 @@ pub(crate) fn blocks_along(len: usize, block: usize) -> usize {
     len.div_ceil(block)
 }
 
-impl GridScratch {
-    /// Scratch for `n x n` blocks, with `u16` sums where `narrow`.
-    pub(crate) fn new(n: usize, nd: usize, width: usize, height: usize, narrow: bool) -> Self {
-        let (bw, bh) = (blocks_along(width, n), blocks_along(height, n));
+impl GridWorker {
+    fn new(n: usize, nd: usize, width: usize, narrow: bool, rev: Option<PxBuffers>) -> Self {
+        let bw = blocks_along(width, n);
         let (a16, a32) = if narrow { (nd * bw, 0) } else { (0, nd * bw) };
         Self {
             acc16: vec![0; a16],
             acc32: vec![0; a32],
-            blocks: DisparityMap::new(bw, bh),
             curve: vec![0; nd],
+            rev,
             avx2: crate::prepare::detect_avx2(),
         }
+    }
+}
+
+impl GridScratch {
+    /// Scratch for `n x n` blocks, with `u16` sums where `narrow`, and one worker.
+    pub(crate) fn new(n: usize, nd: usize, width: usize, height: usize, narrow: bool) -> Self {
+        let (bw, bh) = (blocks_along(width, n), blocks_along(height, n));
+        Self {
+            blocks: DisparityMap::new(bw, bh),
+            workers: vec![GridWorker::new(n, nd, width, narrow, None)],
+        }
+    }
+
+    /// One worker per thread (at most one per block row), each with its own reversed-row
+    /// buffers of `kind` pixels; a single worker borrowing the matcher's for one thread.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn set_threads(
+        &mut self,
+        threads: usize,
+        (n, nd, dmin): (usize, usize, usize),
+        width: usize,
+        narrow: bool,
+        kind: PxKind,
+        avx2: bool,
+    ) {
+        let count = threads.clamp(1, self.blocks.height().max(1));
+        self.workers = (0..count)
+            .map(|_| {
+                let rev = (count > 1).then(|| PxBuffers::new(kind, width, nd, dmin));
+                let mut w = GridWorker::new(n, nd, width, narrow, rev);
+                w.avx2 &= avx2;
+                w
+            })
+            .collect();
     }
 
     /// Runs the portable kernel even where AVX2 is available (results are identical).
     pub(crate) fn use_portable_kernels(&mut self) {
-        self.avx2 = false;
+        for w in &mut self.workers {
+            w.avx2 = false;
+        }
+    }
+
+    /// Block rows per worker: worker `i` runs block rows `i * per .. (i + 1) * per`.
+    pub(crate) fn rows_per_worker(&self) -> usize {
+        self.blocks.height().div_ceil(self.workers.len()).max(1)
     }
 }
 
@@ -137,24 +188,29 @@ fn block_row<C: PixelCost, H: Lane>(
     }
 }
 
-/// Computes every block's cost curve in turn and stores `block_done(by, bx, curve)`, its
-/// disparity, in the block map. `rev` is a reversed-row buffer of `width + nd + min` pixels.
+/// Computes the cost curve of every block in the block rows `rows` in turn and stores
+/// `block_done(by, bx, curve)`, its disparity, in `blocks` (those block rows of the block
+/// map, `bw` blocks each). `rev` is a reversed-row buffer of `width + nd + min` pixels.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn for_each_block<C: PixelCost>(
-    s: &mut GridScratch,
+    s: &mut GridWorker,
     n: usize,
     dmin: usize,
     (w, h): (usize, usize),
+    rows: std::ops::Range<usize>,
     left: &Plane<C::Px>,
     right: &Plane<C::Px>,
     pad: C::Px,
     rev: &mut [C::Px],
-    mut block_done: impl FnMut(usize, usize, &mut [u32]) -> f32,
+    blocks: &mut [f32],
+    block_done: impl Fn(usize, usize, &mut [u32]) -> f32,
 ) {
-    let (bw, nd) = (s.blocks.width(), s.curve.len());
+    let nd = s.curve.len();
+    let bw = blocks.len() / rows.len().max(1);
     let shape = (n, nd, dmin, w);
     let narrow = !s.acc16.is_empty();
-    for by in 0..s.blocks.height() {
+    let first = rows.start;
+    for by in rows {
         let ys = (by * n, ((by + 1) * n).min(h));
         if narrow {
             block_row::<C, u16>(&mut s.acc16, s.avx2, shape, ys, left, right, pad, rev);
@@ -174,7 +230,7 @@ pub(crate) fn for_each_block<C: PixelCost>(
             }
             rest.fill(UNSEARCHED);
             let d = block_done(by, bx, &mut s.curve);
-            s.blocks.as_mut_slice()[by * bw + bx] = d;
+            blocks[(by - first) * bw + bx] = d;
         }
     }
 }

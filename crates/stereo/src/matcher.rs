@@ -67,6 +67,40 @@ struct SgmScratch {
     /// The census cost rows' split codes ([`sgm_cost::row`]).
     nibbles: Vec<u64>,
     aggregator: RowSgm,
+    /// The scratch of the threaded run, with more than one thread ([`SgmThreads`]).
+    threads: Option<Box<SgmThreads>>,
+}
+
+/// SGM on several threads, bit-identical to one:
+///
+/// 1. the cost volume in row strips, one per thread, each with its own window sums;
+/// 2. the forward pass over the top half's rows beside the backward pass over the bottom
+///    half's, the latter adding its paths to zeros, into the bottom half of `aggregated`;
+/// 3. the forward pass over the bottom half, adding the backward sums there, beside the
+///    backward pass over the top half, adding the forward sums there: each row's total is
+///    then complete and selected at once.
+///
+/// Integer sums do not depend on their order, so the totals are the one-thread ones; the
+/// aggregation runs on two threads (the two passes), the cost volume on all.
+#[derive(Debug)]
+struct SgmThreads {
+    strips: Vec<SgmStrip>,
+    /// The backward pass's aggregator (the forward one is [`SgmScratch::aggregator`]).
+    back: RowSgm,
+    /// A row of zeros: the forward sums of the rows the backward pass runs first.
+    zeros: Vec<u16>,
+    /// The forward pass's rows in step 3, and the backward pass's totals.
+    fwd_row: Vec<u16>,
+    back_total: Vec<u16>,
+    /// The selection scratch of the backward pass (the forward one is the matcher's).
+    back_rows: RowScratch,
+}
+
+/// One thread's strip of the cost volume and its scratch.
+#[derive(Debug)]
+struct SgmStrip {
+    strip: Strip,
+    nibbles: Vec<u64>,
 }
 
 /// Transformed images (prefilter or census), owned so a frame allocates nothing.
@@ -401,12 +435,21 @@ impl Matcher {
                 let acc = nd
                     .saturating_mul(bw)
                     .saturating_mul(if narrow { 2 } else { 4 });
+                let worker = acc.saturating_add(bytes_of::<u32>(nd));
                 parts.push((
                     "grid block costs",
-                    acc.saturating_add(bytes_of::<f32>(bw.saturating_mul(bh)))
-                        .saturating_add(bytes_of::<u32>(nd))
+                    worker
+                        .saturating_add(bytes_of::<f32>(bw.saturating_mul(bh)))
                         .saturating_add(rev),
                 ));
+                if threads > 1 {
+                    // One worker per thread with its own reversed rows, made beside the first.
+                    let workers = threads.clamp(1, bh.max(1) as usize) as u64;
+                    parts.push((
+                        "grid block costs per thread",
+                        worker.saturating_add(rev).saturating_mul(workers),
+                    ));
+                }
             }
             Mode::Sgm => {
                 let volume = pixels.saturating_mul(np);
@@ -419,16 +462,30 @@ impl Matcher {
                     .saturating_add(bytes_of::<u16>(w.saturating_mul(6)))
                     .saturating_add(w.saturating_mul(state).saturating_mul(6))
                     .saturating_add(bytes_of::<u16>(w));
+                let nibbles =
+                    bytes_of::<u64>(w.saturating_add(nd).saturating_add(dmin).saturating_mul(2));
+                let strip = nibbles
+                    .saturating_add(dense_scratch(false))
+                    .saturating_add(rev);
                 parts.push((
                     "SGM path state (width x disparities)",
                     paths
                         .saturating_add(bytes_of::<u16>(w.saturating_mul(np)))
-                        .saturating_add(bytes_of::<u64>(
-                            w.saturating_add(nd).saturating_add(dmin).saturating_mul(2),
-                        ))
-                        .saturating_add(dense_scratch(false))
-                        .saturating_add(rev),
+                        .saturating_add(strip),
                 ));
+                if threads > 1 {
+                    // A strip's scratch per thread for the cost volume; the backward pass's
+                    // path state, three rows of sums and its selection rows.
+                    let strips = threads.clamp(1, height.max(1)) as u64;
+                    parts.push((
+                        "SGM scratch per thread",
+                        strip
+                            .saturating_mul(strips)
+                            .saturating_add(paths)
+                            .saturating_add(bytes_of::<u16>(w.saturating_mul(np).saturating_mul(3)))
+                            .saturating_add(rows(2)),
+                    ));
+                }
             }
         }
         let prepared = if params.prefilter == Prefilter::XSobel {
@@ -522,6 +579,7 @@ impl Matcher {
                 total: vec![0; width * sgm_rows::padded(nd)],
                 nibbles: vec![0; 2 * (width + nd + params.range.min() as usize)],
                 aggregator: RowSgm::new(width, nd),
+                threads: None,
             })),
         };
         let mut prepared = Prepared::default();
@@ -593,35 +651,69 @@ impl Matcher {
         self.check("output", out.width(), out.height())?;
         let (w, h) = (self.width, self.height);
         let p = self.params;
-        let pr = &mut self.prepared;
-        if let Some(t) = &mut pr.texture {
-            t.build(h, |x, y| prepare::xgrad(left, x, y));
-        }
-        if p.prefilter == Prefilter::XSobel {
-            prepare::xsobel(left, &mut pr.left);
-            prepare::xsobel(right, &mut pr.right);
-        }
-        if let Some([l, ll, r, rr]) = &mut pr.zncc {
+        let pool = self.pool.as_ref();
+        let avx2 = self.avx2;
+        let Prepared {
+            left: sl,
+            right: sr,
+            left_code,
+            right_code,
+            left_code32,
+            right_code32,
+            zncc,
+            texture,
+            ..
+        } = &mut self.prepared;
+        // Each image's prefilter or census codes beside the other's, and the texture
+        // measure's integral image beside both.
+        let side = |img: &ImageView, sobel: &mut Vec<u8>, c: &mut Vec<u64>, c32: &mut Vec<u32>| {
+            if p.prefilter == Prefilter::XSobel {
+                prepare::xsobel(img, sobel);
+            }
+            match px_kind(&p) {
+                PxKind::Codes32 => prepare::census(img, p.census, c32, avx2),
+                PxKind::Codes => prepare::census(img, p.census, c, avx2),
+                PxKind::Bytes => {}
+            }
+        };
+        both(
+            pool,
+            || {
+                both(
+                    pool,
+                    || side(left, sl, left_code, left_code32),
+                    || side(right, sr, right_code, right_code32),
+                )
+            },
+            || {
+                if let Some(t) = texture {
+                    t.build(h, |x, y| prepare::xgrad(left, x, y));
+                }
+            },
+        );
+        if let Some([l, ll, r, rr]) = zncc {
             // The statistics are of the values correlated: prefiltered or raw.
             let sobel = p.prefilter == Prefilter::XSobel;
-            let (pl, pr_) = (&pr.left, &pr.right);
+            let (pl, pr_) = (&*sl, &*sr);
             let lv = |x: usize, y: usize| if sobel { pl[y * w + x] } else { left.get(x, y) } as u64;
             let rv = |x: usize, y: usize| if sobel { pr_[y * w + x] } else { right.get(x, y) } as u64;
-            l.build(h, lv);
-            ll.build(h, |x, y| lv(x, y).pow(2));
-            r.build(h, rv);
-            rr.build(h, |x, y| rv(x, y).pow(2));
-        }
-        match px_kind(&p) {
-            PxKind::Codes32 => {
-                prepare::census(left, p.census, &mut pr.left_code32, self.avx2);
-                prepare::census(right, p.census, &mut pr.right_code32, self.avx2);
-            }
-            PxKind::Codes => {
-                prepare::census(left, p.census, &mut pr.left_code, self.avx2);
-                prepare::census(right, p.census, &mut pr.right_code, self.avx2);
-            }
-            PxKind::Bytes => {}
+            both(
+                pool,
+                || {
+                    both(
+                        pool,
+                        || l.build(h, lv),
+                        || ll.build(h, |x, y| lv(x, y).pow(2)),
+                    )
+                },
+                || {
+                    both(
+                        pool,
+                        || r.build(h, rv),
+                        || rr.build(h, |x, y| rv(x, y).pow(2)),
+                    )
+                },
+            );
         }
         // The reversed-row buffers are the one mutable part of the preparation.
         let mut rev = self.prepared.rev.take();
@@ -633,7 +725,6 @@ impl Matcher {
             prepared: pr,
         };
         let (e, rs, map) = (&mut self.engine, &mut self.rows, out.as_mut_slice());
-        let pool = self.pool.as_ref();
         let (lb, rb) = if p.prefilter == Prefilter::XSobel {
             (
                 Plane::new(&pr.left[..], w, w),
@@ -674,7 +765,17 @@ impl Matcher {
         }
         if p.post.fill_holes {
             let map = out.as_mut_slice();
-            post::fill_holes(map, w);
+            match pool {
+                Some(pool) => {
+                    use rayon::prelude::*;
+                    let per = h.div_ceil(pool.current_num_threads()).max(1);
+                    pool.install(|| {
+                        map.par_chunks_mut(per * w)
+                            .for_each(|rows| post::fill_holes(rows, w))
+                    });
+                }
+                None => post::fill_holes(map, w),
+            }
             post::mark_hole_filled(map, conf);
         }
         Ok(())
@@ -692,37 +793,85 @@ impl Matcher {
         self.segments.as_ref().map(|s| s.segmenter())
     }
 
-    /// Matches dense mode in `threads` horizontal strips in parallel (default 1: no threads,
-    /// for predictable timing on a robot). Results are identical for any thread count; other
-    /// modes run on one thread. With more than one thread a frame may allocate (the thread
-    /// pool's bookkeeping).
+    /// Runs each frame on `threads` threads, a pool the matcher owns (default 1: no threads,
+    /// for predictable timing on a robot). Results are identical for any thread count:
+    ///
+    /// * dense mode matches in horizontal strips, one per thread;
+    /// * grid mode in runs of block rows, one per thread;
+    /// * SGM computes its cost volume in row strips, one per thread, then aggregates the
+    ///   forward and the backward paths on two threads at once, each pass selecting the rows
+    ///   it completes (see the module's notes on the stages);
+    /// * the preparation (census codes or prefilter of both images, integral images) runs
+    ///   the images beside each other, and hole filling in row strips.
+    ///
+    /// The speckle filter and the segmentation stay on one thread. More threads cost
+    /// scratch per thread ([`Matcher::memory_estimate`] counts it); with more than one a
+    /// frame may allocate (the thread pool's bookkeeping).
     pub fn with_threads(mut self, threads: usize) -> Self {
         let threads = threads.max(1);
-        let dense = matches!(self.engine, Engine::Dense(_));
-        if dense {
-            let p = &self.params;
-            let (avx2, neon) = (self.avx2, self.neon);
-            let strips = Strip::split(
-                self.width,
-                self.height,
-                p.range.count(),
-                p.range.min() as usize,
-                threads,
-                px_kind(p),
-                fused_lanes(p).is_some(),
-            );
-            self.engine = Engine::Dense(
-                strips
-                    .into_iter()
-                    .map(|mut s| {
-                        s.scratch.avx2 = avx2;
-                        s.scratch.neon = neon;
-                        (s, RowScratch::new(self.width).for_lr(&self.params))
+        let (w, h) = (self.width, self.height);
+        let p = self.params;
+        let (nd, dmin) = (p.range.count(), p.range.min() as usize);
+        let (avx2, neon) = (self.avx2, self.neon);
+        match &mut self.engine {
+            Engine::Dense(_) => {
+                let strips = Strip::split(
+                    w,
+                    h,
+                    nd,
+                    dmin,
+                    threads,
+                    px_kind(&p),
+                    fused_lanes(&p).is_some(),
+                );
+                self.engine = Engine::Dense(
+                    strips
+                        .into_iter()
+                        .map(|mut s| {
+                            s.scratch.avx2 = avx2;
+                            s.scratch.neon = neon;
+                            (s, RowScratch::new(w).for_lr(&p))
+                        })
+                        .collect(),
+                );
+            }
+            Engine::Grid(g) => {
+                if threads > 1 || g.workers.len() > 1 {
+                    let n = p.window.size();
+                    let narrow = fits_u16(pixel_max(&p), (n * n) as u64);
+                    g.set_threads(threads, (n, nd, dmin), w, narrow, px_kind(&p), avx2);
+                }
+            }
+            Engine::Sgm(s) => {
+                s.threads = (threads > 1).then(|| {
+                    let strips = Strip::split(w, h, nd, dmin, threads, px_kind(&p), false)
+                        .into_iter()
+                        .map(|mut strip| {
+                            strip.scratch.avx2 = avx2;
+                            strip.scratch.neon = neon;
+                            SgmStrip {
+                                strip,
+                                nibbles: vec![0; 2 * (w + nd + dmin)],
+                            }
+                        })
+                        .collect();
+                    let row_len = w * sgm_rows::padded(nd);
+                    let mut back = RowSgm::new(w, nd);
+                    if !neon {
+                        back.use_portable_kernels();
+                    }
+                    Box::new(SgmThreads {
+                        strips,
+                        back,
+                        zeros: vec![0; row_len],
+                        fwd_row: vec![0; row_len],
+                        back_total: vec![0; row_len],
+                        back_rows: RowScratch::new(w).for_lr(&p),
                     })
-                    .collect(),
-            );
+                });
+            }
         }
-        self.pool = (dense && threads > 1)
+        self.pool = (threads > 1)
             .then(|| {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
@@ -733,7 +882,7 @@ impl Matcher {
         self
     }
 
-    /// The threads a frame runs on: those of [`Matcher::with_threads`] in dense mode, else 1.
+    /// The threads a frame runs on: those of [`Matcher::with_threads`].
     pub fn threads(&self) -> usize {
         self.pool.as_ref().map_or(1, |p| p.current_num_threads())
     }
@@ -754,6 +903,13 @@ impl Matcher {
             s.rows.avx2 = false;
             s.rows.neon = false;
             s.aggregator.use_portable_kernels();
+            if let Some(t) = &mut s.threads {
+                t.back.use_portable_kernels();
+                for st in &mut t.strips {
+                    st.strip.scratch.avx2 = false;
+                    st.strip.scratch.neon = false;
+                }
+            }
         }
         if let Engine::Grid(s) = &mut self.engine {
             s.use_portable_kernels();
@@ -781,6 +937,19 @@ impl Matcher {
                 want_w: self.width,
                 want_h: self.height,
             })
+        }
+    }
+}
+
+/// `a` and `b`, beside each other on the pool where there is one.
+fn both(pool: Option<&rayon::ThreadPool>, a: impl FnOnce() + Send, b: impl FnOnce() + Send) {
+    match pool {
+        Some(pool) => {
+            pool.join(a, b);
+        }
+        None => {
+            a();
+            b();
         }
     }
 }
@@ -889,6 +1058,7 @@ fn run<C: PixelCost>(
                 total,
                 nibbles,
                 aggregator,
+                threads,
             } = &mut **sgm;
             let rev = C::Px::pick(rev.expect("allocated for SGM mode"));
             let np = sgm_rows::padded(nd);
@@ -899,6 +1069,14 @@ fn run<C: PixelCost>(
             let unit1 = (rad == 0 && matches!(p.cost, Cost::Sad | Cost::Census))
                 .then(|| sgm_cost::Unit::new(ctx.unit()))
                 .flatten();
+            if let (Some(pool), Some(t)) = (pool, threads.as_deref_mut()) {
+                let flags = (rows.avx2, rows.neon);
+                let bufs = (&mut volume[..], &mut aggregated[..], &mut map[..]);
+                sgm_threaded::<C>(
+                    ctx, pool, t, flags, unit1, rs, aggregator, bufs, &left, &right,
+                );
+                return;
+            }
             if let Some(unit) = unit1 {
                 let buf = rev.one();
                 for y in 0..h {
@@ -975,26 +1153,308 @@ fn run<C: PixelCost>(
         }
         Engine::Grid(s) => {
             let n = p.window.size();
-            let rev = C::Px::pick(rev.expect("allocated for grid mode")).one();
             let pad = C::Px::default();
-            grid::for_each_block::<C>(s, n, dmin, (w, h), &left, &right, pad, rev, |by, bx, c| {
-                grid_block(ctx, by, bx, c)
-            });
-            // Each block's disparity over its pixels: one row per block row, then copies.
-            for (by, rows) in map.chunks_mut(n * w).enumerate() {
-                let (first, rest) = rows.split_at_mut(w);
-                for (o, &d) in first.chunks_mut(n).zip(s.blocks.row(by)) {
-                    o.fill(d);
+            let bw = s.blocks.width();
+            let per = s.rows_per_worker();
+            let shared = rev.expect("allocated for grid mode");
+            let (blocks, workers) = (s.blocks.as_mut_slice(), &mut s.workers);
+            // One worker's run of block rows: their blocks, then each block's disparity over
+            // its pixels (one row per block row, then copies).
+            let work = |i: usize,
+                        wk: &mut grid::GridWorker,
+                        rev: &mut [C::Px],
+                        blocks: &mut [f32],
+                        out: &mut [f32]| {
+                let rows = i * per..i * per + blocks.len() / bw;
+                grid::for_each_block::<C>(
+                    wk,
+                    n,
+                    dmin,
+                    (w, h),
+                    rows,
+                    &left,
+                    &right,
+                    pad,
+                    rev,
+                    blocks,
+                    |by, bx, c| grid_block(ctx, by, bx, c),
+                );
+                for (rows, b) in out.chunks_mut(n * w).zip(blocks.chunks(bw)) {
+                    let (first, rest) = rows.split_at_mut(w);
+                    for (o, &d) in first.chunks_mut(n).zip(b) {
+                        o.fill(d);
+                    }
+                    for r in rest.chunks_mut(w) {
+                        r.copy_from_slice(first);
+                    }
                 }
-                for r in rest.chunks_mut(w) {
-                    r.copy_from_slice(first);
+            };
+            match pool {
+                Some(pool) if workers.len() > 1 => {
+                    use rayon::prelude::*;
+                    pool.install(|| {
+                        workers
+                            .par_iter_mut()
+                            .zip(blocks.par_chunks_mut(per * bw))
+                            .zip(map.par_chunks_mut(per * n * w))
+                            .enumerate()
+                            .for_each(|(i, ((wk, b), out))| {
+                                let mut own = wk.rev.take().expect("a worker's own buffers");
+                                work(i, wk, C::Px::pick(&mut own).one(), b, out);
+                                wk.rev = Some(own);
+                            })
+                    });
+                }
+                _ => {
+                    let buf = C::Px::pick(shared).one();
+                    for (i, ((wk, b), out)) in workers
+                        .iter_mut()
+                        .zip(blocks.chunks_mut(per * bw))
+                        .zip(map.chunks_mut(per * n * w))
+                        .enumerate()
+                    {
+                        match wk.rev.take() {
+                            Some(mut own) => {
+                                work(i, wk, C::Px::pick(&mut own).one(), b, out);
+                                wk.rev = Some(own);
+                            }
+                            None => work(i, wk, &mut *buf, b, out),
+                        }
+                    }
                 }
             }
         }
     }
 }
 
-/// [`sgm_forward`] compiled for AVX2.
+/// SGM on the pool's threads (see [`SgmThreads`]); the same map as the one-thread run.
+#[allow(clippy::too_many_arguments)]
+fn sgm_threaded<C: PixelCost>(
+    ctx: &Ctx,
+    pool: &rayon::ThreadPool,
+    t: &mut SgmThreads,
+    (avx2, neon): (bool, bool),
+    unit1: Option<sgm_cost::Unit>,
+    rs: &mut RowScratch,
+    fwd: &mut RowSgm,
+    (volume, aggregated, map): (&mut [u8], &mut [u16], &mut [f32]),
+    left: &Plane<C::Px>,
+    right: &Plane<C::Px>,
+) where
+    C::Px: StripPx,
+{
+    use rayon::prelude::*;
+    let (w, h, p) = (ctx.w, ctx.h, ctx.p);
+    let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
+    let np = sgm_rows::padded(nd);
+    let row_len = w * np;
+    let per = t.strips[0].strip.rows.len();
+    let pad = C::Px::default();
+    // 1. The cost volume, one strip of rows per thread.
+    pool.install(|| {
+        t.strips
+            .par_iter_mut()
+            .zip(volume.par_chunks_mut(per * row_len))
+            .for_each(|(st, vol)| {
+                let SgmStrip { strip, nibbles } = st;
+                let Strip {
+                    rows,
+                    scratch,
+                    bufs,
+                } = strip;
+                let first = rows.start;
+                let buf = C::Px::pick(bufs);
+                let at = |y: usize| (y - first) * row_len..(y - first + 1) * row_len;
+                match unit1 {
+                    Some(unit) => {
+                        let one = buf.one();
+                        for y in rows.clone() {
+                            dense::reversed(right.row(y), pad, one);
+                            let (l, c) = (left.row(y), &mut vol[at(y)]);
+                            sgm_cost::row::<C>(l, one, dmin, nd, np, unit, c, nibbles, avx2, neon);
+                        }
+                    }
+                    None => dense::for_each_row::<C, u32>(
+                        scratch,
+                        buf,
+                        pad,
+                        rad,
+                        dmin,
+                        h,
+                        rows.clone(),
+                        left,
+                        right,
+                        |y, s| {
+                            dense::horizontal_row(s, rad, dmin);
+                            let c = &mut vol[at(y)];
+                            if s.avx2 {
+                                // SAFETY: `avx2` is only set when the CPU supports AVX2.
+                                #[cfg(target_arch = "x86_64")]
+                                unsafe {
+                                    sgm_normalise_avx2(ctx, y, s, c)
+                                };
+                            } else {
+                                sgm_normalise(ctx, y, s, c);
+                            }
+                        },
+                    ),
+                }
+            })
+    });
+    // 2. The forward pass down the top half beside the backward pass up the bottom half.
+    let SgmThreads {
+        back,
+        zeros,
+        fwd_row,
+        back_total,
+        back_rows,
+        ..
+    } = t;
+    let volume = &*volume;
+    let vol = |y: usize| &volume[y * row_len..(y + 1) * row_len];
+    let m = h / 2;
+    let (top, bottom) = aggregated.split_at_mut(m * row_len);
+    let (map_top, map_bottom) = map.split_at_mut(m * w);
+    let sgm = &p.sgm;
+    pool.install(|| {
+        rayon::join(
+            || {
+                for (y, out) in top.chunks_exact_mut(row_len).enumerate() {
+                    agg_row(fwd, sgm, Pass::Forward, y == 0, vol(y), &[], out, avx2);
+                }
+            },
+            || {
+                for (i, out) in bottom.chunks_exact_mut(row_len).enumerate().rev() {
+                    let y = m + i;
+                    agg_row(
+                        back,
+                        sgm,
+                        Pass::Backward,
+                        y + 1 == h,
+                        vol(y),
+                        zeros,
+                        out,
+                        avx2,
+                    );
+                }
+            },
+        )
+    });
+    // 3. Each pass goes on into the other half, whose rows are then complete.
+    let (top, bottom) = (&*top, &*bottom);
+    pool.install(|| {
+        rayon::join(
+            || {
+                for (i, row) in map_bottom.chunks_exact_mut(w).enumerate() {
+                    let y = m + i;
+                    agg_row(fwd, sgm, Pass::Forward, y == 0, vol(y), &[], fwd_row, avx2);
+                    let b = &bottom[i * row_len..(i + 1) * row_len];
+                    for (t, &b) in fwd_row.iter_mut().zip(b) {
+                        *t = t.wrapping_add(b);
+                    }
+                    select_sgm_row(ctx, y, (avx2, neon), rs, None, fwd_row, row);
+                }
+            },
+            || {
+                for (y, row) in map_top.chunks_exact_mut(w).enumerate().rev() {
+                    let f = &top[y * row_len..(y + 1) * row_len];
+                    agg_row(
+                        back,
+                        sgm,
+                        Pass::Backward,
+                        y + 1 == h,
+                        vol(y),
+                        f,
+                        back_total,
+                        avx2,
+                    );
+                    let winners = back.winners();
+                    select_sgm_row(ctx, y, (avx2, neon), back_rows, winners, back_total, row);
+                }
+            },
+        )
+    });
+}
+
+/// [`RowSgm::row`], compiled for AVX2 where `avx2` (as the one-thread run's fused stages).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn agg_row(
+    agg: &mut RowSgm,
+    sgm: &crate::sgm::SgmParams,
+    pass: Pass,
+    first: bool,
+    cost: &[u8],
+    fwd: &[u16],
+    out: &mut [u16],
+    avx2: bool,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` is only set when the CPU supports AVX2.
+        return unsafe { agg_row_avx2(agg, sgm, pass, first, cost, fwd, out) };
+    }
+    agg.row(sgm, pass, first, cost, fwd, out, avx2)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn agg_row_avx2(
+    agg: &mut RowSgm,
+    sgm: &crate::sgm::SgmParams,
+    pass: Pass,
+    first: bool,
+    cost: &[u8],
+    fwd: &[u16],
+    out: &mut [u16],
+) {
+    agg.row(sgm, pass, first, cost, fwd, out, true)
+}
+
+/// [`sgm_select`], AVX2 where `avx2`.
+#[inline(always)]
+fn select_sgm_row(
+    ctx: &Ctx,
+    y: usize,
+    (avx2, neon): (bool, bool),
+    rs: &mut RowScratch,
+    winners: Option<&[u16]>,
+    total: &[u16],
+    row: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` is only set when the CPU supports AVX2.
+        return unsafe { sgm_select_avx2(ctx, y, neon, rs, winners, total, row) };
+    }
+    sgm_select::<false>(ctx, y, neon, rs, winners, total, row)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sgm_normalise_avx2(ctx: &Ctx, y: usize, s: &mut DenseScratch, cost: &mut [u8]) {
+    sgm_normalise(ctx, y, s, cost)
+}
+
+/// Row `y`'s window costs normalised into its row of the cost volume.
+#[inline(always)]
+fn sgm_normalise(ctx: &Ctx, y: usize, s: &mut DenseScratch, cost: &mut [u8]) {
+    let (w, p) = (ctx.w, ctx.p);
+    let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
+    let np = sgm_rows::padded(nd);
+    let unit = ctx.unit();
+    let ys = ctx.rows_of(y);
+    for x in 0..w {
+        let xs = ctx.cols_of(x.max(rad), rad);
+        let area = ((xs.1 - xs.0) * (ys.1 - ys.0)) as u64;
+        let rc = &mut s.rowcost[x * nd..(x + 1) * nd];
+        if p.cost == Cost::Zncc {
+            ctx.zncc_curve(rc, dmin, xs, ys);
+        }
+        select::sgm_normalise_pixel(rc, area, unit, &mut cost[x * np..(x + 1) * np]);
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn sgm_forward_avx2(
@@ -1019,21 +1479,8 @@ fn sgm_forward(
     cost: &mut [u8],
     out: &mut [u16],
 ) {
-    let (w, p) = (ctx.w, ctx.p);
-    let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
-    let np = sgm_rows::padded(nd);
-    let unit = ctx.unit();
-    let ys = ctx.rows_of(y);
-    for x in 0..w {
-        let xs = ctx.cols_of(x.max(rad), rad);
-        let area = ((xs.1 - xs.0) * (ys.1 - ys.0)) as u64;
-        let rc = &mut s.rowcost[x * nd..(x + 1) * nd];
-        if p.cost == Cost::Zncc {
-            ctx.zncc_curve(rc, dmin, xs, ys);
-        }
-        select::sgm_normalise_pixel(rc, area, unit, &mut cost[x * np..(x + 1) * np]);
-    }
-    agg.row(&p.sgm, Pass::Forward, y == 0, cost, &[], out, s.avx2);
+    sgm_normalise(ctx, y, s, cost);
+    agg.row(&ctx.p.sgm, Pass::Forward, y == 0, cost, &[], out, s.avx2);
 }
 
 /// [`sgm_forward1`] compiled for AVX2.
@@ -1113,7 +1560,7 @@ unsafe fn sgm_backward_avx2(
 /// Each pixel selects from the `u16` aggregate cut to the disparities it searches (a
 /// prefix), which selects exactly what the curve with [`UNSEARCHED`] entries does; with
 /// `AVX` (only inside AVX2 code) by the AVX2 argmin.
-#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn sgm_backward<const AVX: bool>(
     ctx: &Ctx,
@@ -1126,18 +1573,57 @@ fn sgm_backward<const AVX: bool>(
     total: &mut [u16],
     row: &mut [f32],
 ) {
-    let (w, h, p) = (ctx.w, ctx.h, ctx.p);
+    let p = ctx.p;
+    agg.row(
+        &p.sgm,
+        Pass::Backward,
+        y + 1 == ctx.h,
+        cost,
+        fwd,
+        total,
+        s.avx2,
+    );
+    sgm_select::<AVX>(ctx, y, s.neon, rs, agg.winners(), total, row);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn sgm_select_avx2(
+    ctx: &Ctx,
+    y: usize,
+    neon: bool,
+    rs: &mut RowScratch,
+    winners: Option<&[u16]>,
+    total: &[u16],
+    row: &mut [f32],
+) {
+    sgm_select::<true>(ctx, y, neon, rs, winners, total, row)
+}
+
+/// Selects row `y`'s disparities from its total aggregate (`[x][np]`), with the kernel's
+/// `winners` where it found them.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[inline(always)]
+fn sgm_select<const AVX: bool>(
+    ctx: &Ctx,
+    y: usize,
+    neon: bool,
+    rs: &mut RowScratch,
+    winners: Option<&[u16]>,
+    total: &[u16],
+    row: &mut [f32],
+) {
+    let (w, p) = (ctx.w, ctx.p);
     let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
     let np = sgm_rows::padded(nd);
-    agg.row(&p.sgm, Pass::Backward, y + 1 == h, cost, fwd, total, s.avx2);
-    let total = &*total;
     let searched = |x: usize| (x + 1).saturating_sub(rad + dmin).min(nd);
     let texture = ctx.prepared.texture.is_some();
     // Where the kernel found the winners and nothing but the winner is selected, the pixels
     // that search all `nd` disparities take it as it is.
     let plain = !texture && p.post.uniqueness == 0 && p.post.subpixel == Subpixel::None;
     let all = (dmin + rad + nd).saturating_sub(1).min(w);
-    let general = match agg.winners() {
+    let general = match winners {
         Some(best) if plain => {
             for x in all..w {
                 rs.best_k[x] = best[x] as u32;
@@ -1153,7 +1639,7 @@ fn sgm_backward<const AVX: bool>(
             continue;
         }
         let curve = &total[x * np..x * np + searched(x)];
-        let m = match agg.winners() {
+        let m = match winners {
             // Where all `nd` disparities are searched, the kernel's winner is the curve's.
             Some(best) if curve.len() == nd => {
                 let k = best[x] as usize;
@@ -1169,7 +1655,7 @@ fn sgm_backward<const AVX: bool>(
     if let Some(tol) = p.post.lr_check {
         // The bound checked when the matcher is built, `paths * (63 + p2) <= u16::MAX`, with
         // an even number of paths keeps every total below `u16::MAX`, the lanes' "none".
-        lr_check_rows::<u16, AVX>(ctx, tol, total, np, searched, rs, row, s.neon);
+        lr_check_rows::<u16, AVX>(ctx, tol, total, np, searched, rs, row, neon);
     }
 }
 

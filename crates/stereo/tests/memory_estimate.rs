@@ -159,7 +159,7 @@ proptest! {
     ))]
 
     #[test]
-    fn the_estimate_bounds_what_is_allocated((p, w, h) in params(), threads in 1usize..3) {
+    fn the_estimate_bounds_what_is_allocated((p, w, h) in params(), threads in 1usize..6) {
         check(p, w, h, threads)?;
     }
 }
