@@ -46,8 +46,8 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     params.validate_for(w, h)?;
-    check_matching(budget, &params, w, h, a.method.threads as usize, 0)?;
-    let mut matcher = Matcher::new(params, w, h)?.with_threads(a.method.threads as usize);
+    check_matching(budget, &params, w, h, a.method.threads() as usize, 0)?;
+    let mut matcher = Matcher::new(params, w, h)?.with_threads(a.method.threads() as usize);
     let mut map = DisparityMap::new(w, h);
     let (l, r) = (left.view(), right.view());
     let mut frame = || -> Result<f64> {

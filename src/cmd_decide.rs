@@ -170,7 +170,7 @@ fn replay(dir: &std::path::Path, a: &Args) -> Result<()> {
     let mut source = camera::replay::open_replay(dir, camera::Pacing::Fastest)?;
     let mut matching = crate::perception::Matching::new(
         params,
-        a.method.threads as usize,
+        a.method.threads() as usize,
         None,
         a.budget.budget(),
     );
@@ -221,7 +221,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         (None, Some(l), Some(r)) => {
             let params = a.method.params(64)?;
-            let (map, _) = match_files(l, r, params, a.method.threads, a.budget.budget())?;
+            let (map, _) = match_files(l, r, params, a.method.threads(), a.budget.budget())?;
             (map, params.range.max() as f32)
         }
         _ => bail!("give LEFT and RIGHT images, or --disparity DISP.pfm"),

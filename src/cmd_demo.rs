@@ -103,6 +103,7 @@ fn simulation(out: &std::path::Path, budget: Budget) -> Result<()> {
         fps: 15.0,
         seed: 0,
         method: Preset::Steer.params(),
+        threads: 1,
         budget,
     };
     let preview = out.join("sim-preview.png");

@@ -47,7 +47,7 @@ pub fn run(a: Args) -> Result<()> {
         &a.left,
         &a.right,
         params,
-        a.method.threads,
+        a.method.threads(),
         a.budget.budget(),
     )?;
     let (w, h) = (map.width(), map.height());

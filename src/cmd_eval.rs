@@ -158,7 +158,7 @@ pub fn run(a: Args) -> Result<()> {
         params
             .validate_for(w, h)
             .with_context(|| format!("scene {}", dir.display()))?;
-        check_matching(budget, &params, w, h, a.method.threads as usize, loaded).with_context(
+        check_matching(budget, &params, w, h, a.method.threads() as usize, loaded).with_context(
             || {
                 format!(
                     "scene {} with the {} scene(s) before it",
@@ -175,7 +175,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut results = Vec::with_capacity(scenes.len());
     for (scene, params) in &scenes {
         bar.set_message(scene.name.clone());
-        results.push(score(scene, *params, a.method.threads)?.0);
+        results.push(score(scene, *params, a.method.threads())?.0);
         bar.inc(1);
     }
     bar.finish_and_clear();

@@ -224,7 +224,12 @@ pub fn run(a: Args) -> Result<()> {
     serial.validate()?;
     let mut source = a.source()?;
     let info = source.info();
-    let mut perception = Matching::new(params, a.method.threads as usize, calib, a.budget.budget());
+    let mut perception = Matching::new(
+        params,
+        a.method.threads_or_all_cores() as usize,
+        calib,
+        a.budget.budget(),
+    );
     perception
         .prepare(info.width, info.height)
         .with_context(|| format!("frames of {}x{}", info.width, info.height))?;

@@ -211,6 +211,8 @@ pub struct Setup {
     pub fps: f64,
     pub seed: u64,
     pub method: stereo::MatchParams,
+    /// Matching threads of each simulation.
+    pub threads: usize,
     pub budget: Budget,
 }
 
@@ -224,7 +226,7 @@ impl Setup {
             return Ok((sim, ("the simulation", sim)));
         }
         let (w, h) = (config.camera.width, config.camera.height);
-        let e = stereo::Matcher::memory_estimate(&self.method, w, h, 1);
+        let e = stereo::Matcher::memory_estimate(&self.method, w, h, self.threads);
         let largest = if e.largest().1 > sim {
             e.largest()
         } else {
@@ -273,7 +275,7 @@ pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> 
     let perception = if policy == SimPolicy::Oracle {
         None
     } else {
-        let mut m = Matching::new(setup.method, 1, None, setup.budget);
+        let mut m = Matching::new(setup.method, setup.threads, None, setup.budget);
         m.prepare(rig.width, rig.height)?;
         Some(crate::perception::with_test_faults(Box::new(m)))
     };
@@ -526,6 +528,7 @@ pub fn run(a: Args) -> Result<()> {
         fps: a.fps,
         seed: a.seed,
         method: method.params(64)?,
+        threads: a.method.threads_or_all_cores() as usize,
         budget: a.budget.budget(),
     };
     for p in [&a.json, &a.preview].into_iter().flatten() {
@@ -640,6 +643,13 @@ fn suite(a: &Args, setup: &Setup) -> Result<()> {
         .collect();
     // As many simulations run at once as there are threads: all of them within the budget.
     let at_once = rayon::current_num_threads().min(jobs.len()).max(1) as u64;
+    // The cores shared among them: one matching thread each where several run at once, so
+    // the suite does not oversubscribe (the maps, and so the results, are the same on any
+    // number of threads).
+    let setup = &Setup {
+        threads: (setup.threads / at_once as usize).max(1),
+        ..setup.clone()
+    };
     let mut largest = (0u64, ("nothing", 0u64));
     for &(w, p) in &jobs {
         let m = setup.memory(&worlds[w], p)?;

@@ -253,13 +253,31 @@ pub struct MethodArgs {
     /// SGM paths, 4 or 8 [default: 8].
     #[arg(long)]
     pub paths: Option<u32>,
-    /// Threads for dense matching (row strips; identical results). One is predictable on a
-    /// robot.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
-    pub threads: u32,
+    /// Threads for matching, every mode (dense row strips, grid block rows, SGM's cost
+    /// volume and its two passes; identical results for any count) [default: all cores for
+    /// run and sim (one per simulation where sim --suite runs several at once), 1 for the
+    /// other subcommands].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
+    pub threads: Option<u32>,
+}
+
+/// The machine's cores (`std::thread::available_parallelism`, 1 where unknown).
+pub fn all_cores() -> u32 {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(256) as u32)
 }
 
 impl MethodArgs {
+    /// `--threads`, or 1 where not given (bench, disparity, decide, eval: one thread is the
+    /// comparable timing).
+    pub fn threads(&self) -> u32 {
+        self.threads.unwrap_or(1)
+    }
+
+    /// `--threads`, or all cores where not given (run and sim).
+    pub fn threads_or_all_cores(&self) -> u32 {
+        self.threads.unwrap_or_else(all_cores)
+    }
+
     /// The validated parameters, with `default_max` when `--max-disp` is not given.
     pub fn params(&self, default_max: u32) -> Result<MatchParams> {
         let mut p = self

@@ -91,6 +91,45 @@ fn a_simulation_is_deterministic_records_and_plots() {
     assert_eq!(preview.width(), 3 * 320 + 8);
 }
 
+/// Matching is bit-identical on any number of threads, so a simulation is too: the default
+/// (all cores), one and three threads, with the default preset (dense) and SGM.
+#[test]
+fn a_simulation_is_the_same_on_any_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    for preset in ["steer", "quality", "fast"] {
+        let mut runs = Vec::new();
+        for threads in [None, Some("1"), Some("3")] {
+            let out = format!("{preset}-{}.json", threads.unwrap_or("all"));
+            let mut args = vec![
+                "sim",
+                "--world",
+                "kitchen",
+                "--seconds",
+                "2",
+                "--preset",
+                preset,
+                "--json",
+                &out,
+            ];
+            if let Some(t) = threads {
+                args.extend(["--threads", t]);
+            }
+            let o = run(&args, dir.path());
+            assert!(o.status.success(), "{o:?}");
+            runs.push(json(&dir.path().join(&out)));
+        }
+        assert_eq!(
+            runs[0], runs[1],
+            "{preset}: all cores and one thread differ"
+        );
+        assert_eq!(runs[1], runs[2], "{preset}: one and three threads differ");
+        assert!(
+            runs[0]["distance_m"].as_f64().unwrap() > 0.0,
+            "{preset}: it drives"
+        );
+    }
+}
+
 #[test]
 fn the_oracle_drives_on_ground_truth() {
     let dir = tempfile::tempdir().unwrap();

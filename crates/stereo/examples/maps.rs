@@ -47,7 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let params = cli.method.params(64)?;
     let (l, r) = (read(&cli.left)?, read(&cli.right)?);
     let (w, h) = (l.width(), l.height());
-    let mut matcher = Matcher::new(params, w, h)?.with_threads(cli.method.threads as usize);
+    let mut matcher = Matcher::new(params, w, h)?.with_threads(cli.method.threads() as usize);
     let mut map = DisparityMap::new(w, h);
     matcher.compute(&l.view(), &r.view(), &mut map)?;
     let mut out = std::io::BufWriter::new(std::fs::File::create(&cli.out)?);
