@@ -1427,6 +1427,8 @@ fn select_sgm_row(
         // SAFETY: `avx2` is only set when the CPU supports AVX2.
         return unsafe { sgm_select_avx2(ctx, y, neon, rs, winners, total, row) };
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = avx2;
     sgm_select::<false>(ctx, y, neon, rs, winners, total, row)
 }
 
