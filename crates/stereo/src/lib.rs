@@ -1,7 +1,9 @@
 //! Pure stereo matching for stereopilot: two rectified grey images in, a disparity map out.
 //!
-//! This crate does no I/O, spawns no threads and prints nothing; files, cameras and the
-//! command line live elsewhere. Its shape follows from running on a small robot:
+//! This crate does no I/O and prints nothing; files, cameras and the command line live
+//! elsewhere. It spawns no threads unless asked: [`Matcher::with_threads`] gives a matcher
+//! its own thread pool, which every mode then splits its frame across, with results
+//! identical to one thread. Its shape follows from running on a small robot:
 //!
 //! * **Validated once, run many times.** [`MatchParams`] holds every setting with a documented
 //!   default; its types cannot hold nonsense ([`Window`] is odd, [`DisparityRange`] is

@@ -676,11 +676,13 @@ impl Matcher {
                 PxKind::Bytes => {}
             }
         };
+        // (Only where there is something to split: waking a thread costs more than nothing.)
+        let sides = p.prefilter == Prefilter::XSobel || px_kind(&p) != PxKind::Bytes;
         both(
-            pool,
+            pool.filter(|_| texture.is_some()),
             || {
                 both(
-                    pool,
+                    pool.filter(|_| sides),
                     || side(left, sl, left_code, left_code32),
                     || side(right, sr, right_code, right_code32),
                 )
@@ -765,17 +767,7 @@ impl Matcher {
         }
         if p.post.fill_holes {
             let map = out.as_mut_slice();
-            match pool {
-                Some(pool) => {
-                    use rayon::prelude::*;
-                    let per = h.div_ceil(pool.current_num_threads()).max(1);
-                    pool.install(|| {
-                        map.par_chunks_mut(per * w)
-                            .for_each(|rows| post::fill_holes(rows, w))
-                    });
-                }
-                None => post::fill_holes(map, w),
-            }
+            post::fill_holes(map, w);
             post::mark_hole_filled(map, conf);
         }
         Ok(())
@@ -802,9 +794,9 @@ impl Matcher {
     ///   forward and the backward paths on two threads at once, each pass selecting the rows
     ///   it completes (see the module's notes on the stages);
     /// * the preparation (census codes or prefilter of both images, integral images) runs
-    ///   the images beside each other, and hole filling in row strips.
+    ///   the images beside each other.
     ///
-    /// The speckle filter and the segmentation stay on one thread. More threads cost
+    /// The speckle filter, the segmentation and hole filling stay on one thread. More threads cost
     /// scratch per thread ([`Matcher::memory_estimate`] counts it); with more than one a
     /// frame may allocate (the thread pool's bookkeeping).
     pub fn with_threads(mut self, threads: usize) -> Self {
