@@ -1242,96 +1242,116 @@ fn sgm_threaded<C: PixelCost>(
     let row_len = w * np;
     let per = t.strips[0].strip.rows.len();
     let pad = C::Px::default();
+    // One-pixel costs are cheap beside the aggregation: there each pass makes the cost rows
+    // of the half it starts with (step 2), while they are in cache.
+    let own_costs = unit1.filter(|_| t.strips.len() >= 2);
     // 1. The cost volume, one strip of rows per thread.
-    pool.install(|| {
-        t.strips
-            .par_iter_mut()
-            .zip(volume.par_chunks_mut(per * row_len))
-            .for_each(|(st, vol)| {
-                let SgmStrip { strip, nibbles } = st;
-                let Strip {
-                    rows,
-                    scratch,
-                    bufs,
-                } = strip;
-                let first = rows.start;
-                let buf = C::Px::pick(bufs);
-                let at = |y: usize| (y - first) * row_len..(y - first + 1) * row_len;
-                match unit1 {
-                    Some(unit) => {
-                        let one = buf.one();
-                        for y in rows.clone() {
-                            dense::reversed(right.row(y), pad, one);
-                            let (l, c) = (left.row(y), &mut vol[at(y)]);
-                            sgm_cost::row::<C>(l, one, dmin, nd, np, unit, c, nibbles, avx2, neon);
-                        }
-                    }
-                    None => dense::for_each_row::<C, u32>(
+    if own_costs.is_none() {
+        pool.install(|| {
+            t.strips
+                .par_iter_mut()
+                .zip(volume.par_chunks_mut(per * row_len))
+                .for_each(|(st, vol)| {
+                    let SgmStrip { strip, nibbles } = st;
+                    let Strip {
+                        rows,
                         scratch,
-                        buf,
-                        pad,
-                        rad,
-                        dmin,
-                        h,
-                        rows.clone(),
-                        left,
-                        right,
-                        |y, s| {
-                            dense::horizontal_row(s, rad, dmin);
-                            let c = &mut vol[at(y)];
-                            if s.avx2 {
-                                // SAFETY: `avx2` is only set when the CPU supports AVX2.
-                                #[cfg(target_arch = "x86_64")]
-                                unsafe {
-                                    sgm_normalise_avx2(ctx, y, s, c)
-                                };
-                            } else {
-                                sgm_normalise(ctx, y, s, c);
+                        bufs,
+                    } = strip;
+                    let first = rows.start;
+                    let buf = C::Px::pick(bufs);
+                    let at = |y: usize| (y - first) * row_len..(y - first + 1) * row_len;
+                    match unit1 {
+                        Some(unit) => {
+                            let one = buf.one();
+                            for y in rows.clone() {
+                                dense::reversed(right.row(y), pad, one);
+                                let (l, c) = (left.row(y), &mut vol[at(y)]);
+                                sgm_cost::row::<C>(
+                                    l, one, dmin, nd, np, unit, c, nibbles, avx2, neon,
+                                );
                             }
-                        },
-                    ),
-                }
-            })
-    });
+                        }
+                        None => dense::for_each_row::<C, u32>(
+                            scratch,
+                            buf,
+                            pad,
+                            rad,
+                            dmin,
+                            h,
+                            rows.clone(),
+                            left,
+                            right,
+                            |y, s| {
+                                dense::horizontal_row(s, rad, dmin);
+                                let c = &mut vol[at(y)];
+                                if s.avx2 {
+                                    // SAFETY: `avx2` is only set when the CPU supports AVX2.
+                                    #[cfg(target_arch = "x86_64")]
+                                    unsafe {
+                                        sgm_normalise_avx2(ctx, y, s, c)
+                                    };
+                                } else {
+                                    sgm_normalise(ctx, y, s, c);
+                                }
+                            },
+                        ),
+                    }
+                })
+        });
+    }
     // 2. The forward pass down the top half beside the backward pass up the bottom half.
     let SgmThreads {
+        strips,
         back,
         zeros,
         fwd_row,
         back_total,
         back_rows,
-        ..
     } = t;
-    let volume = &*volume;
-    let vol = |y: usize| &volume[y * row_len..(y + 1) * row_len];
     let m = h / 2;
     let (top, bottom) = aggregated.split_at_mut(m * row_len);
     let (map_top, map_bottom) = map.split_at_mut(m * w);
+    let (vtop, vbottom) = volume.split_at_mut(m * row_len);
     let sgm = &p.sgm;
+    let cost_row = |st: &mut SgmStrip, y: usize, c: &mut [u8]| {
+        if let Some(unit) = own_costs {
+            let one = C::Px::pick(&mut st.strip.bufs).one();
+            dense::reversed(right.row(y), pad, one);
+            let l = left.row(y);
+            sgm_cost::row::<C>(l, one, dmin, nd, np, unit, c, &mut st.nibbles, avx2, neon);
+        }
+    };
+    let (s0, s1) = strips.split_at_mut(1);
+    let (s0, mut s1) = (&mut s0[0], s1.first_mut());
     pool.install(|| {
         rayon::join(
             || {
-                for (y, out) in top.chunks_exact_mut(row_len).enumerate() {
-                    agg_row(fwd, sgm, Pass::Forward, y == 0, vol(y), &[], out, avx2);
+                let rows = top
+                    .chunks_exact_mut(row_len)
+                    .zip(vtop.chunks_exact_mut(row_len));
+                for (y, (out, c)) in rows.enumerate() {
+                    cost_row(s0, y, c);
+                    agg_row(fwd, sgm, Pass::Forward, y == 0, c, &[], out, avx2);
                 }
             },
             || {
-                for (i, out) in bottom.chunks_exact_mut(row_len).enumerate().rev() {
+                let rows = bottom
+                    .chunks_exact_mut(row_len)
+                    .zip(vbottom.chunks_exact_mut(row_len));
+                for (i, (out, c)) in rows.enumerate().rev() {
                     let y = m + i;
-                    agg_row(
-                        back,
-                        sgm,
-                        Pass::Backward,
-                        y + 1 == h,
-                        vol(y),
-                        zeros,
-                        out,
-                        avx2,
-                    );
+                    if let Some(s1) = s1.as_deref_mut() {
+                        cost_row(s1, y, c);
+                    }
+                    let last = y + 1 == h;
+                    agg_row(back, sgm, Pass::Backward, last, c, zeros, out, avx2);
                 }
             },
         )
     });
+    let volume = &*volume;
+    let vol = |y: usize| &volume[y * row_len..(y + 1) * row_len];
     // 3. Each pass goes on into the other half, whose rows are then complete.
     let (top, bottom) = (&*top, &*bottom);
     pool.install(|| {
