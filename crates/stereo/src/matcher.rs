@@ -73,7 +73,8 @@ struct SgmScratch {
 
 /// SGM on several threads, bit-identical to one:
 ///
-/// 1. the cost volume in row strips, one per thread, each with its own window sums;
+/// 1. the cost volume in row strips, one per thread, each with its own window sums (with
+///    one-pixel costs, cheap beside the aggregation, each pass of step 2 makes its half's);
 /// 2. the forward pass over the top half's rows beside the backward pass over the bottom
 ///    half's, the latter adding its paths to zeros, into the bottom half of `aggregated`;
 /// 3. the forward pass over the bottom half, adding the backward sums there, beside the
