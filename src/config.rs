@@ -151,7 +151,7 @@ pub const KEYS: &[Key] = &[
     key("matching", "p1", "p1", Integer, C("10")),
     key("matching", "p2", "p2", Integer, C("120")),
     key("matching", "paths", "paths", Integer, C("8")),
-    key("matching", "threads", "threads", Integer, D),
+    key("matching", "threads", "threads", Integer, C("4")),
     key("matching", "max_memory", "max_memory", Text, C("\"512M\"")),
     key("decision", "policy", "policy", Text, D),
     key("decision", "close", "close", Number, D),
