@@ -185,16 +185,7 @@ fn cameras(a: &Wanted, w: u32, h: u32, out: &mut Vec<Check>) {
     let entries: Vec<DeviceEntry> = if named.is_empty() {
         v4l2::scan_devices(Path::new(v4l2::DEVICE_DIR))
     } else {
-        named
-            .iter()
-            .map(|p| match v4l2::inspect(p) {
-                Ok(info) => DeviceEntry::Found(info),
-                Err(reason) => DeviceEntry::Unusable {
-                    path: p.clone(),
-                    reason,
-                },
-            })
-            .collect()
+        named.iter().map(|p| v4l2::entry(p)).collect()
     };
     let mut found = Vec::new();
     for e in &entries {

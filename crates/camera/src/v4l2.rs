@@ -114,13 +114,18 @@ pub fn scan_devices(dir: &Path) -> Vec<DeviceEntry> {
             .unwrap_or_default();
         (n.len(), n)
     });
-    paths
-        .into_iter()
-        .map(|path| match inspect(&path) {
-            Ok(info) => DeviceEntry::Found(info),
-            Err(reason) => DeviceEntry::Unusable { path, reason },
-        })
-        .collect()
+    paths.iter().map(|p| entry(p)).collect()
+}
+
+/// One node inspected ([`inspect`]), or why it could not be.
+pub fn entry(path: &Path) -> DeviceEntry {
+    match inspect(path) {
+        Ok(info) => DeviceEntry::Found(info),
+        Err(reason) => DeviceEntry::Unusable {
+            path: path.to_path_buf(),
+            reason,
+        },
+    }
 }
 
 /// Reads everything [`DeviceInfo`] holds from one node.
@@ -383,16 +388,7 @@ pub fn list_cameras() -> String {
 
 /// Inspects the given nodes (e.g. `/dev/v4l/by-id/*`) and formats the listing.
 pub fn list_devices(paths: &[PathBuf]) -> String {
-    let entries: Vec<DeviceEntry> = paths
-        .iter()
-        .map(|path| match inspect(path) {
-            Ok(info) => DeviceEntry::Found(info),
-            Err(reason) => DeviceEntry::Unusable {
-                path: path.clone(),
-                reason,
-            },
-        })
-        .collect();
+    let entries: Vec<DeviceEntry> = paths.iter().map(|p| entry(p)).collect();
     format_listing(&entries, Path::new(DEVICE_DIR))
 }
 
