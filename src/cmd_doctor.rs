@@ -269,20 +269,10 @@ fn two_streams(
     same_bus: bool,
 ) -> Check {
     use camera::FrameSource;
-    use camera::negotiate::FormatChoice;
     use camera::v4l2::{V4l2Config, V4l2Source};
-    let format = match a.format.as_str() {
-        "auto" => FormatChoice::Auto,
-        other => match camera::convert::PixelFormat::parse(other) {
-            Some(f) => FormatChoice::Only(f),
-            None => {
-                return Check::new(
-                    Level::Fail,
-                    "streaming",
-                    format!("--format {other}: expected auto, yuyv or mjpeg"),
-                );
-            }
-        },
+    let format = match crate::cmd_run::parse_format(&a.format) {
+        Ok(f) => f,
+        Err(e) => return Check::new(Level::Fail, "streaming", crate::one_line(&e)),
     };
     let both = format!("{} + {}", l.path.display(), r.path.display());
     let config = match V4l2Config::builder(&l.path, &r.path)
@@ -303,7 +293,8 @@ fn two_streams(
     } else {
         ""
     };
-    let until = Instant::now() + Duration::from_secs(3);
+    let started = Instant::now();
+    let until = started + Duration::from_secs(3);
     let mut pairs = 0;
     while Instant::now() < until && pairs < 5 {
         match source.next_pair(until.saturating_duration_since(Instant::now())) {
@@ -331,13 +322,11 @@ fn two_streams(
     Check::new(
         if same_bus { Level::Warn } else { Level::Ok },
         "streaming",
-        format!("{pairs} pairs in {}: {info}{bus}", fmt_secs(until)),
+        format!(
+            "{pairs} pairs in {:.1} s: {info}{bus}",
+            started.elapsed().as_secs_f64()
+        ),
     )
-}
-
-fn fmt_secs(until: Instant) -> String {
-    let left = until.saturating_duration_since(Instant::now());
-    format!("{:.1} s", (Duration::from_secs(3) - left).as_secs_f64())
 }
 
 /// Whether the matcher's vector kernels run on this CPU.

@@ -141,16 +141,9 @@ impl Args {
 
     #[cfg(target_os = "linux")]
     fn cameras(&self, left: &str, right: &str) -> Result<Box<dyn FrameSource + Send>> {
-        use camera::negotiate::FormatChoice;
         use camera::v4l2::{V4l2Config, V4l2Source};
         let (w, h) = parse_size(&self.size)?;
-        let format = match self.format.as_str() {
-            "auto" => FormatChoice::Auto,
-            other => FormatChoice::Only(
-                camera::convert::PixelFormat::parse(other)
-                    .with_context(|| format!("--format {other}: expected auto, yuyv or mjpeg"))?,
-            ),
-        };
+        let format = parse_format(&self.format)?;
         let mut b = V4l2Config::builder(left, right)
             .size(w, h)
             .fps(self.fps)
@@ -166,6 +159,19 @@ impl Args {
     fn cameras(&self, _left: &str, _right: &str) -> Result<Box<dyn FrameSource + Send>> {
         bail!("camera capture needs Video4Linux (Linux); use video:FILE or --replay")
     }
+}
+
+/// `--format`: auto, or one pixel format.
+#[cfg(target_os = "linux")]
+pub fn parse_format(s: &str) -> Result<camera::negotiate::FormatChoice> {
+    use camera::negotiate::FormatChoice;
+    Ok(match s {
+        "auto" => FormatChoice::Auto,
+        other => FormatChoice::Only(
+            camera::convert::PixelFormat::parse(other)
+                .with_context(|| format!("--format {other}: expected auto, yuyv or mjpeg"))?,
+        ),
+    })
 }
 
 pub fn parse_size(s: &str) -> Result<(u32, u32)> {
