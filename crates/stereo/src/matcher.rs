@@ -520,7 +520,7 @@ impl Matcher {
         if params.post.speckle.is_some() {
             parts.push((
                 "speckle filter",
-                pixels.saturating_add(bytes_of::<u32>(pixels)),
+                SpeckleScratch::bytes(w, h, threads.clamp(1, height.max(1)) as u64),
             ));
         }
         if let Some(s) = &params.post.segments {
@@ -622,7 +622,10 @@ impl Matcher {
             prepared,
             rows: RowScratch::new(width).for_lr(&params),
             pool: None,
-            speckle: params.post.speckle.map(|_| SpeckleScratch::new(pixels)),
+            speckle: params
+                .post
+                .speckle
+                .map(|_| SpeckleScratch::new(width, height)),
             segments,
             confidence: try_zeroed(Some(pixels), "the confidence map")?,
             avx2: crate::prepare::detect_avx2(),
@@ -745,7 +748,7 @@ impl Matcher {
             Plane::new(&pr.right_code32[..], w, w),
         );
         let rv = rev.as_mut();
-        match p.cost {
+        let matching = || match p.cost {
             Cost::Sad => run::<Sad>(&ctx, e, rs, pool, rv, lb, rb, map),
             Cost::Ssd => run::<Ssd>(&ctx, e, rs, pool, rv, lb, rb, map),
             Cost::Zncc => run::<Product>(&ctx, e, rs, pool, rv, lb, rb, map),
@@ -753,24 +756,31 @@ impl Matcher {
                 run::<Hamming32>(&ctx, e, rs, pool, rv, lc32, rc32, map)
             }
             Cost::Census => run::<Hamming>(&ctx, e, rs, pool, rv, lc, rc, map),
+        };
+        // The segmentation needs only the left image: it runs beside the matching.
+        let mut segmented = Ok(());
+        match &mut self.segments {
+            Some(s) => both(pool, matching, || segmented = s.segment(left)),
+            None => matching(),
         }
+        segmented?;
         self.prepared.rev = rev;
         let map = out.as_mut_slice();
         if let (Some(sp), Some(s)) = (p.post.speckle, &mut self.speckle) {
-            post::remove_speckles(map, w, h, sp, s);
+            post::remove_speckles(map, w, sp, s, pool);
         }
         let conf = &mut self.confidence[..];
-        match &mut self.segments {
-            Some(s) => {
-                s.apply(left, out, conf)?;
-            }
-            None => post::mark_measured(out.as_slice(), conf),
+        if let Some(s) = &mut self.segments {
+            s.fill_segmented(map, conf);
         }
-        if p.post.fill_holes {
-            let map = out.as_mut_slice();
-            post::fill_holes(map, w);
-            post::mark_hole_filled(map, conf);
-        }
+        post::finish_rows(
+            map,
+            conf,
+            w,
+            self.segments.is_none(),
+            p.post.fill_holes,
+            pool,
+        );
         Ok(())
     }
 
@@ -795,9 +805,11 @@ impl Matcher {
     ///   forward and the backward paths on two threads at once, each pass selecting the rows
     ///   it completes (see the module's notes on the stages);
     /// * the preparation (census codes or prefilter of both images, integral images) runs
-    ///   the images beside each other.
+    ///   the images beside each other;
+    /// * the segmentation runs beside the matching, the speckle filter in row strips joined
+    ///   at their edges ([`post`]), hole filling in row strips.
     ///
-    /// The speckle filter, the segmentation and hole filling stay on one thread. More threads cost
+    /// The segment fill's plane fits stay on one thread. More threads cost
     /// scratch per thread ([`Matcher::memory_estimate`] counts it); with more than one a
     /// frame may allocate (the thread pool's bookkeeping).
     pub fn with_threads(mut self, threads: usize) -> Self {
@@ -863,6 +875,9 @@ impl Matcher {
                     })
                 });
             }
+        }
+        if let Some(s) = &mut self.speckle {
+            s.set_strips(w, h, threads);
         }
         self.pool = (threads > 1)
             .then(|| {

@@ -873,10 +873,28 @@ impl SegmentFill {
         if confidence.len() != w * h {
             return Err(mismatch("confidence", confidence.len(), 1));
         }
+        self.segment(left)?;
+        Ok(self.fill(map.as_mut_slice(), confidence))
+    }
+
+    /// The half of [`SegmentFill::apply`] that needs only the left image: segments it and
+    /// finds each node's neighbouring segments. [`crate::Matcher`] runs it beside the
+    /// matching, then [`SegmentFill::fill_segmented`].
+    pub(crate) fn segment(&mut self, left: &ImageView) -> Result<(), MatchError> {
         self.segmenter
             .segment(left, self.params.k, self.params.min_size)?;
         self.find_neighbours();
-        Ok(self.fill(map.as_mut_slice(), confidence))
+        Ok(())
+    }
+
+    /// The other half of [`SegmentFill::apply`], on the segments of the last
+    /// [`SegmentFill::segment`]; `map` and `confidence` are of the matcher's size.
+    pub(crate) fn fill_segmented(
+        &mut self,
+        map: &mut [f32],
+        confidence: &mut [Confidence],
+    ) -> usize {
+        self.fill(map, confidence)
     }
 
     /// Each node's neighbouring segments: the first other segment in each direction within
