@@ -807,7 +807,7 @@ impl Matcher {
     /// * the preparation (census codes or prefilter of both images, integral images) runs
     ///   the images beside each other;
     /// * the segmentation runs beside the matching, the speckle filter in row strips joined
-    ///   at their edges ([`post`]), hole filling in row strips.
+    ///   at their edges, hole filling in row strips.
     ///
     /// The segment fill's plane fits stay on one thread. More threads cost
     /// scratch per thread ([`Matcher::memory_estimate`] counts it); with more than one a
