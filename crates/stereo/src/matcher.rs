@@ -771,7 +771,7 @@ impl Matcher {
         }
         let conf = &mut self.confidence[..];
         if let Some(s) = &mut self.segments {
-            s.fill_segmented(map, conf);
+            s.fill_segmented(map, conf, pool);
         }
         post::finish_rows(
             map,
@@ -809,7 +809,8 @@ impl Matcher {
     /// * the segmentation runs beside the matching, the speckle filter in row strips joined
     ///   at their edges, hole filling in row strips.
     ///
-    /// The segment fill's plane fits stay on one thread. More threads cost
+    /// The segment fill's plane fits and the fill run segment by segment and row by row;
+    /// only its counting of each segment's samples stays on one thread. More threads cost
     /// scratch per thread ([`Matcher::memory_estimate`] counts it); with more than one a
     /// frame may allocate (the thread pool's bookkeeping).
     pub fn with_threads(mut self, threads: usize) -> Self {

@@ -874,7 +874,7 @@ impl SegmentFill {
             return Err(mismatch("confidence", confidence.len(), 1));
         }
         self.segment(left)?;
-        Ok(self.fill(map.as_mut_slice(), confidence))
+        Ok(self.fill(map.as_mut_slice(), confidence, None))
     }
 
     /// The half of [`SegmentFill::apply`] that needs only the left image: segments it and
@@ -893,8 +893,9 @@ impl SegmentFill {
         &mut self,
         map: &mut [f32],
         confidence: &mut [Confidence],
+        pool: Option<&rayon::ThreadPool>,
     ) -> usize {
-        self.fill(map, confidence)
+        self.fill(map, confidence, pool)
     }
 
     /// Each node's neighbouring segments: the first other segment in each direction within
@@ -930,7 +931,12 @@ impl SegmentFill {
     }
 
     /// [`apply`](Self::apply) after the segmentation and the size checks.
-    fn fill(&mut self, map: &mut [f32], conf: &mut [Confidence]) -> usize {
+    fn fill(
+        &mut self,
+        map: &mut [f32],
+        conf: &mut [Confidence],
+        pool: Option<&rayon::ThreadPool>,
+    ) -> usize {
         let (w, h) = (self.segmenter.width, self.segmenter.height);
         let (hw, hh) = (self.segmenter.half_w, self.segmenter.half_h);
         let p = self.params;
@@ -1019,33 +1025,60 @@ impl SegmentFill {
             }
         }
         // The fits: after the scatter each candidate's cursor is its run's end.
+        // The fits and the fill, segment by segment and row by row: on the pool's threads
+        // where there is one (each fit reads only its own samples, each row is its own).
         let fits = &mut self.seg_fit[..segs];
-        for (l, f) in fits.iter_mut().enumerate() {
+        let samples = &self.samples;
+        let one_fit = |(l, f): (usize, &mut Option<Fit>)| {
             *f = None;
             if count[l] != NONE {
-                let run = &self.samples[start[l] as usize..count[l] as usize];
+                let run = &samples[start[l] as usize..count[l] as usize];
                 *f = fit(run, map, w, seed(first[l] as usize), &p);
             }
-        }
+        };
         let margin = p.margin as usize;
-        let mut filled = 0;
-        for y in 0..h {
+        let range = self.range;
+        let row = |(y, (map, conf)): (usize, (&mut [f32], &mut [Confidence])),
+                   fits: &[Option<Fit>]| {
             let nodes = &node_label[(y / 2) * hw..(y / 2 + 1) * hw];
+            let mut filled = 0;
             for x in 0..w {
-                let q = y * w + x;
-                if conf[q] != Confidence::Invalid {
+                if conf[x] != Confidence::Invalid {
                     continue;
                 }
                 let Some(f) = fits[nodes[x / 2] as usize] else {
                     continue;
                 };
-                if let Some(v) = f.value(x, y, margin, self.range) {
-                    map[q] = v;
-                    conf[q] = Confidence::Filled;
+                if let Some(v) = f.value(x, y, margin, range) {
+                    map[x] = v;
+                    conf[x] = Confidence::Filled;
                     filled += 1;
                 }
             }
+            filled
+        };
+        match pool {
+            Some(pool) => {
+                use rayon::prelude::*;
+                pool.install(|| fits.par_iter_mut().enumerate().for_each(one_fit));
+                let fits = &*fits;
+                pool.install(|| {
+                    map.par_chunks_mut(w)
+                        .zip(conf.par_chunks_mut(w))
+                        .enumerate()
+                        .with_min_len(8)
+                        .map(|r| row(r, fits))
+                        .sum()
+                })
+            }
+            None => {
+                fits.iter_mut().enumerate().for_each(one_fit);
+                map.chunks_mut(w)
+                    .zip(conf.chunks_mut(w))
+                    .enumerate()
+                    .map(|r| row(r, fits))
+                    .sum()
+            }
         }
-        filled
     }
 }
