@@ -6,7 +6,8 @@
 # Under qemu every instruction is emulated (10 to 30 times slower), so the property tests run
 # a quarter of their cases here (x86-64 runs them all); the exhaustive NEON-against-portable
 # tests and the bit-identical maps run in full. `PROPTEST_CASES_PERCENT=100 bash
-# scripts/arm.sh` is the full run.
+# scripts/arm.sh` is the full run. Everything here is built with the `qemu` profile (no debug
+# info, dependencies at opt-level 1: see Cargo.toml), which halves the build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PROPTEST_CASES_PERCENT="${PROPTEST_CASES_PERCENT:-25}"
@@ -31,11 +32,11 @@ for target in aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf; do
   esac
   t=$(date +%s)
   echo "== $target: matcher tests under qemu"
-  cargo test -q -p stereo --target "$target"
+  cargo test -q -p stereo --profile qemu --target "$target"
   echo "== $target: matcher tests: $(($(date +%s) - t)) s"
   t=$(date +%s)
-  cargo build -q -p stereo --example maps --target "$target"
-  arm=./target/$target/debug/examples/maps
+  cargo build -q -p stereo --profile qemu --example maps --target "$target"
+  arm=./target/$target/qemu/examples/maps
   same=0
   for m in "${methods[@]}"; do
     # shellcheck disable=SC2086
@@ -57,8 +58,8 @@ done
 target=armv7-unknown-linux-gnueabihf
 t=$(date +%s)
 echo "== $target: camera tests under qemu"
-cargo test -q -p camera --target "$target"
+cargo test -q -p camera --profile qemu --target "$target"
 echo "== $target: V4L2 capture against the fake webcams"
-cargo build -q --target "$target" --bin stereopilot
-STEREOPILOT_FAKE_TARGET=$target cargo test -q --test cli_v4l2
+cargo build -q --profile qemu --target "$target" --bin stereopilot
+STEREOPILOT_FAKE_TARGET=$target STEREOPILOT_FAKE_PROFILE=qemu cargo test -q --test cli_v4l2
 echo "== $target: camera and capture: $(($(date +%s) - t)) s"

@@ -36,7 +36,10 @@ impl Target {
             },
             Some(t @ "armv7-unknown-linux-gnueabihf") => {
                 let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-                let bin = root.join(format!("target/{t}/debug/stereopilot"));
+                // The cargo profile it was built with (scripts/arm.sh: `qemu`).
+                let profile =
+                    std::env::var("STEREOPILOT_FAKE_PROFILE").unwrap_or_else(|_| "debug".into());
+                let bin = root.join(format!("target/{t}/{profile}/stereopilot"));
                 assert!(bin.exists(), "build it first: {}", bin.display());
                 Target {
                     runner: vec![
