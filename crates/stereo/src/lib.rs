@@ -38,6 +38,7 @@ mod disparity;
 mod grid;
 mod image;
 mod matcher;
+mod par;
 mod params;
 mod post;
 mod prepare;

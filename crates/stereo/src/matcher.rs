@@ -20,6 +20,7 @@ use crate::dense::{self, DenseScratch, PxBuffers, PxKind, Strip, StripPx};
 use crate::disparity::{DisparityMap, INVALID, is_valid};
 use crate::grid::{self, GridScratch};
 use crate::image::ImageView;
+use crate::par::{both, each};
 use crate::params::{ConfigError, Cost, MatchParams, Mode, Prefilter, Subpixel};
 use crate::post::{self, SpeckleScratch};
 use crate::prepare::{self, Integral, Plane};
@@ -950,19 +951,6 @@ impl Matcher {
     }
 }
 
-/// `a` and `b`, beside each other on the pool where there is one.
-fn both(pool: Option<&rayon::ThreadPool>, a: impl FnOnce() + Send, b: impl FnOnce() + Send) {
-    match pool {
-        Some(pool) => {
-            pool.join(a, b);
-        }
-        None => {
-            a();
-            b();
-        }
-    }
-}
-
 // x indexes the row and several per-pixel scratch arrays at once.
 #[allow(clippy::needless_range_loop)]
 #[allow(clippy::too_many_arguments)]
@@ -1040,24 +1028,12 @@ fn run<C: PixelCost>(
                     ),
                 }
             };
-            match pool {
-                Some(pool) => {
-                    use rayon::prelude::*;
-                    let per = strips[0].0.rows.len();
-                    pool.install(|| {
-                        strips
-                            .par_iter_mut()
-                            .zip(map.par_chunks_mut(per * w))
-                            .for_each(|(s, out)| strip(s, out))
-                    });
-                }
-                None => {
-                    for s in strips.iter_mut() {
-                        let range = s.0.rows.clone();
-                        strip(s, &mut map[range.start * w..range.end * w]);
-                    }
-                }
-            }
+            let per = strips[0].0.rows.len();
+            each(
+                pool,
+                strips.iter_mut().zip(map.chunks_mut(per * w)),
+                |(s, out)| strip(s, out),
+            );
         }
         Engine::Sgm(sgm) => {
             let SgmScratch {
@@ -1200,18 +1176,15 @@ fn run<C: PixelCost>(
             };
             match pool {
                 Some(pool) if workers.len() > 1 => {
-                    use rayon::prelude::*;
-                    pool.install(|| {
-                        workers
-                            .par_iter_mut()
-                            .zip(blocks.par_chunks_mut(per * bw))
-                            .zip(map.par_chunks_mut(per * n * w))
-                            .enumerate()
-                            .for_each(|(i, ((wk, b), out))| {
-                                let mut own = wk.rev.take().expect("a worker's own buffers");
-                                work(i, wk, C::Px::pick(&mut own).one(), b, out);
-                                wk.rev = Some(own);
-                            })
+                    let parts = workers
+                        .iter_mut()
+                        .zip(blocks.chunks_mut(per * bw))
+                        .zip(map.chunks_mut(per * n * w))
+                        .enumerate();
+                    each(Some(pool), parts, |(i, ((wk, b), out))| {
+                        let mut own = wk.rev.take().expect("a worker's own buffers");
+                        work(i, wk, C::Px::pick(&mut own).one(), b, out);
+                        wk.rev = Some(own);
                     });
                 }
                 _ => {
@@ -1252,7 +1225,6 @@ fn sgm_threaded<C: PixelCost>(
 ) where
     C::Px: StripPx,
 {
-    use rayon::prelude::*;
     let (w, h, p) = (ctx.w, ctx.h, ctx.p);
     let (rad, dmin, nd) = (ctx.rad(), ctx.dmin(), p.range.count());
     let np = sgm_rows::padded(nd);
@@ -1264,58 +1236,54 @@ fn sgm_threaded<C: PixelCost>(
     let own_costs = unit1.filter(|_| t.strips.len() >= 2);
     // 1. The cost volume, one strip of rows per thread.
     if own_costs.is_none() {
-        pool.install(|| {
-            t.strips
-                .par_iter_mut()
-                .zip(volume.par_chunks_mut(per * row_len))
-                .for_each(|(st, vol)| {
-                    let SgmStrip { strip, nibbles } = st;
-                    let Strip {
-                        rows,
-                        scratch,
-                        bufs,
-                    } = strip;
-                    let first = rows.start;
-                    let buf = C::Px::pick(bufs);
-                    let at = |y: usize| (y - first) * row_len..(y - first + 1) * row_len;
-                    match unit1 {
-                        Some(unit) => {
-                            let one = buf.one();
-                            for y in rows.clone() {
-                                dense::reversed(right.row(y), pad, one);
-                                let (l, c) = (left.row(y), &mut vol[at(y)]);
-                                sgm_cost::row::<C>(
-                                    l, one, dmin, nd, np, unit, c, nibbles, avx2, neon,
-                                );
-                            }
+        {
+            let parts = t.strips.iter_mut().zip(volume.chunks_mut(per * row_len));
+            each(Some(pool), parts, |(st, vol)| {
+                let SgmStrip { strip, nibbles } = st;
+                let Strip {
+                    rows,
+                    scratch,
+                    bufs,
+                } = strip;
+                let first = rows.start;
+                let buf = C::Px::pick(bufs);
+                let at = |y: usize| (y - first) * row_len..(y - first + 1) * row_len;
+                match unit1 {
+                    Some(unit) => {
+                        let one = buf.one();
+                        for y in rows.clone() {
+                            dense::reversed(right.row(y), pad, one);
+                            let (l, c) = (left.row(y), &mut vol[at(y)]);
+                            sgm_cost::row::<C>(l, one, dmin, nd, np, unit, c, nibbles, avx2, neon);
                         }
-                        None => dense::for_each_row::<C, u32>(
-                            scratch,
-                            buf,
-                            pad,
-                            rad,
-                            dmin,
-                            h,
-                            rows.clone(),
-                            left,
-                            right,
-                            |y, s| {
-                                dense::horizontal_row(s, rad, dmin);
-                                let c = &mut vol[at(y)];
-                                if s.avx2 {
-                                    // SAFETY: `avx2` is only set when the CPU supports AVX2.
-                                    #[cfg(target_arch = "x86_64")]
-                                    unsafe {
-                                        sgm_normalise_avx2(ctx, y, s, c)
-                                    };
-                                } else {
-                                    sgm_normalise(ctx, y, s, c);
-                                }
-                            },
-                        ),
                     }
-                })
-        });
+                    None => dense::for_each_row::<C, u32>(
+                        scratch,
+                        buf,
+                        pad,
+                        rad,
+                        dmin,
+                        h,
+                        rows.clone(),
+                        left,
+                        right,
+                        |y, s| {
+                            dense::horizontal_row(s, rad, dmin);
+                            let c = &mut vol[at(y)];
+                            if s.avx2 {
+                                // SAFETY: `avx2` is only set when the CPU supports AVX2.
+                                #[cfg(target_arch = "x86_64")]
+                                unsafe {
+                                    sgm_normalise_avx2(ctx, y, s, c)
+                                };
+                            } else {
+                                sgm_normalise(ctx, y, s, c);
+                            }
+                        },
+                    ),
+                }
+            });
+        }
     }
     // 2. The forward pass down the top half beside the backward pass up the bottom half.
     let SgmThreads {
@@ -1341,8 +1309,9 @@ fn sgm_threaded<C: PixelCost>(
     };
     let (s0, s1) = strips.split_at_mut(1);
     let (s0, mut s1) = (&mut s0[0], s1.first_mut());
-    pool.install(|| {
-        rayon::join(
+    {
+        both(
+            Some(pool),
             || {
                 let rows = top
                     .chunks_exact_mut(row_len)
@@ -1365,14 +1334,15 @@ fn sgm_threaded<C: PixelCost>(
                     agg_row(back, sgm, Pass::Backward, last, c, zeros, out, avx2);
                 }
             },
-        )
-    });
+        );
+    }
     let volume = &*volume;
     let vol = |y: usize| &volume[y * row_len..(y + 1) * row_len];
     // 3. Each pass goes on into the other half, whose rows are then complete.
     let (top, bottom) = (&*top, &*bottom);
-    pool.install(|| {
-        rayon::join(
+    {
+        both(
+            Some(pool),
             || {
                 for (i, row) in map_bottom.chunks_exact_mut(w).enumerate() {
                     let y = m + i;
@@ -1401,8 +1371,8 @@ fn sgm_threaded<C: PixelCost>(
                     select_sgm_row(ctx, y, (avx2, neon), back_rows, winners, back_total, row);
                 }
             },
-        )
-    });
+        );
+    }
 }
 
 /// [`RowSgm::row`], compiled for AVX2 where `avx2` (as the one-thread run's fused stages).

@@ -2,6 +2,7 @@
 //! they leave.
 
 use crate::disparity::{INVALID, is_valid};
+use crate::par::each;
 use crate::params::Speckle;
 use crate::segment::Confidence;
 
@@ -123,26 +124,13 @@ pub(crate) fn remove_speckles(
             (k * cap) as u32,
         );
     };
-    match pool {
-        Some(pool) if count > 1 => {
-            use rayon::prelude::*;
-            pool.install(|| {
-                s.strips
-                    .par_iter_mut()
-                    .zip(map.par_chunks_mut(rows))
-                    .zip(s.seen.par_chunks_mut(rows))
-                    .enumerate()
-                    .for_each(strip)
-            });
-        }
-        _ => s
-            .strips
-            .iter_mut()
-            .zip(map.chunks_mut(rows))
-            .zip(s.seen.chunks_mut(rows))
-            .enumerate()
-            .for_each(strip),
-    }
+    let parts = s
+        .strips
+        .iter_mut()
+        .zip(map.chunks_mut(rows))
+        .zip(s.seen.chunks_mut(rows))
+        .enumerate();
+    each(pool.filter(|_| count > 1), parts, strip);
     if count > 1 {
         join_pending(map, w, sp, s);
     }
@@ -338,18 +326,9 @@ pub(crate) fn finish_rows(
         }
     };
     let h = map.len() / w.max(1);
-    match pool {
-        Some(pool) if h > 1 => {
-            use rayon::prelude::*;
-            let per = h.div_ceil(pool.current_num_threads()) * w;
-            pool.install(|| {
-                map.par_chunks_mut(per)
-                    .zip(conf.par_chunks_mut(per))
-                    .for_each(rows)
-            });
-        }
-        _ => rows((map, conf)),
-    }
+    let threads = pool.map_or(1, |p| p.current_num_threads());
+    let per = h.div_ceil(threads).max(1) * w;
+    each(pool, map.chunks_mut(per).zip(conf.chunks_mut(per)), rows);
 }
 
 #[cfg(test)]
