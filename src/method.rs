@@ -1,16 +1,16 @@
 //! The matching flags shared by every subcommand that matches, and the presets.
 //!
 //! Every flag is optional: a flag given on the command line overrides the preset (or, without
-//! `--preset`, the library default shown in `--help`).
+//! `--preset`, the library default shown in `--help`). This file holds only the flags' syntax
+//! and help: what they mean, the presets and every refusal are `stereo::method`, which the
+//! Python package calls too.
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::ValueEnum;
-use stereo::segment::SegmentParams;
-use stereo::sgm::{Paths, SgmParams};
-use stereo::{
-    CensusWindow, Cost, DisparityRange, MatchParams, Mode, PostParams, Prefilter, Speckle,
-    Subpixel, Window,
-};
+use stereo::method::{self as lib, Overrides};
+use stereo::{Cost, MatchParams, Mode, Prefilter, Subpixel};
+
+pub use stereo::method::describe;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum CostArg {
@@ -68,64 +68,19 @@ pub enum Preset {
 }
 
 impl Preset {
-    pub fn params(self) -> MatchParams {
-        let post = PostParams {
-            subpixel: Subpixel::Parabola,
-            lr_check: Some(1),
-            speckle: Some(Speckle {
-                max_size: 100,
-                max_diff: 1.0,
-            }),
-            fill_holes: true,
-            ..Default::default()
-        };
-        let base = MatchParams {
-            cost: Cost::Census,
-            census: CensusWindow::new(5, 5).expect("valid census window"),
-            window: Window::new(9).expect("odd"),
-            ..Default::default()
-        };
+    /// The library's preset of the same name.
+    pub fn library(self) -> lib::Preset {
         match self {
-            Preset::Fast => MatchParams {
-                mode: Mode::Grid,
-                ..base
-            },
-            Preset::Balanced => MatchParams {
-                mode: Mode::Dense,
-                post,
-                ..base
-            },
-            Preset::Steer => MatchParams {
-                mode: Mode::Dense,
-                post: PostParams {
-                    fill_holes: false,
-                    texture_threshold: 2.0,
-                    ..post
-                },
-                ..base
-            },
-            Preset::Planes => {
-                let steer = Preset::Steer.params();
-                MatchParams {
-                    post: PostParams {
-                        segments: Some(SegmentParams::default()),
-                        ..steer.post
-                    },
-                    ..steer
-                }
-            }
-            Preset::Quality => MatchParams {
-                mode: Mode::Sgm,
-                window: Window::new(1).expect("odd"),
-                sgm: SgmParams {
-                    p1: 6,
-                    p2: 60,
-                    paths: Paths::Eight,
-                },
-                post,
-                ..base
-            },
+            Preset::Fast => lib::Preset::Fast,
+            Preset::Balanced => lib::Preset::Balanced,
+            Preset::Quality => lib::Preset::Quality,
+            Preset::Steer => lib::Preset::Steer,
+            Preset::Planes => lib::Preset::Planes,
         }
+    }
+
+    pub fn params(self) -> MatchParams {
+        self.library().params()
     }
 }
 
@@ -280,166 +235,55 @@ impl MethodArgs {
 
     /// The validated parameters, with `default_max` when `--max-disp` is not given.
     pub fn params(&self, default_max: u32) -> Result<MatchParams> {
-        let mut p = self
-            .preset
-            .map_or_else(MatchParams::default, Preset::params);
-        if let Some(c) = self.cost {
-            p.cost = match c {
+        Ok(self.overrides().params(default_max)?)
+    }
+
+    /// The flags as the library's settings.
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            preset: self.preset.map(Preset::library),
+            cost: self.cost.map(|c| match c {
                 CostArg::Sad => Cost::Sad,
                 CostArg::Ssd => Cost::Ssd,
                 CostArg::Census => Cost::Census,
                 CostArg::Zncc => Cost::Zncc,
-            };
-        }
-        if let Some(c) = &self.census {
-            let parsed = c
-                .split_once('x')
-                .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)));
-            let Some((cw, ch)) = parsed else {
-                bail!("--census {c:?}: expected WxH, e.g. 9x7");
-            };
-            p.census = CensusWindow::new(cw, ch)?;
-        }
-        if let Some(f) = self.prefilter {
-            p.prefilter = match f {
+            }),
+            census: self.census.clone(),
+            prefilter: self.prefilter.map(|f| match f {
                 PrefilterArg::None => Prefilter::None,
                 PrefilterArg::Xsobel => Prefilter::XSobel,
-            };
-        }
-        if let Some(w) = self.window {
-            p.window = Window::new(w)?;
-        }
-        let min = self.min_disp.unwrap_or(p.range.min());
-        p.range = DisparityRange::new(min, self.max_disp.unwrap_or(default_max))?;
-        if let Some(m) = self.mode {
-            p.mode = match m {
+            }),
+            window: self.window,
+            min_disp: self.min_disp,
+            max_disp: self.max_disp,
+            mode: self.mode.map(|m| match m {
                 ModeArg::Dense => Mode::Dense,
                 ModeArg::Grid => Mode::Grid,
                 ModeArg::Sgm => Mode::Sgm,
-            };
-            // SGM's cost volume is census unless a cost is asked for.
-            if p.mode == Mode::Sgm && self.cost.is_none() && self.preset.is_none() {
-                p.cost = Cost::Census;
-            }
-        }
-        let post = &mut p.post;
-        if let Some(t) = self.texture {
-            post.texture_threshold = t;
-        }
-        if let Some(n) = self.widen {
-            post.widen = n;
-        }
-        if let Some(u) = self.uniqueness {
-            post.uniqueness = u;
-        }
-        if let Some(s) = self.subpixel {
-            post.subpixel = match s {
+            }),
+            texture: self.texture,
+            widen: self.widen,
+            uniqueness: self.uniqueness,
+            subpixel: self.subpixel.map(|s| match s {
                 SubpixelArg::None => Subpixel::None,
                 SubpixelArg::Parabola => Subpixel::Parabola,
                 SubpixelArg::Equiangular => Subpixel::Equiangular,
-            };
+            }),
+            lr_check: self.lr_check,
+            speckle_size: self.speckle_size,
+            speckle_range: self.speckle_range,
+            fill: self.fill,
+            segments: self.segments,
+            seg_k: self.seg_k,
+            seg_min_size: self.seg_min_size,
+            seg_reach: self.seg_reach,
+            seg_max_measured: self.seg_max_measured,
+            seg_min_inliers: self.seg_min_inliers,
+            seg_share: self.seg_share,
+            seg_tolerance: self.seg_tolerance,
+            p1: self.p1,
+            p2: self.p2,
+            paths: self.paths,
         }
-        if let Some(t) = self.lr_check {
-            post.lr_check = u32::try_from(t).ok();
-        }
-        if self.speckle_size.is_some() || self.speckle_range.is_some() {
-            let old = post.speckle.unwrap_or(Speckle {
-                max_size: 0,
-                max_diff: 1.0,
-            });
-            let size = self.speckle_size.unwrap_or(old.max_size);
-            post.speckle = (size > 0).then_some(Speckle {
-                max_size: size,
-                max_diff: self.speckle_range.unwrap_or(old.max_diff),
-            });
-        }
-        if let Some(f) = self.fill {
-            post.fill_holes = f;
-        }
-        if let Some(on) = self.segments {
-            post.segments = on.then(|| post.segments.unwrap_or_default());
-        }
-        self.segment_flags(post)?;
-        let sgm: &mut SgmParams = &mut p.sgm;
-        if let Some(v) = self.p1 {
-            sgm.p1 = v;
-        }
-        if let Some(v) = self.p2 {
-            sgm.p2 = v;
-        }
-        if let Some(n) = self.paths {
-            sgm.paths = match n {
-                4 => Paths::Four,
-                8 => Paths::Eight,
-                _ => bail!("--paths {n}: SGM aggregates 4 or 8 paths"),
-            };
-        }
-        Ok(p)
     }
-}
-
-impl MethodArgs {
-    /// The `--seg-*` flags into the segment stage's parameters; refused while the stage is
-    /// off, where they would silently do nothing.
-    fn segment_flags(&self, post: &mut PostParams) -> Result<()> {
-        let given = [
-            ("--seg-k", self.seg_k.is_some()),
-            ("--seg-min-size", self.seg_min_size.is_some()),
-            ("--seg-reach", self.seg_reach.is_some()),
-            ("--seg-max-measured", self.seg_max_measured.is_some()),
-            ("--seg-min-inliers", self.seg_min_inliers.is_some()),
-            ("--seg-share", self.seg_share.is_some()),
-            ("--seg-tolerance", self.seg_tolerance.is_some()),
-        ];
-        let Some(s) = &mut post.segments else {
-            if let Some((flag, _)) = given.iter().find(|(_, on)| *on) {
-                bail!("{flag} sets the segmentation-guided fill, which is off: add --segments");
-            }
-            return Ok(());
-        };
-        let set = |v: Option<u32>, field: &mut u32| *field = v.unwrap_or(*field);
-        set(self.seg_k, &mut s.k);
-        set(self.seg_min_size, &mut s.min_size);
-        set(self.seg_reach, &mut s.reach);
-        set(self.seg_min_inliers, &mut s.min_inliers);
-        let setf = |v: Option<f32>, field: &mut f32| *field = v.unwrap_or(*field);
-        setf(self.seg_max_measured, &mut s.max_measured);
-        setf(self.seg_share, &mut s.min_share);
-        setf(self.seg_tolerance, &mut s.tolerance);
-        s.validate()?;
-        Ok(())
-    }
-}
-
-/// A short human name for a method, e.g. `dense SAD 9x9` or `SGM census 9x7 1x1 +lr+fill`.
-pub fn describe(p: &MatchParams) -> String {
-    let mode = match p.mode {
-        Mode::Dense => "dense",
-        Mode::Grid => "grid",
-        Mode::Sgm => "SGM",
-    };
-    let cost = match p.cost {
-        Cost::Sad => "SAD".to_string(),
-        Cost::Ssd => "SSD".to_string(),
-        Cost::Census => format!("census {}x{}", p.census.width(), p.census.height()),
-        Cost::Zncc => "ZNCC".to_string(),
-    };
-    let n = p.window.size();
-    let mut s = format!("{mode} {cost} {n}x{n}");
-    let q = &p.post;
-    let mut tag = |on: bool, t: &str| {
-        if on {
-            s.push_str(t);
-        }
-    };
-    tag(p.prefilter == Prefilter::XSobel, " +xsobel");
-    tag(q.texture_threshold > 0.0, " +texture");
-    tag(q.widen > 1, " +widen");
-    tag(q.uniqueness > 0, " +unique");
-    tag(q.subpixel != Subpixel::None, " +subpixel");
-    tag(q.lr_check.is_some(), " +lr");
-    tag(q.speckle.is_some(), " +speckle");
-    tag(q.segments.is_some(), " +segments");
-    tag(q.fill_holes, " +fill");
-    s
 }

@@ -38,6 +38,7 @@ mod disparity;
 mod grid;
 mod image;
 mod matcher;
+pub mod method;
 mod params;
 mod post;
 mod prepare;
