@@ -23,9 +23,9 @@ step "firmware" make -C firmware test
 step "ARM under qemu" bash scripts/arm.sh
 # Python tools (OpenCV calibration) in a project venv.
 python_tools() {
-  if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest" 2>/dev/null; then
+  if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest, maturin" 2>/dev/null; then
     python3 -m venv .venv
-    .venv/bin/pip install -q "opencv-python-headless<5" numpy pytest
+    .venv/bin/pip install -q "opencv-python-headless<5" numpy pytest "maturin>=1.5,<2"
   fi
   .venv/bin/python -m pytest tools -q
 }
@@ -33,6 +33,16 @@ step "Python tools" python_tools
 # Closed loop: every bundled world with every policy, 60 simulated seconds each (release
 # build), checked against the claims in README.md; and the same run under qemu-x86_64.
 step "simulator suite" bash scripts/sim-suite.sh
+# The Python package (crates/py: pyo3 + numpy, built by maturin): the abi3 wheel in release,
+# installed into the venv, its tests against the release binary the suite built (every
+# preset bit for bit against `disparity --pfm`, the OpenCV-shaped wrappers, arrays, threads).
+python_package() {
+  rm -rf crates/py/target/wheels
+  (cd crates/py && ../../.venv/bin/maturin build --release --locked --quiet -o target/wheels)
+  .venv/bin/pip install -q --force-reinstall --no-deps crates/py/target/wheels/stereopilot-*.whl
+  STEREOPILOT_BIN=target/release/stereopilot .venv/bin/python -m pytest crates/py/tests -q
+}
+step "Python package" python_package
 # The phone remote's page in headless Chromium at a phone's viewport, against sim --remote
 # (the release build the suite made): views, tilt driving, release stops, the joystick.
 web_tests() {
