@@ -5,24 +5,20 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use avoid::floor::{FloorDetector, FloorParams};
-use avoid::memory::{MemoryParams, ObstacleMemory};
-use avoid::{DecisionParams, Policy, RowBand};
 use camera::replay::Recorder;
-use camera::{GrayFrame, StereoPair};
 use indicatif::{ProgressBar, ProgressStyle};
-use motor::{MotorSink, NibbleOrder};
+use motor::NibbleOrder;
+use pilot::simulate::{self, decision_params};
+use pilot::{Options, RecordTap};
 use rayon::prelude::*;
-use sim::{SimConfig, SimHandle, Simulation, World};
-use stereo::DisparityMap;
+use sim::{SimConfig, Simulation, World};
 
 use crate::budget::{Budget, BudgetArgs};
 use crate::method::{MethodArgs, Preset, describe};
 use crate::perception::Matching;
-use pilot::{Clock, Label, Memory, Motors, Options, Perception, RecordTap, Remembering, run_loop};
 
 /// Who drives in a simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -47,17 +43,18 @@ impl SimPolicy {
         SimPolicy::Oracle,
     ];
 
-    fn name(self) -> &'static str {
+    /// The library's policy of the same name (`pilot::simulate` runs the simulations).
+    fn library(self) -> simulate::SimPolicy {
         match self {
-            SimPolicy::Seed => "seed",
-            SimPolicy::Default => "default",
-            SimPolicy::Oracle => "oracle",
-            SimPolicy::NoMemory => "no-memory",
+            SimPolicy::Seed => simulate::SimPolicy::Seed,
+            SimPolicy::Default => simulate::SimPolicy::Default,
+            SimPolicy::Oracle => simulate::SimPolicy::Oracle,
+            SimPolicy::NoMemory => simulate::SimPolicy::NoMemory,
         }
     }
 
-    fn memory(self) -> bool {
-        matches!(self, SimPolicy::Default | SimPolicy::Oracle)
+    fn name(self) -> &'static str {
+        self.library().name()
     }
 }
 
@@ -112,58 +109,6 @@ pub struct Args {
     pub budget: BudgetArgs,
 }
 
-/// What the robot knows about itself and its camera, shared by the memory and the rows
-/// the decision looks at.
-fn decision_params(policy: SimPolicy) -> DecisionParams {
-    DecisionParams {
-        policy: if policy == SimPolicy::Seed {
-            Policy::Seed
-        } else {
-            Policy::Default
-        },
-        // The camera is 10 cm above the floor: below ~70% of the height the floor itself
-        // is nearer than the slow-down distance.
-        rows: RowBand {
-            top: 0.0,
-            bottom: 0.7,
-        },
-        ..Default::default()
-    }
-}
-
-/// The simulator's true disparity as the perception.
-struct Oracle {
-    handle: SimHandle,
-    max_disp: f32,
-    map: DisparityMap,
-}
-
-impl Perception for Oracle {
-    fn perceive(&mut self, _pair: &StereoPair) -> Result<f64> {
-        let map = &mut self.map;
-        self.handle.with(|sim| -> Result<()> {
-            let t = sim
-                .last_truth()
-                .context("the simulation delivered no ground truth")?;
-            if (map.width(), map.height()) != (t.width, t.height) {
-                *map = DisparityMap::new(t.width, t.height);
-            }
-            map.as_mut_slice().copy_from_slice(&t.data);
-            Ok(())
-        })?;
-        Ok(0.0)
-    }
-    fn max_disp(&self) -> f32 {
-        self.max_disp
-    }
-    fn map(&self) -> &DisparityMap {
-        &self.map
-    }
-    fn images<'a>(&'a self, pair: &'a StereoPair) -> (&'a GrayFrame, &'a GrayFrame) {
-        (pair.left(), pair.right())
-    }
-}
-
 /// One finished simulation: everything in it depends on the world, the settings and the seed
 /// only, never on the machine (the loop runs on simulated time), so the JSON of a run is the
 /// same on any machine at any load. Matching times are kept apart, in [`Finished::match_ms`].
@@ -189,19 +134,6 @@ pub struct Outcome {
 pub struct Finished {
     pub outcome: Outcome,
     pub match_ms: f64,
-}
-
-/// The hex FNV-1a 64 of the poses' bits.
-fn path_digest(path: &[sim::Pose]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in path {
-        for v in [p.x, p.y, p.heading] {
-            for b in v.to_bits().to_le_bytes() {
-                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
-            }
-        }
-    }
-    format!("{h:016x}")
 }
 
 /// Settings of one simulation besides the world and policy.
@@ -236,31 +168,19 @@ impl Setup {
     }
 
     fn config(&self) -> SimConfig {
-        SimConfig {
-            fps: self.fps,
-            seconds: self.seconds,
-            seed: self.seed,
-            order: NibbleOrder::LeftRight,
-            ..Default::default()
-        }
+        simulate::config(self.seconds, self.fps, self.seed)
     }
 }
 
-/// One simulation, built and checked (start pose, matcher, memory), not yet run.
+/// One simulation, built and checked (budget, start pose, matcher, memory), not yet run.
 pub struct Planned {
     policy: SimPolicy,
-    simulation: Simulation,
-    /// Matching; `None` for the oracle, which reads the running simulation.
-    perception: Option<Box<dyn Perception>>,
-    max_disp: f32,
-    memory: Option<Remembering>,
-    decider: avoid::Decider,
+    inner: simulate::Planned,
 }
 
 /// Builds one simulation and everything its loop needs; every refusal happens here, before
 /// any file is written.
 pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> {
-    let config = setup.config();
     let (need, largest) = setup.memory(world, policy)?;
     setup.budget.check(
         &format!("simulating {} with policy {}", world.name, policy.name()),
@@ -268,36 +188,18 @@ pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> 
         largest,
         "lower --seconds or --max-disp",
     )?;
-    let simulation = Simulation::new(world, config)?;
-    let rig = *simulation.rig();
-    let params = decision_params(policy);
-    let decider = params.build()?;
-    let perception = if policy == SimPolicy::Oracle {
-        None
-    } else {
-        let mut m = Matching::new(setup.method, setup.threads, None, setup.budget);
-        m.prepare(rig.width, rig.height)?;
-        Some(crate::perception::with_test_faults(Box::new(m)))
-    };
-    let memory = if policy.memory() {
-        let geometry = rig.geometry();
-        let floor = FloorDetector::new(geometry, FloorParams::default(), rig.width, rig.height)?;
-        Some(Remembering::new(
-            ObstacleMemory::new(geometry, MemoryParams::default())?,
-            Some(floor),
-            params.regions,
-        ))
-    } else {
-        None
-    };
-    Ok(Planned {
-        policy,
-        simulation,
-        perception,
-        max_disp: setup.method.range.max() as f32,
-        memory,
-        decider,
-    })
+    let inner = simulate::plan(
+        world,
+        policy.library(),
+        setup.config(),
+        setup.method.range.max() as f32,
+        |width, height| {
+            let mut m = Matching::new(setup.method, setup.threads, None, setup.budget);
+            m.prepare(width, height)?;
+            Ok(crate::perception::with_test_faults(Box::new(m)))
+        },
+    )?;
+    Ok(Planned { policy, inner })
 }
 
 /// A simulation someone watches or drives (`--remote`): paced to real time, with the
@@ -307,66 +209,16 @@ pub struct Live {
     pub taps: Vec<Box<dyn pilot::Tap>>,
 }
 
-/// The simulated cameras, delivering each pair at its simulated time of the wall clock when
-/// `start` is set (as fast as they render otherwise).
-struct RealTime {
-    inner: sim::SimSource,
-    start: Option<Instant>,
-}
-
-impl camera::FrameSource for RealTime {
-    fn next_pair(
-        &mut self,
-        timeout: std::time::Duration,
-    ) -> Result<Option<camera::StereoPair>, camera::SourceError> {
-        let pair = self.inner.next_pair(timeout)?;
-        if let (Some(start), Some(p)) = (self.start, &pair) {
-            let due = start + p.timestamp();
-            let now = Instant::now();
-            if due > now {
-                std::thread::sleep(due - now);
-            }
-        }
-        Ok(pair)
-    }
-    fn info(&self) -> camera::SourceInfo {
-        self.inner.info()
-    }
-    fn stats(&self) -> camera::SourceStats {
-        self.inner.stats()
-    }
-}
-
 impl Planned {
     /// Runs the simulation through the run loop, on simulated time.
     pub fn run(
-        mut self,
+        self,
         record: Option<Recorder>,
         preview: Option<PathBuf>,
         interrupted: Option<Arc<AtomicBool>>,
         live: Option<Live>,
     ) -> Result<Finished> {
-        let order = NibbleOrder::LeftRight;
-        let (source, sink, handle) = sim::connect(self.simulation);
-        let mut source = RealTime {
-            inner: source,
-            start: live.is_some().then(Instant::now),
-        };
-        let mut perception = self.perception.unwrap_or_else(|| {
-            Box::new(Oracle {
-                handle: handle.clone(),
-                max_disp: self.max_disp,
-                map: DisparityMap::new(0, 0),
-            })
-        });
-        let label = Label::new(order);
-        let mut motors = Motors::open(
-            Box::new(move || Ok(Box::new(sink.clone()) as Box<dyn MotorSink + Send>)),
-            label,
-            Clock::Source,
-        )?;
-        let mut opts = Options::new(order);
-        opts.clock = Clock::Source;
+        let mut opts = Options::new(NibbleOrder::LeftRight);
         if let Some(r) = record {
             opts.taps.push(Box::new(RecordTap::new(r)));
         }
@@ -376,22 +228,13 @@ impl Planned {
         if let Some(flag) = interrupted {
             opts.interrupted = flag;
         }
+        let real_time = live.is_some();
         if let Some(live) = live {
             opts.command = Some(live.command);
             opts.taps.extend(live.taps);
         }
-        let result = run_loop(
-            &mut source,
-            &mut *perception,
-            &mut self.decider,
-            self.memory.as_mut().map(|m| m as &mut dyn Memory),
-            &mut motors,
-            &mut opts,
-            &mut |_| {},
-        );
-        motors.shutdown()?;
-        let (_, looped) = result?;
-        let summary = handle.summary();
+        let f = self.inner.run(opts, real_time)?;
+        let summary = f.summary;
         Ok(Finished {
             outcome: Outcome {
                 world: summary.world.clone(),
@@ -402,10 +245,10 @@ impl Planned {
                 min_clearance_m: summary.min_clearance_m,
                 frames: summary.frames,
                 seconds: summary.seconds,
-                path_digest: path_digest(&summary.path),
+                path_digest: simulate::path_digest(&summary.path),
                 summary,
             },
-            match_ms: looped.median_match_ms(),
+            match_ms: f.match_ms,
         })
     }
 }
@@ -495,21 +338,7 @@ fn timing_line(runs: &[Finished]) -> String {
 }
 
 fn check_sim_settings(a: &Args) -> Result<()> {
-    if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 3600.0) {
-        bail!(
-            "--seconds {}: must be more than 0 and at most 3600",
-            a.seconds
-        );
-    }
-    // The loop stops the motors after 200 ms without a pair; simulated cameras deliver
-    // one every 1 / fps of simulated time.
-    if !(a.fps.is_finite() && (5.0..=120.0).contains(&a.fps)) {
-        bail!(
-            "--fps {}: must be from 5 (a pair at least every 200 ms, the loop's stall limit) to 120",
-            a.fps
-        );
-    }
-    Ok(())
+    simulate::check(a.seconds, a.fps)
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -565,8 +394,10 @@ pub fn run(a: Args) -> Result<()> {
                 &format!("simulation {} seed {}", world.name, a.seed),
                 &setup.method,
                 &crate::cmd_decide::DecisionArgs {
-                    rows: decision_params(a.policy).rows,
-                    ..crate::cmd_decide::DecisionArgs::new(decision_params(a.policy).policy)
+                    rows: decision_params(a.policy.library()).rows,
+                    ..crate::cmd_decide::DecisionArgs::new(
+                        decision_params(a.policy.library()).policy,
+                    )
                 },
                 serde_json::json!({ "sim_policy": a.policy.name(), "seconds": a.seconds, "fps": a.fps }),
             ),

@@ -20,6 +20,8 @@
 //!   signal handler and the panic hook stop the motors themselves first, see [`Stopper`]).
 //!
 //! Each fault is logged once when it starts and once when it ends, never per frame.
+//!
+//! [`simulate`] closes the loop through the simulator, for the binary's `sim` and Python.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -34,6 +36,7 @@ use motor::{Command, Keepalive, MotorSink, NibbleOrder, STOP_BYTE, StopHandle};
 use stereo::DisparityMap;
 
 mod command;
+pub mod simulate;
 mod tap;
 
 pub use command::{CommandInput, Mode, Sent};
