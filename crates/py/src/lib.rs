@@ -668,6 +668,140 @@ fn write_pfm(path: std::path::PathBuf, disp: &Bound<'_, PyAny>) -> PyResult<()> 
     stereopilot_io::write_pfm(&path, &map).map_err(|e| PyOSError::new_err(e.to_string()))
 }
 
+/// Perception by a plain matcher, for `sim_run` (the binary's adds its memory budget).
+struct Matched {
+    matcher: stereo::Matcher,
+    map: DisparityMap,
+    max_disp: f32,
+}
+
+impl pilot::Perception for Matched {
+    fn perceive(&mut self, pair: &camera::StereoPair) -> anyhow::Result<f64> {
+        fn view(f: &camera::GrayFrame) -> ImageView<'_> {
+            ImageView::new(f.data(), f.width(), f.height(), f.stride())
+                .expect("a GrayFrame is always a valid image")
+        }
+        let t = std::time::Instant::now();
+        self.matcher
+            .compute(&view(pair.left()), &view(pair.right()), &mut self.map)?;
+        Ok(t.elapsed().as_secs_f64() * 1e3)
+    }
+    fn map(&self) -> &DisparityMap {
+        &self.map
+    }
+    fn max_disp(&self) -> f32 {
+        self.max_disp
+    }
+    fn images<'a>(
+        &'a self,
+        pair: &'a camera::StereoPair,
+    ) -> (&'a camera::GrayFrame, &'a camera::GrayFrame) {
+        (pair.left(), pair.right())
+    }
+}
+
+/// The largest world file read (as the binary's).
+const MAX_WORLD_FILE: u64 = 64 << 20;
+
+fn load_world(spec: &str) -> PyResult<sim::World> {
+    if let Some(w) = sim::worlds::load(spec) {
+        return w.map_err(value_error);
+    }
+    let path = std::path::Path::new(spec);
+    if !path.exists() {
+        let names: Vec<&str> = sim::worlds::names().collect();
+        return Err(value_error(format!(
+            "no bundled world or file `{spec}` (bundled: {})",
+            names.join(", ")
+        )));
+    }
+    let len = std::fs::metadata(path)
+        .map_err(|e| PyOSError::new_err(format!("reading {spec}: {e}")))?
+        .len();
+    if len > MAX_WORLD_FILE {
+        return Err(value_error(format!(
+            "{spec}: a world file of {len} bytes is too large (at most {MAX_WORLD_FILE})"
+        )));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| PyOSError::new_err(format!("reading {spec}: {e}")))?;
+    sim::World::parse(spec, &text).map_err(value_error)
+}
+
+/// One simulation through the loop `stereopilot sim` runs: the suite's row as a dict.
+#[pyfunction]
+#[pyo3(signature = (world, seconds = 60.0, policy = "default", fps = 15.0, seed = 0,
+    preset = "steer", max_disp = 64, threads = 1))]
+#[allow(clippy::too_many_arguments)]
+fn sim_run<'py>(
+    py: Python<'py>,
+    world: &str,
+    seconds: f64,
+    policy: &str,
+    fps: f64,
+    seed: u64,
+    preset: &str,
+    max_disp: i64,
+    threads: i64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use pilot::simulate::{self, SimPolicy};
+    let policy = SimPolicy::parse(policy).ok_or_else(|| {
+        value_error(format!(
+            "policy {policy:?}: expected one of seed, no-memory, default, oracle"
+        ))
+    })?;
+    simulate::check(seconds, fps).map_err(value_error)?;
+    if !(1..=256).contains(&threads) {
+        return Err(value_error(format!("--threads {threads}: expected 1 to 256")));
+    }
+    let params = Overrides {
+        preset: Some(choice::<Preset>(Some(preset))?.expect("given")),
+        max_disp: whole("max-disp", Some(max_disp))?,
+        ..Default::default()
+    }
+    .params(64)
+    .map_err(value_error)?;
+    let world = load_world(world)?;
+    let config = simulate::config(seconds, fps, seed);
+    let done = py.detach(move || -> Result<simulate::Finished, String> {
+        let planned = simulate::plan(
+            &world,
+            policy,
+            config,
+            params.range.max() as f32,
+            |w, h| {
+                let matcher = stereo::Matcher::new(params, w, h)?.with_threads(threads as usize);
+                Ok(Box::new(Matched {
+                    matcher,
+                    map: DisparityMap::new(w, h),
+                    max_disp: params.range.max() as f32,
+                }))
+            },
+        )
+        .map_err(|e| pilot::one_line(&e))?;
+        planned
+            .run(pilot::Options::new(motor::NibbleOrder::LeftRight), false)
+            .map_err(|e| pilot::one_line(&e))
+    });
+    let f = done.map_err(value_error)?;
+    let s = &f.summary;
+    let d = PyDict::new(py);
+    d.set_item("world", &s.world)?;
+    d.set_item("policy", f.policy.name())?;
+    d.set_item("collisions", s.collisions)?;
+    d.set_item(
+        "collision_times_s",
+        s.collision_points.iter().map(|c| c.time_s).collect::<Vec<_>>(),
+    )?;
+    d.set_item("distance_m", s.distance_m)?;
+    d.set_item("min_clearance_m", s.min_clearance_m)?;
+    d.set_item("frames", s.frames)?;
+    d.set_item("seconds", s.seconds)?;
+    d.set_item("path_digest", simulate::path_digest(&s.path))?;
+    d.set_item("match_ms", f.match_ms)?;
+    Ok(d)
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -678,6 +812,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(score, m)?)?;
     m.add_function(wrap_pyfunction!(read_pfm, m)?)?;
     m.add_function(wrap_pyfunction!(write_pfm, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_run, m)?)?;
     let presets: Vec<&str> = Preset::NAMES.iter().map(|(n, _)| *n).collect();
     m.add("PRESETS", presets)?;
     m.add("VECTOR_UNIT", stereo::vector_unit().1)?;

@@ -21,7 +21,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from . import _native
+from . import _native, cv, middlebury, sim
 from ._native import PRESETS, VECTOR_UNIT, Matcher
 
 __all__ = [

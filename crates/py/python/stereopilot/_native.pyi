@@ -106,3 +106,13 @@ def score(
 ) -> Dict[str, Any]: ...
 def read_pfm(path: str) -> npt.NDArray[np.float32]: ...
 def write_pfm(path: str, disp: npt.NDArray[np.float32]) -> None: ...
+def sim_run(
+    world: str,
+    seconds: float = 60.0,
+    policy: str = "default",
+    fps: float = 15.0,
+    seed: int = 0,
+    preset: str = "steer",
+    max_disp: int = 64,
+    threads: int = 1,
+) -> Dict[str, Any]: ...
