@@ -141,9 +141,7 @@ fn image<'py>(
     let untyped = obj.cast::<PyUntypedArray>().map_err(|_| {
         PyTypeError::new_err(format!(
             "{what}: expected a numpy array, got {}",
-            obj.get_type()
-                .name()
-                .map_or("?".into(), |n| n.to_string())
+            obj.get_type().name().map_or("?".into(), |n| n.to_string())
         ))
     })?;
     let dtype = untyped.dtype();
@@ -332,7 +330,9 @@ impl PyMatcher {
         let out = match out {
             Some(o) => {
                 let a = o.cast::<PyArray2<f32>>().map_err(|_| {
-                    value_error("out: expected a float32 HxW array (numpy.empty((h, w), numpy.float32))")
+                    value_error(
+                        "out: expected a float32 HxW array (numpy.empty((h, w), numpy.float32))",
+                    )
                 })?;
                 if a.shape() != [h, w] {
                     return Err(value_error(format!(
@@ -358,10 +358,7 @@ impl PyMatcher {
             let Ok(mut guard) = state.try_lock() else {
                 return Done::Busy;
             };
-            if guard
-                .as_ref()
-                .is_none_or(|s| s.matcher.size() != (w, h))
-            {
+            if guard.as_ref().is_none_or(|s| s.matcher.size() != (w, h)) {
                 // Dropped first, so two sizes' buffers are never held at once.
                 *guard = None;
                 match stereo::Matcher::new(params, w, h) {
@@ -561,8 +558,9 @@ fn decide<'py>(
     };
     let mut decider = params.build().map_err(value_error)?;
     let map = disparity_map(disparity, "disparity")?;
-    let view = avoid::DisparityView::new(map.as_slice(), map.width(), map.height(), max_disp as f32)
-        .map_err(value_error)?;
+    let view =
+        avoid::DisparityView::new(map.as_slice(), map.width(), map.height(), max_disp as f32)
+            .map_err(value_error)?;
     let outcome = decider.decide(&view).map_err(value_error)?;
     let s = outcome.speeds;
     let byte = motor::Command::new(s.left.into(), s.right.into())
@@ -623,11 +621,7 @@ fn score<'py>(
         .cast::<PyArray2<u8>>()
         .map_err(|_| value_error("mask: expected a uint8 HxW array"))?;
     let (mh, mw) = (m.shape()[0], m.shape()[1]);
-    let sizes = [
-        (d.width(), d.height()),
-        (t.width(), t.height()),
-        (mw, mh),
-    ];
+    let sizes = [(d.width(), d.height()), (t.width(), t.height()), (mw, mh)];
     if sizes.iter().any(|s| *s != sizes[0]) {
         return Err(value_error(format!(
             "disp {}x{}, truth {}x{} and mask {}x{} differ in size",
@@ -657,7 +651,8 @@ fn score<'py>(
 /// A PFM disparity file (MiddEval3: inf invalid) as float32 HxW with NaN invalid.
 #[pyfunction]
 fn read_pfm<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    let map = stereopilot_io::read_pfm_disparity(&path).map_err(|e| PyOSError::new_err(e.to_string()))?;
+    let map =
+        stereopilot_io::read_pfm_disparity(&path).map_err(|e| PyOSError::new_err(e.to_string()))?;
     Ok(to_numpy(py, &map))
 }
 
@@ -752,7 +747,9 @@ fn sim_run<'py>(
     })?;
     simulate::check(seconds, fps).map_err(value_error)?;
     if !(1..=256).contains(&threads) {
-        return Err(value_error(format!("--threads {threads}: expected 1 to 256")));
+        return Err(value_error(format!(
+            "--threads {threads}: expected 1 to 256"
+        )));
     }
     let params = Overrides {
         preset: Some(choice::<Preset>(Some(preset))?.expect("given")),
@@ -764,20 +761,14 @@ fn sim_run<'py>(
     let world = load_world(world)?;
     let config = simulate::config(seconds, fps, seed);
     let done = py.detach(move || -> Result<simulate::Finished, String> {
-        let planned = simulate::plan(
-            &world,
-            policy,
-            config,
-            params.range.max() as f32,
-            |w, h| {
-                let matcher = stereo::Matcher::new(params, w, h)?.with_threads(threads as usize);
-                Ok(Box::new(Matched {
-                    matcher,
-                    map: DisparityMap::new(w, h),
-                    max_disp: params.range.max() as f32,
-                }))
-            },
-        )
+        let planned = simulate::plan(&world, policy, config, params.range.max() as f32, |w, h| {
+            let matcher = stereo::Matcher::new(params, w, h)?.with_threads(threads as usize);
+            Ok(Box::new(Matched {
+                matcher,
+                map: DisparityMap::new(w, h),
+                max_disp: params.range.max() as f32,
+            }))
+        })
         .map_err(|e| pilot::one_line(&e))?;
         planned
             .run(pilot::Options::new(motor::NibbleOrder::LeftRight), false)
@@ -791,7 +782,10 @@ fn sim_run<'py>(
     d.set_item("collisions", s.collisions)?;
     d.set_item(
         "collision_times_s",
-        s.collision_points.iter().map(|c| c.time_s).collect::<Vec<_>>(),
+        s.collision_points
+            .iter()
+            .map(|c| c.time_s)
+            .collect::<Vec<_>>(),
     )?;
     d.set_item("distance_m", s.distance_m)?;
     d.set_item("min_clearance_m", s.min_clearance_m)?;

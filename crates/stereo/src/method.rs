@@ -85,8 +85,11 @@ impl Choice for Cost {
 
 impl Choice for Mode {
     const FLAG: &'static str = "mode";
-    const NAMES: &'static [(&'static str, Self)] =
-        &[("dense", Mode::Dense), ("grid", Mode::Grid), ("sgm", Mode::Sgm)];
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("dense", Mode::Dense),
+        ("grid", Mode::Grid),
+        ("sgm", Mode::Sgm),
+    ];
 }
 
 impl Choice for Subpixel {
