@@ -10,8 +10,6 @@ use clap::ValueEnum;
 use stereo::method::{self as lib, Overrides};
 use stereo::{Cost, MatchParams, Mode, Prefilter, Subpixel};
 
-pub use stereo::method::describe;
-
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum CostArg {
     /// Sum of absolute differences.
@@ -286,4 +284,9 @@ impl MethodArgs {
             paths: self.paths,
         }
     }
+}
+
+/// A short human name for a method, e.g. `dense SAD 9x9` (`stereo::method::describe`).
+pub fn describe(p: &MatchParams) -> String {
+    lib::describe(p)
 }

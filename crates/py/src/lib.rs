@@ -216,6 +216,61 @@ enum Done {
     Failed(String),
 }
 
+/// `compute`'s arguments, checked: the size, the borrowed images and the output array.
+struct Checked<'py> {
+    h: usize,
+    w: usize,
+    l: PyReadonlyArrayDyn<'py, u8>,
+    r: PyReadonlyArrayDyn<'py, u8>,
+    out: Bound<'py, PyArray2<f32>>,
+    color: Color,
+}
+
+fn checked<'py>(
+    py: Python<'py>,
+    left: &Bound<'py, PyAny>,
+    right: &Bound<'py, PyAny>,
+    out: Option<&Bound<'py, PyAny>>,
+    color: Option<&str>,
+) -> PyResult<Checked<'py>> {
+    let color = parse_color(color)?;
+    let (h, w, l) = image("left", left, color)?;
+    let (hr, wr, r) = image("right", right, color)?;
+    if (h, w) != (hr, wr) {
+        return Err(value_error(format!(
+            "left is {w}x{h} but right is {wr}x{hr}: a pair has one size"
+        )));
+    }
+    let out = match out {
+        Some(o) => {
+            let a = o.cast::<PyArray2<f32>>().map_err(|_| {
+                value_error(
+                    "out: expected a float32 HxW array (numpy.empty((h, w), numpy.float32))",
+                )
+            })?;
+            if a.shape() != [h, w] {
+                return Err(value_error(format!(
+                    "out: shape {:?}, the images are {h}x{w} (HxW)",
+                    a.shape()
+                )));
+            }
+            if !a.is_c_contiguous() {
+                return Err(value_error("out: must be C-contiguous"));
+            }
+            a.clone()
+        }
+        None => PyArray2::<f32>::zeros(py, [h, w], false),
+    };
+    Ok(Checked {
+        h,
+        w,
+        l,
+        r,
+        out,
+        color,
+    })
+}
+
 #[pymethods]
 impl PyMatcher {
     #[new]
@@ -319,34 +374,14 @@ impl PyMatcher {
         out: Option<&Bound<'py, PyAny>>,
         color: Option<&str>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let color = parse_color(color)?;
-        let (h, w, l) = image("left", left, color)?;
-        let (hr, wr, r) = image("right", right, color)?;
-        if (h, w) != (hr, wr) {
-            return Err(value_error(format!(
-                "left is {w}x{h} but right is {wr}x{hr}: a pair has one size"
-            )));
-        }
-        let out = match out {
-            Some(o) => {
-                let a = o.cast::<PyArray2<f32>>().map_err(|_| {
-                    value_error(
-                        "out: expected a float32 HxW array (numpy.empty((h, w), numpy.float32))",
-                    )
-                })?;
-                if a.shape() != [h, w] {
-                    return Err(value_error(format!(
-                        "out: shape {:?}, the images are {h}x{w} (HxW)",
-                        a.shape()
-                    )));
-                }
-                if !a.is_c_contiguous() {
-                    return Err(value_error("out: must be C-contiguous"));
-                }
-                a.clone()
-            }
-            None => PyArray2::<f32>::zeros(py, [h, w], false),
-        };
+        let Checked {
+            h,
+            w,
+            l,
+            r,
+            out,
+            color,
+        } = checked(py, left, right, out, color)?;
         let mut o = out
             .try_readwrite()
             .map_err(|e| value_error(format!("out: {e}")))?;
@@ -400,29 +435,29 @@ impl PyMatcher {
         }
     }
 
-    /// Only the argument checks of `compute` (no matching): to time the call overhead.
+    /// Only what `compute` does besides matching (the argument checks, the borrows, the GIL
+    /// released and taken back, the lock): to time the call overhead.
     #[pyo3(signature = (left, right, out = None, color = None))]
     fn _checks<'py>(
         &self,
+        py: Python<'py>,
         left: &Bound<'py, PyAny>,
         right: &Bound<'py, PyAny>,
         out: Option<&Bound<'py, PyAny>>,
         color: Option<&str>,
     ) -> PyResult<()> {
-        let color = parse_color(color)?;
-        let (h, w, l) = image("left", left, color)?;
-        let (hr, wr, r) = image("right", right, color)?;
-        if (h, w) != (hr, wr) {
-            return Err(value_error("size mismatch"));
-        }
-        if let Some(o) = out {
-            let a = o
-                .cast::<PyArray2<f32>>()
-                .map_err(|_| value_error("out: expected a float32 HxW array"))?;
-            let mut rw = a.try_readwrite().map_err(|e| value_error(e.to_string()))?;
-            std::hint::black_box(rw.as_slice_mut().is_ok());
-        }
-        std::hint::black_box((input(&l, color).needs_copy(), input(&r, color).needs_copy()));
+        let c = checked(py, left, right, out, color)?;
+        let mut o = c
+            .out
+            .try_readwrite()
+            .map_err(|e| value_error(format!("out: {e}")))?;
+        let dst = o.as_slice_mut().expect("checked: contiguous");
+        let (li, ri) = (input(&c.l, c.color), input(&c.r, c.color));
+        let state = &self.state;
+        py.detach(|| {
+            let guard = state.try_lock();
+            std::hint::black_box((guard.is_ok(), li.needs_copy(), ri.needs_copy(), dst.len()));
+        });
         Ok(())
     }
 
