@@ -253,3 +253,40 @@ def test_repr_and_properties():
     assert (m.min_disp, m.max_disp, m.preset, m.threads) == (4, 48, "quality", 1)
     assert "SGM census 5x5 1x1" in repr(m)
     assert stereopilot.Matcher(None).preset is None
+
+
+def test_compute_releases_the_gil(tsukuba):
+    # Python code runs in another thread while a frame is matched. Held for the whole frame,
+    # the GIL would let the counting loop run only around the call (a switch interval,
+    # 0.1 ms here); released, it counts throughout.
+    import sys
+    import time
+
+    big_l = np.tile(tsukuba.left, (2, 2))
+    big_r = np.tile(tsukuba.right, (2, 2))
+    m = stereopilot.Matcher("quality", max_disp=16)
+    m.compute(big_l, big_r)
+    state = {"ticks": 0, "stop": False}
+
+    def count() -> None:
+        while not state["stop"]:
+            state["ticks"] += 1
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-4)
+    t = threading.Thread(target=count)
+    try:
+        t.start()
+        time.sleep(0.05)
+        t0, c0 = time.perf_counter(), state["ticks"]
+        time.sleep(0.1)  # the rate when nothing else holds the GIL
+        rate = (state["ticks"] - c0) / (time.perf_counter() - t0)
+        t0, c0 = time.perf_counter(), state["ticks"]
+        for _ in range(3):
+            m.compute(big_l, big_r)
+        during = (state["ticks"] - c0) / (time.perf_counter() - t0)
+    finally:
+        state["stop"] = True
+        t.join()
+        sys.setswitchinterval(old)
+    assert during > 0.1 * rate, (during, rate)
