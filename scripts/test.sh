@@ -35,10 +35,12 @@ step "Python tools" python_tools
 step "simulator suite" bash scripts/sim-suite.sh
 # The Python package (crates/py: pyo3 + numpy, built by maturin): the abi3 wheel in release,
 # installed into the venv, its tests against the release binary the suite built (every
-# preset bit for bit against `disparity --pfm`, the OpenCV-shaped wrappers, arrays, threads).
+# preset bit for bit against `disparity --pfm`, the OpenCV-shaped wrappers, arrays, threads,
+# decide, eval and sim). It has its own workspace and target dir (crates/py/target).
 python_package() {
   rm -rf crates/py/target/wheels
-  (cd crates/py && ../../.venv/bin/maturin build --release --locked --quiet -o target/wheels)
+  .venv/bin/maturin build -m crates/py/Cargo.toml --release --locked --quiet \
+    -o crates/py/target/wheels
   .venv/bin/pip install -q --force-reinstall --no-deps crates/py/target/wheels/stereopilot-*.whl
   STEREOPILOT_BIN=target/release/stereopilot .venv/bin/python -m pytest crates/py/tests -q
 }
