@@ -38,6 +38,7 @@ mod disparity;
 mod grid;
 mod image;
 mod matcher;
+pub mod method;
 mod par;
 mod params;
 mod post;
