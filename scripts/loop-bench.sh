@@ -2,7 +2,8 @@
 # What the run loop adds beyond matching, at QVGA: replays N copies of a scene scaled to
 # 320x240 through `stereopilot run` as fast as possible, once to the dry-run sink and once
 # to a real pty (socat), and once to the dry-run sink with the phone remote on and a client
-# reading its three views, and prints run's closing line (median matching ms, loop overhead
+# reading its three views, and once with the Foxglove tap on (--mcap, then --mcap and
+# --foxglove), and prints run's closing line (median matching ms, loop overhead
 # ms = delivery to byte written minus matching, latency ms).
 #   bash scripts/loop-bench.sh [SCENE_DIR] [PAIRS] [method flags...]
 set -euo pipefail
@@ -54,3 +55,12 @@ if command -v curl >/dev/null; then
     --pace fastest --quiet --max-disp 64 --remote "127.0.0.1:$port" --remote-token "$token" \
     "${flags[@]}" 2>&1 >/dev/null | grep finished
 fi
+echo "dry-run sink with --mcap (every channel recorded), ${flags[*]}:"
+./target/release/stereopilot run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
+  --max-disp 64 --mcap "$tmp/a.mcap" "${flags[@]}" 2>&1 >/dev/null | grep -E "finished|foxglove: [0-9]"
+echo "  ($(du -k "$tmp/a.mcap" | cut -f1) KiB for $n pairs)"
+port=$((20000 + RANDOM % 20000))
+echo "dry-run sink with --mcap and --foxglove (no client), ${flags[*]}:"
+./target/release/stereopilot run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
+  --max-disp 64 --mcap "$tmp/b.mcap" --foxglove "127.0.0.1:$port" "${flags[@]}" 2>&1 >/dev/null |
+  grep -E "finished|foxglove: [0-9]"

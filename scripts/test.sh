@@ -23,9 +23,9 @@ step "firmware" make -C firmware test
 step "ARM under qemu" bash scripts/arm.sh
 # Python tools (OpenCV calibration) in a project venv.
 python_tools() {
-  if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest" 2>/dev/null; then
+  if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest, mcap, websockets" 2>/dev/null; then
     python3 -m venv .venv
-    .venv/bin/pip install -q "opencv-python-headless<5" numpy pytest
+    .venv/bin/pip install -q "opencv-python-headless<5" numpy pytest mcap websockets
   fi
   .venv/bin/python -m pytest tools -q
 }
@@ -40,6 +40,11 @@ web_tests() {
   node web-tests/remote.test.mjs target/release/stereopilot
 }
 step "remote page in Chromium" web_tests
+# Foxglove and MCAP, on the release build the simulator suite made: a sim's MCAP file read
+# back with the `mcap` package (channels, schemas, counts, a pair equal to --record's),
+# replayed by run --replay FILE.mcap, and the live server spoken to by a `websockets`
+# client (foxglove.websocket.v1: advertised channels, subscriptions deliver).
+step "Foxglove and MCAP" .venv/bin/python tools/foxglove_check.py target/release/stereopilot
 # The Debian package (cargo-deb) from the release build the simulator suite made, installed
 # with dpkg (as root) and run from /usr/bin; the unit verified where it is installed. The
 # cross-built packages and tarballs are scripts/release.sh (slow, not run here).

@@ -39,8 +39,9 @@ pub struct Args {
     /// Right camera: /dev/videoN or video:FILE; not needed with replay:DIR.
     #[arg(long, value_name = "SRC")]
     pub right: Option<String>,
-    /// Replay a recording (from --record) or a folder with left/ and right/ PNGs.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["left", "right"])]
+    /// Replay a recording (from --record, or an MCAP file from --mcap) or a folder with
+    /// left/ and right/ PNGs.
+    #[arg(long, value_name = "DIR|FILE.mcap", conflicts_with_all = ["left", "right"])]
     pub replay: Option<PathBuf>,
     /// Where the bytes go: a serial port (/dev/ttyUSB0) or dry-run (print one line per byte).
     #[arg(long, value_name = "SINK")]
@@ -60,6 +61,8 @@ pub struct Args {
     pub preview: Option<PathBuf>,
     #[command(flatten)]
     pub remote: crate::phone::RemoteArgs,
+    #[command(flatten)]
+    pub foxglove: crate::fox::FoxgloveArgs,
     /// Replay and video speed: recorded, fastest or a frame rate.
     #[arg(long, default_value = "recorded")]
     pub pace: Pacing,
@@ -106,7 +109,7 @@ pub struct Args {
 impl Args {
     fn source(&self) -> Result<Box<dyn FrameSource + Send>> {
         if let Some(dir) = &self.replay {
-            return Ok(camera::replay::open_replay(dir, self.pace)?);
+            return replay(dir.as_ref(), self.pace);
         }
         let left = self
             .left
@@ -116,7 +119,7 @@ impl Args {
             if self.right.is_some() {
                 bail!("--left replay:DIR replays both cameras; drop --right");
             }
-            return Ok(camera::replay::open_replay(dir, self.pace)?);
+            return replay(dir.as_ref(), self.pace);
         }
         let right = self
             .right
@@ -159,6 +162,14 @@ impl Args {
     fn cameras(&self, _left: &str, _right: &str) -> Result<Box<dyn FrameSource + Send>> {
         bail!("camera capture needs Video4Linux (Linux); use video:FILE or --replay")
     }
+}
+
+/// A recording folder, an image folder, or an MCAP file (by its extension).
+fn replay(path: &std::path::Path, pace: Pacing) -> Result<Box<dyn FrameSource + Send>> {
+    if path.extension().is_some_and(|e| e == "mcap") {
+        return Ok(Box::new(stereopilot_foxglove::McapSource::open(path, pace)?));
+    }
+    Ok(camera::replay::open_replay(path, pace)?)
 }
 
 /// `--format`: auto, or one pixel format.
@@ -234,6 +245,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(dir) = &a.record {
         Recorder::check(dir)?;
     }
+    a.foxglove.check()?;
     let serial = SerialConfig::with_baud(a.baud);
     serial.validate()?;
     let mut source = a.source()?;
@@ -310,6 +322,16 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(path) = &a.preview {
         opts.taps.push(Box::new(crate::preview::tap(path.clone())?));
     }
+    let fox_meter = match a.foxglove.start(
+        settings_json(&info.description, &params, &a.decision, a.settings.clone()),
+        &note,
+    )? {
+        Some(s) => {
+            opts.taps.push(Box::new(s.tap));
+            Some(s.meter)
+        }
+        None => None,
+    };
     opts.stall = Duration::from_millis(a.stall_ms);
     if !a.quiet {
         opts.taps.push(Box::new(StatusLine::new(
@@ -339,6 +361,12 @@ pub fn run(a: Args) -> Result<()> {
     let (end, summary) = result?;
     if let Some(dir) = &a.record {
         log(&format!("recorded to {}", dir.display()));
+    }
+    if let Some(m) = &fox_meter {
+        log(&crate::fox::cost_line(m));
+    }
+    if let Some(p) = &a.foxglove.mcap {
+        log(&format!("recorded to {}", p.display()));
     }
     shutdown?;
     let how = match (end, caught.name()) {

@@ -92,7 +92,7 @@ pub struct Args {
     #[arg(long, value_name = "OUT")]
     pub json: Option<PathBuf>,
     /// Every bundled world with every policy; one table.
-    #[arg(long, conflicts_with_all = ["world", "policy", "record", "preview", "remote"])]
+    #[arg(long, conflicts_with_all = ["world", "policy", "record", "preview", "remote", "foxglove", "mcap"])]
     pub suite: bool,
     /// With --suite: only these worlds (comma-separated).
     #[arg(long, value_delimiter = ',', requires = "suite")]
@@ -105,6 +105,8 @@ pub struct Args {
     pub list: bool,
     #[command(flatten)]
     pub remote: crate::phone::RemoteArgs,
+    #[command(flatten)]
+    pub foxglove: crate::fox::FoxgloveArgs,
     /// Matching flags (default: --preset steer).
     #[command(flatten)]
     pub method: MethodArgs,
@@ -255,6 +257,8 @@ pub struct Planned {
     max_disp: f32,
     memory: Option<Remembering>,
     decider: avoid::Decider,
+    /// The Foxglove tap, and whether to pace to real time for its live view.
+    foxglove: Option<(stereopilot_foxglove::FoxgloveTap, bool)>,
 }
 
 /// Builds one simulation and everything its loop needs; every refusal happens here, before
@@ -297,6 +301,7 @@ pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> 
         max_disp: setup.method.range.max() as f32,
         memory,
         decider,
+        foxglove: None,
     })
 }
 
@@ -338,6 +343,13 @@ impl camera::FrameSource for RealTime {
 }
 
 impl Planned {
+    /// Publishes to Foxglove too (with the true pose and the world); `real_time` paces the
+    /// simulation to the wall clock, for watching it live.
+    pub fn with_foxglove(mut self, tap: stereopilot_foxglove::FoxgloveTap, real_time: bool) -> Self {
+        self.foxglove = Some((tap, real_time));
+        self
+    }
+
     /// Runs the simulation through the run loop, on simulated time.
     pub fn run(
         mut self,
@@ -348,9 +360,10 @@ impl Planned {
     ) -> Result<Finished> {
         let order = NibbleOrder::LeftRight;
         let (source, sink, handle) = sim::connect(self.simulation);
+        let real_time = live.is_some() || self.foxglove.as_ref().is_some_and(|f| f.1);
         let mut source = RealTime {
             inner: source,
-            start: live.is_some().then(Instant::now),
+            start: real_time.then(Instant::now),
         };
         let mut perception = self.perception.unwrap_or_else(|| {
             Box::new(Oracle {
@@ -379,6 +392,10 @@ impl Planned {
         if let Some(live) = live {
             opts.command = Some(live.command);
             opts.taps.extend(live.taps);
+        }
+        if let Some((tap, _)) = self.foxglove.take() {
+            let tap = handle.with(|s| tap.with_sim(handle.clone(), s.world()));
+            opts.taps.push(Box::new(tap));
         }
         let result = run_loop(
             &mut source,
@@ -543,8 +560,9 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(dir) = &a.record {
         Recorder::check(dir)?;
     }
+    a.foxglove.check()?;
     let world = load_world(&a.world)?;
-    let planned = plan(&world, a.policy, &setup)?;
+    let mut planned = plan(&world, a.policy, &setup)?;
     let interrupted = Arc::new(AtomicBool::new(false));
     let caught = crate::safety::on_signals(Default::default(), interrupted.clone())?;
     let started = a.remote.start(&note)?;
@@ -585,7 +603,23 @@ pub fn run(a: Args) -> Result<()> {
             describe(&setup.method)
         }
     ));
+    let settings = crate::cmd_run::settings_json(
+        &format!("simulation {} seed {}", world.name, a.seed),
+        &setup.method,
+        &crate::cmd_decide::DecisionArgs::new(decision_params(a.policy).policy),
+        serde_json::json!({ "sim_policy": a.policy.name(), "seconds": a.seconds, "fps": a.fps }),
+    );
+    let fox_meter = match a.foxglove.start(settings, &note)? {
+        Some(s) => {
+            planned = planned.with_foxglove(s.tap, a.foxglove.foxglove.is_some());
+            Some(s.meter)
+        }
+        None => None,
+    };
     let f = planned.run(record, a.preview.clone(), Some(interrupted), live)?;
+    if let Some(m) = &fox_meter {
+        note(&crate::fox::cost_line(m));
+    }
     if let Some(sig) = caught.name() {
         note(&format!(
             "interrupted by {sig} after {:.1} simulated seconds",

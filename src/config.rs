@@ -100,7 +100,7 @@ pub const TABLES: [(&str, &str); 7] = [
     ),
     (
         "output",
-        "Recording, the preview picture and the status line.",
+        "Recording, the preview picture, the status line and Foxglove (live view and MCAP recording).",
     ),
     ("remote", "The phone remote (off unless address is set)."),
 ];
@@ -163,6 +163,8 @@ pub const KEYS: &[Key] = &[
     key("output", "record", "record", Text, C("\"/var/lib/stereopilot/run1\"")),
     key("output", "preview", "preview", Text, C("\"/run/stereopilot/preview.png\"")),
     key("output", "quiet", "quiet", Switch, D),
+    key("output", "foxglove", "foxglove", Text, C("\"127.0.0.1:8765\"")),
+    key("output", "mcap", "mcap", Text, C("\"/var/lib/stereopilot/run1.mcap\"")),
     key("remote", "address", "remote", Text, C("\"0.0.0.0:8443\"")),
     key("remote", "token", "remote_token", Text, C("\"changeme1234\"")),
     key("remote", "http", "remote_http", Switch, D),

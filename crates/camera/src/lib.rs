@@ -64,7 +64,7 @@ pub mod v4l2;
 pub mod video;
 
 pub use frame::{FrameError, GrayFrame, Side, StereoPair};
-pub use source::{FrameSource, Pacing, Recovery, SourceError, SourceInfo, SourceStats};
+pub use source::{FrameSource, Pacer, Pacing, Recovery, SourceError, SourceInfo, SourceStats};
 
 #[cfg(test)]
 mod tests {

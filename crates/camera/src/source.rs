@@ -282,19 +282,20 @@ impl Pacing {
 /// not after the start: a consumer that falls behind gets the next pair at once but never
 /// a burst, and replays never drop pairs, so a replay is deterministic.
 #[derive(Debug, Clone)]
-pub(crate) struct Pacer {
+pub struct Pacer {
     pacing: Pacing,
     last: Option<(Instant, Duration)>,
 }
 
 impl Pacer {
-    pub(crate) fn new(pacing: Pacing) -> Self {
+    /// A pacer that has handed out nothing yet (the first pair is due at once).
+    pub fn new(pacing: Pacing) -> Self {
         Self { pacing, last: None }
     }
 
     /// Sleeps until the pair stamped `timestamp` is due, or for `timeout` if that comes
     /// first. Returns `false` when it timed out (the pair is not due yet).
-    pub(crate) fn wait(&mut self, timestamp: Duration, timeout: Duration) -> bool {
+    pub fn wait(&mut self, timestamp: Duration, timeout: Duration) -> bool {
         let due = match (self.pacing, self.last) {
             (Pacing::Fastest, _) | (_, None) => None,
             // A gap too large for the clock (a corrupt recording) is delivered at once.
@@ -318,7 +319,7 @@ impl Pacer {
     }
 
     /// Records that the pair stamped `timestamp` was handed out now.
-    pub(crate) fn delivered(&mut self, timestamp: Duration) {
+    pub fn delivered(&mut self, timestamp: Duration) {
         self.last = Some((Instant::now(), timestamp));
     }
 }

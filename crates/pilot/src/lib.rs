@@ -92,6 +92,11 @@ pub trait Memory {
         speeds: Speeds,
         dt_s: f32,
     ) -> Senses<'_>;
+
+    /// The obstacle memory's grid, for taps that draw it (`None`: not a grid memory).
+    fn grid(&self) -> Option<&ObstacleMemory> {
+        None
+    }
 }
 
 /// The decision carried by the byte being sent, for sinks that print it (dry run).
@@ -187,6 +192,10 @@ impl Memory for Remembering {
             heading_rad: self.memory.pose().heading_rad,
             sees_floor,
         }
+    }
+
+    fn grid(&self) -> Option<&ObstacleMemory> {
+        Some(&self.memory)
     }
 }
 
@@ -703,6 +712,7 @@ pub fn run_loop(
                     decider,
                     outcome: &outcome,
                     remembered: memory.is_some().then_some(remembered.as_slice()),
+                    memory: memory.as_deref().and_then(|m| m.grid()),
                     sent,
                     byte,
                     label,

@@ -32,6 +32,8 @@ pub struct FrameReport<'a> {
     /// The obstacle memory's remembered nearness per region (`None` without a memory;
     /// negative: nothing remembered).
     pub remembered: Option<&'a [f32]>,
+    /// The obstacle memory itself (its cells and estimated pose), `None` without one.
+    pub memory: Option<&'a avoid::memory::ObstacleMemory>,
     /// What was sent: the decider's speeds, or the command input's.
     pub sent: Sent,
     /// The byte sent.
