@@ -8,8 +8,9 @@
    per frame), and the images of one frame, decoded with a protobuf parser written here,
    equal the PNGs of the recording of the same run.
 2. `run --replay FILE.mcap --record DIR`: the replayed pairs equal the recorded ones.
-3. `sim --foxglove 127.0.0.1:0`: a `websockets` client speaking foxglove.websocket.v1 sees
-   every channel advertised, subscribes to three and gets their messages.
+3. `sim --foxglove 127.0.0.1:0`: a `websockets` client speaking the Foxglove WebSocket
+   protocol (offered as foxglove.websocket.v1 and foxglove.sdk.v1, its name in the SDK's
+   server) sees every channel advertised, subscribes to three and gets their messages.
 """
 import asyncio
 import csv
@@ -176,8 +177,11 @@ def replay(exe: str, tmp: Path, mcap_path: Path, rec: Path):
 
 
 async def live_client(url: str):
-    async with websockets.connect(url, subprotocols=["foxglove.websocket.v1"]) as ws:
-        check(ws.subprotocol == "foxglove.websocket.v1", "subprotocol negotiated")
+    # The protocol's original name and the SDK's (since 0.30 its server accepts only
+    # foxglove.sdk.v1 and .v1.1, the same messages; current Foxglove apps offer both).
+    offered = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
+    async with websockets.connect(url, subprotocols=offered) as ws:
+        check(ws.subprotocol in offered, f"subprotocol negotiated: {ws.subprotocol}")
         channels = {}
         while not all(t in channels for t in FRAME_TOPICS):
             msg = json.loads(await asyncio.wait_for(ws.recv(), 10))
@@ -218,13 +222,12 @@ def live(exe: str):
         check(url, "the live address is printed")
         topics = asyncio.run(live_client(url))
         print(f"live: {url}, {len(topics)} channels advertised, subscriptions deliver")
-    finally:
         p.send_signal(signal.SIGINT)
-        try:
-            p.wait(20)
-        except subprocess.TimeoutExpired:
+        check(p.wait(20) == 0, "sim ends cleanly on SIGINT")
+    finally:
+        if p.poll() is None:
             p.kill()
-            raise
+            p.wait()
 
 
 def main():
