@@ -6,6 +6,7 @@
 # --foxglove), and prints run's closing line (median matching ms, loop overhead
 # ms = delivery to byte written minus matching, latency ms).
 #   bash scripts/loop-bench.sh [SCENE_DIR] [PAIRS] [method flags...]
+# STEREOPILOT=path/to/binary uses that build instead of building the release one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scene=${1:-../shared/data/middlebury/Teddy}
@@ -14,7 +15,10 @@ shift $(( $# > 2 ? 2 : $# )) || true
 flags=("$@")
 [ ${#flags[@]} -gt 0 ] || flags=(--preset balanced)
 command -v ffmpeg >/dev/null || { echo "ffmpeg is not installed" >&2; exit 2; }
-cargo build --release --quiet
+if [ -z "${STEREOPILOT:-}" ]; then
+  cargo build --release --quiet
+  STEREOPILOT=./target/release/stereopilot
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"; [ -n "${socat_pid:-}" ] && kill "$socat_pid" 2>/dev/null; kill $(jobs -p) 2>/dev/null || true' EXIT
 mkdir -p "$tmp/seq/left" "$tmp/seq/right"
@@ -25,7 +29,7 @@ for i in $(seq -w 1 "$n"); do
   ln "$tmp/r.png" "$tmp/seq/right/$i.png"
 done
 echo "dry-run sink, ${flags[*]}:"
-./target/release/stereopilot run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
+"$STEREOPILOT" run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
   --max-disp 64 "${flags[@]}" 2>&1 >/dev/null | grep finished
 if command -v socat >/dev/null; then
   socat -d -d pty,raw,echo=0,link="$tmp/a" pty,raw,echo=0,link="$tmp/b" 2>/dev/null &
@@ -33,7 +37,7 @@ if command -v socat >/dev/null; then
   for _ in $(seq 50); do [ -e "$tmp/b" ] && break; sleep 0.1; done
   cat "$tmp/b" >/dev/null 2>&1 &
   echo "pty sink (socat), ${flags[*]}:"
-  ./target/release/stereopilot run --replay "$tmp/seq" --motor "$tmp/a" --pace fastest --quiet \
+  "$STEREOPILOT" run --replay "$tmp/seq" --motor "$tmp/a" --pace fastest --quiet \
     --max-disp 64 "${flags[@]}" 2>&1 | grep finished
 fi
 if command -v curl >/dev/null; then
@@ -51,16 +55,24 @@ if command -v curl >/dev/null; then
   ) &
   echo "dry-run sink with the remote on and a client reading its views, ${flags[*]}:"
   # (Its certificate goes to a throwaway config folder.)
-  XDG_CONFIG_HOME="$tmp/config" ./target/release/stereopilot run --replay "$tmp/seq" --motor dry-run \
+  XDG_CONFIG_HOME="$tmp/config" "$STEREOPILOT" run --replay "$tmp/seq" --motor dry-run \
     --pace fastest --quiet --max-disp 64 --remote "127.0.0.1:$port" --remote-token "$token" \
     "${flags[@]}" 2>&1 >/dev/null | grep finished
 fi
 echo "dry-run sink with --mcap (every channel recorded), ${flags[*]}:"
-./target/release/stereopilot run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
+"$STEREOPILOT" run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
   --max-disp 64 --mcap "$tmp/a.mcap" "${flags[@]}" 2>&1 >/dev/null | grep -E "finished|foxglove: [0-9]"
 echo "  ($(du -k "$tmp/a.mcap" | cut -f1) KiB for $n pairs)"
 port=$((20000 + RANDOM % 20000))
-echo "dry-run sink with --mcap and --foxglove (no client), ${flags[*]}:"
-./target/release/stereopilot run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
+client=none
+if [ -x .venv/bin/python ] && .venv/bin/python -c "import websockets" 2>/dev/null; then
+  .venv/bin/python tools/foxglove_subscribe.py "ws://127.0.0.1:$port" &
+  sub_pid=$!
+  client="a client subscribed to every channel"
+fi
+echo "dry-run sink with --mcap and --foxglove ($client), ${flags[*]}:"
+"$STEREOPILOT" run --replay "$tmp/seq" --motor dry-run --pace fastest --quiet \
   --max-disp 64 --mcap "$tmp/b.mcap" --foxglove "127.0.0.1:$port" "${flags[@]}" 2>&1 >/dev/null |
   grep -E "finished|foxglove: [0-9]"
+[ -n "${sub_pid:-}" ] && wait "$sub_pid"
+true

@@ -167,7 +167,9 @@ impl Args {
 /// A recording folder, an image folder, or an MCAP file (by its extension).
 fn replay(path: &std::path::Path, pace: Pacing) -> Result<Box<dyn FrameSource + Send>> {
     if path.extension().is_some_and(|e| e == "mcap") {
-        return Ok(Box::new(stereopilot_foxglove::McapSource::open(path, pace)?));
+        return Ok(Box::new(stereopilot_foxglove::McapSource::open(
+            path, pace,
+        )?));
     }
     Ok(camera::replay::open_replay(path, pace)?)
 }

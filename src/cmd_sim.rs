@@ -345,7 +345,11 @@ impl camera::FrameSource for RealTime {
 impl Planned {
     /// Publishes to Foxglove too (with the true pose and the world); `real_time` paces the
     /// simulation to the wall clock, for watching it live.
-    pub fn with_foxglove(mut self, tap: stereopilot_foxglove::FoxgloveTap, real_time: bool) -> Self {
+    pub fn with_foxglove(
+        mut self,
+        tap: stereopilot_foxglove::FoxgloveTap,
+        real_time: bool,
+    ) -> Self {
         self.foxglove = Some((tap, real_time));
         self
     }

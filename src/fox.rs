@@ -62,7 +62,9 @@ impl FoxgloveArgs {
 
 /// The closing line on what the tap cost the loop.
 pub fn cost_line(meter: &Mutex<TapCost>) -> String {
-    let c = *meter.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let c = *meter
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     format!(
         "foxglove: {} frames, {:.3} ms per frame on the loop's thread (slowest {:.3} ms)",
         c.frames,

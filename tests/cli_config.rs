@@ -125,7 +125,7 @@ fn bad_config_files_are_refused_with_file_and_line_before_anything_is_written() 
     let o = run(&["run", "--config", "robot.toml"], dir.path());
     refused(
         &o,
-        "error: the argument '--left <SRC>' cannot be used with '--replay <DIR>' (see --help) (robot.toml:3: camera.left)",
+        "error: the argument '--left <SRC>' cannot be used with '--replay <DIR|FILE.mcap>' (see --help) (robot.toml:3: camera.left)",
     );
     // Where no flag named is the file's, the error says the flags include its keys.
     std::fs::write(

@@ -155,9 +155,7 @@ mod tests {
 
     #[test]
     fn a_wall_becomes_a_box_along_its_centre_line() {
-        let world = sim::worlds::load("room")
-            .expect("bundled")
-            .expect("parses");
+        let world = sim::worlds::load("room").expect("bundled").expect("parses");
         let solids = scene_of(&world);
         assert_eq!(
             solids.len(),

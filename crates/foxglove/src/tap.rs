@@ -24,7 +24,7 @@ use pilot::{FrameReport, Tap, Tick};
 use serde_json::json;
 
 use crate::scene::{Solid, scene_update, yaw_quaternion};
-use crate::{DEFAULT_ADDR, Error, METADATA_NAME, TIME_BASE_KEY};
+use crate::{Error, METADATA_NAME, TIME_BASE_KEY};
 
 /// Where the tap publishes; at least one of the two.
 #[derive(Debug, Clone, Default)]
@@ -116,7 +116,8 @@ struct SimView {
 /// writer appends it to a buffered file. Both together cost well under the 0.5 ms a frame
 /// this tap may take at 320x240 (measured: [`meter`](Self::meter), `scripts/loop-bench.sh`).
 pub struct FoxgloveTap {
-    ctx: Arc<Context>,
+    /// Binds the channels to the sinks; dropping it stops all logging.
+    _ctx: Arc<Context>,
     runtime: Option<tokio::runtime::Runtime>,
     server: Option<WebSocketServerHandle>,
     local: Option<SocketAddr>,
@@ -286,7 +287,7 @@ impl FoxgloveTap {
             decision,
             motor,
             status,
-            ctx,
+            _ctx: ctx,
             runtime,
             server,
             local,
@@ -320,11 +321,6 @@ impl FoxgloveTap {
         self.cost.clone()
     }
 
-    /// The default address, for flags.
-    pub fn default_addr() -> &'static str {
-        DEFAULT_ADDR
-    }
-
     fn stamp(&self, t: Duration) -> (u64, Timestamp) {
         let ns = self.base_ns.saturating_add(t.as_nanos() as u64);
         let ts = Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
@@ -343,7 +339,14 @@ impl FoxgloveTap {
         }
     }
 
-    fn transform(parent: &str, child: &str, x: f64, y: f64, yaw: f64, ts: Timestamp) -> FrameTransform {
+    fn transform(
+        parent: &str,
+        child: &str,
+        x: f64,
+        y: f64,
+        yaw: f64,
+        ts: Timestamp,
+    ) -> FrameTransform {
         FrameTransform {
             timestamp: Some(ts),
             parent_frame_id: parent.into(),
@@ -357,7 +360,8 @@ impl FoxgloveTap {
         let (ns, ts) = self.stamp(f.pair.timestamp());
         let at = PartialMetadata::with_log_time(ns);
         self.left.log_with_meta(&Self::image(f.pair.left(), ts), at);
-        self.right.log_with_meta(&Self::image(f.pair.right(), ts), at);
+        self.right
+            .log_with_meta(&Self::image(f.pair.right(), ts), at);
         if self.disparity.has_sinks() {
             let map = f.map;
             self.bytes.clear();
@@ -556,7 +560,6 @@ impl Tap for FoxgloveTap {
                 )
             })?;
         }
-        let _ = &self.ctx;
         Ok(())
     }
 }

@@ -17,8 +17,8 @@ fn pairs(n: u64) -> Vec<StereoPair> {
     (0..n)
         .map(|i| {
             let l = GrayFrame::from_fn(W, H, |x, y| (x * 7 + y * 3 + i as usize) as u8).unwrap();
-            let r = GrayFrame::from_fn(W, H, |x, y| (x * 5 + y * 11 + 2 * i as usize) as u8)
-                .unwrap();
+            let r =
+                GrayFrame::from_fn(W, H, |x, y| (x * 5 + y * 11 + 2 * i as usize) as u8).unwrap();
             StereoPair::new(l, r, Duration::from_millis(40 * i + 3), Duration::ZERO, i).unwrap()
         })
         .collect()
@@ -83,7 +83,10 @@ fn a_recording_replays_as_the_same_pairs_with_their_timestamps() {
         ..Default::default()
     })
     .unwrap();
-    assert!(partial_path(&path).exists(), "written under the partial name");
+    assert!(
+        partial_path(&path).exists(),
+        "written under the partial name"
+    );
     assert!(!path.exists(), "not under its name before it is complete");
     let input = pairs(9);
     run(tap, input.clone());
