@@ -66,8 +66,9 @@ pub fn cost_line(meter: &Mutex<TapCost>) -> String {
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
     format!(
-        "foxglove: {} frames, {:.3} ms per frame on the loop's thread (slowest {:.3} ms)",
+        "foxglove: {} frames ({} dropped), {:.3} ms per frame on the loop's thread (slowest {:.3} ms)",
         c.frames,
+        c.dropped,
         c.mean_ms(),
         c.max_s * 1e3
     )

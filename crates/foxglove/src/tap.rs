@@ -8,9 +8,12 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use anyhow::Result;
-use avoid::memory::ObstacleMemory;
-use camera::GrayFrame;
+use std::sync::mpsc::{SyncSender, TrySendError, sync_channel};
+
+use anyhow::{Context as _, Result};
+use avoid::Outcome;
+use avoid::memory::MemoryCell;
+use camera::{GrayFrame, StereoPair};
 use foxglove::bytes::Bytes;
 use foxglove::messages::{
     FrameTransform, Grid, PackedElementField, Pose, Quaternion, RawImage, SceneUpdate, Timestamp,
@@ -20,8 +23,9 @@ use foxglove::{
     Channel, Context, McapWriteOptions, McapWriterHandle, PartialMetadata, RawChannel, Schema,
     WebSocketServerHandle,
 };
-use pilot::{FrameReport, Tap, Tick};
+use pilot::{FrameReport, Sent, Tap, Tick};
 use serde_json::json;
+use stereo::DisparityMap;
 
 use crate::scene::{Solid, scene_update, yaw_quaternion};
 use crate::{Error, METADATA_NAME, TIME_BASE_KEY};
@@ -79,12 +83,15 @@ fn check_mcap_path(p: &Path) -> Result<(), Error> {
     Ok(())
 }
 
-/// What the tap's `frame` took on the loop's thread, for the README's figures.
+/// What the tap's `frame` took on the loop's thread (the copy into the queue), and the
+/// frames it dropped.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TapCost {
-    /// Frames published.
+    /// Frames handed to the publishing thread.
     pub frames: u64,
-    /// Their total time, seconds.
+    /// Frames dropped because the thread was [`QUEUE`] frames behind (live view only).
+    pub dropped: u64,
+    /// The loop's time in `frame`, all frames, seconds.
     pub total_s: f64,
     /// The slowest frame, seconds.
     pub max_s: f64,
@@ -103,25 +110,45 @@ struct Mcap {
     path: PathBuf,
 }
 
+/// The running simulation, for the robot's true pose.
 struct SimView {
     handle: sim::SimHandle,
-    solids: Vec<Solid>,
-    start: sim::Pose,
 }
 
-/// The loop's results on Foxglove channels (see the [crate docs](crate) for the list).
-///
-/// `frame` encodes and hands each message to the SDK on the loop's thread: the WebSocket
-/// server queues it per client (a slow client loses messages, never the loop), the MCAP
-/// writer appends it to a buffered file. Both together cost well under the 0.5 ms a frame
-/// this tap may take at 320x240 (measured: [`meter`](Self::meter), `scripts/loop-bench.sh`).
-pub struct FoxgloveTap {
-    /// Binds the channels to the sinks; dropping it stops all logging.
-    _ctx: Arc<Context>,
-    runtime: Option<tokio::runtime::Runtime>,
-    server: Option<WebSocketServerHandle>,
-    local: Option<SocketAddr>,
-    mcap: Option<Mcap>,
+/// Frames waiting for the publishing thread; one more is dropped (and counted).
+const QUEUE: usize = 4;
+
+/// The obstacle memory as the thread needs it: its live cells and estimated pose.
+struct Cells {
+    cells: Vec<MemoryCell>,
+    pose: avoid::memory::Pose,
+    cell_m: f32,
+    extent_m: f32,
+}
+
+/// One frame's results, owned, for the publishing thread.
+struct Owned {
+    pair: StereoPair,
+    map: DisparityMap,
+    outcome: Outcome,
+    remembered: Option<Vec<f32>>,
+    sent: Sent,
+    byte: u8,
+    label: String,
+    match_ms: f64,
+    latency_ms: f64,
+    memory: Option<Cells>,
+    sim_pose: Option<sim::Pose>,
+}
+
+enum Job {
+    Frame(Box<Owned>),
+    Status(Vec<u8>, u64),
+}
+
+/// The channels and what publishing keeps between frames; lives on the thread.
+struct Publisher {
+    base_ns: u64,
     left: Channel<RawImage>,
     right: Channel<RawImage>,
     disparity: Channel<RawImage>,
@@ -131,11 +158,36 @@ pub struct FoxgloveTap {
     tf: Channel<FrameTransform>,
     world: Channel<SceneUpdate>,
     grid: Channel<Grid>,
+    /// The world's solids and the robot's start (sim).
+    scene: Option<(Vec<Solid>, sim::Pose)>,
+    last_world: Option<Duration>,
+    bytes: Vec<u8>,
+}
+
+/// The loop's results on Foxglove channels (see the [crate docs](crate) for the list).
+///
+/// On the loop's thread, `frame` only copies the frame's results (the pair, the map, the
+/// decision: about 0.5 MB at 320x240) into a queue of [`QUEUE`] frames; a thread of its own
+/// encodes them and hands them to the SDK, whose WebSocket server queues them per client (a
+/// slow client loses messages, never the loop) and whose MCAP writer appends them to a
+/// buffered file. When the thread falls behind by more than the queue, a recording makes
+/// the loop wait (every frame is recorded; at a camera's rate the thread never falls
+/// behind, a replay at `--pace fastest` can outrun it), and a live view alone drops the
+/// frame (counted in [`TapCost::dropped`]). What `frame` costs
+/// the loop is kept in [`meter`](Self::meter) (`scripts/loop-bench.sh` prints it).
+pub struct FoxgloveTap {
+    /// Binds the channels to the sinks; dropping it stops all logging.
+    _ctx: Arc<Context>,
+    runtime: Option<tokio::runtime::Runtime>,
+    server: Option<WebSocketServerHandle>,
+    local: Option<SocketAddr>,
+    mcap: Option<Mcap>,
+    publisher: Option<Publisher>,
+    queue: Option<SyncSender<Job>>,
+    thread: Option<std::thread::JoinHandle<()>>,
     sim: Option<SimView>,
     base_ns: u64,
-    last_world: Option<Duration>,
     last_status: Option<Duration>,
-    bytes: Vec<u8>,
     cost: Arc<Mutex<TapCost>>,
 }
 
@@ -163,6 +215,11 @@ fn number() -> serde_json::Value {
     json!({"type": "number"})
 }
 
+fn stamp(base_ns: u64, t: Duration) -> (u64, Timestamp) {
+    let ns = base_ns.saturating_add(t.as_nanos() as u64);
+    let ts = Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
+    (ns, ts)
+}
 impl FoxgloveTap {
     /// Starts the outputs: binds the server, creates `NAME.mcap.partial`. Call
     /// [`Outputs::check`] first, with the other refusals, so that a refused run leaves
@@ -277,7 +334,8 @@ impl FoxgloveTap {
                 "corrupt_frames": number(), "last_skew_ms": {"type": ["number", "null"]},
                 "max_skew_ms": number(), "reopens": number()}}),
         )?;
-        Ok(Self {
+        let publisher = Publisher {
+            base_ns,
             left: ctx.channel_builder(crate::LEFT_TOPIC).build(),
             right: ctx.channel_builder(crate::RIGHT_TOPIC).build(),
             disparity: ctx.channel_builder("/disparity").build(),
@@ -287,27 +345,32 @@ impl FoxgloveTap {
             decision,
             motor,
             status,
+            scene: None,
+            last_world: None,
+            bytes: Vec::new(),
+        };
+        Ok(Self {
             _ctx: ctx,
             runtime,
             server,
             local,
             mcap,
+            publisher: Some(publisher),
+            queue: None,
+            thread: None,
             sim: None,
             base_ns,
-            last_world: None,
             last_status: None,
-            bytes: Vec::new(),
             cost: Arc::new(Mutex::new(TapCost::default())),
         })
     }
 
     /// A simulation: also the robot's true pose and the world.
     pub fn with_sim(mut self, handle: sim::SimHandle, world: &sim::World) -> Self {
-        self.sim = Some(SimView {
-            handle,
-            solids: crate::scene_of(world),
-            start: world.start,
-        });
+        if let Some(p) = &mut self.publisher {
+            p.scene = Some((crate::scene_of(world), world.start));
+        }
+        self.sim = Some(SimView { handle });
         self
     }
 
@@ -321,49 +384,64 @@ impl FoxgloveTap {
         self.cost.clone()
     }
 
-    fn stamp(&self, t: Duration) -> (u64, Timestamp) {
-        let ns = self.base_ns.saturating_add(t.as_nanos() as u64);
-        let ts = Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
-        (ns, ts)
-    }
-
-    fn image(frame: &GrayFrame, ts: Timestamp) -> RawImage {
-        RawImage {
-            timestamp: Some(ts),
-            frame_id: "camera".into(),
-            width: frame.width() as u32,
-            height: frame.height() as u32,
-            encoding: "mono8".into(),
-            step: frame.stride() as u32,
-            data: Bytes::copy_from_slice(frame.data()),
+    /// The queue to the publishing thread, started on first use.
+    fn queue(&mut self) -> Result<&SyncSender<Job>> {
+        if self.queue.is_none() {
+            let mut p = self
+                .publisher
+                .take()
+                .expect("the publisher until the thread has it");
+            let (tx, rx) = sync_channel::<Job>(QUEUE);
+            let thread = std::thread::Builder::new()
+                .name("foxglove-publish".into())
+                .spawn(move || {
+                    for job in rx {
+                        match job {
+                            Job::Frame(f) => p.frame(&f),
+                            Job::Status(v, ns) => p
+                                .status
+                                .log_with_meta(&v, PartialMetadata::with_log_time(ns)),
+                        }
+                    }
+                })
+                .context("starting the foxglove-publish thread")?;
+            self.queue = Some(tx);
+            self.thread = Some(thread);
         }
+        Ok(self.queue.as_ref().expect("just set"))
     }
+}
 
-    fn transform(
-        parent: &str,
-        child: &str,
-        x: f64,
-        y: f64,
-        yaw: f64,
-        ts: Timestamp,
-    ) -> FrameTransform {
-        FrameTransform {
-            timestamp: Some(ts),
-            parent_frame_id: parent.into(),
-            child_frame_id: child.into(),
-            translation: Some(Vector3 { x, y, z: 0.0 }),
-            rotation: Some(yaw_quaternion(yaw)),
-        }
+fn image(frame: &GrayFrame, ts: Timestamp) -> RawImage {
+    RawImage {
+        timestamp: Some(ts),
+        frame_id: "camera".into(),
+        width: frame.width() as u32,
+        height: frame.height() as u32,
+        encoding: "mono8".into(),
+        step: frame.stride() as u32,
+        data: Bytes::copy_from_slice(frame.data()),
     }
+}
 
-    fn publish_frame(&mut self, f: &FrameReport<'_>) {
-        let (ns, ts) = self.stamp(f.pair.timestamp());
+fn transform(parent: &str, child: &str, x: f64, y: f64, yaw: f64, ts: Timestamp) -> FrameTransform {
+    FrameTransform {
+        timestamp: Some(ts),
+        parent_frame_id: parent.into(),
+        child_frame_id: child.into(),
+        translation: Some(Vector3 { x, y, z: 0.0 }),
+        rotation: Some(yaw_quaternion(yaw)),
+    }
+}
+
+impl Publisher {
+    fn frame(&mut self, f: &Owned) {
+        let (ns, ts) = stamp(self.base_ns, f.pair.timestamp());
         let at = PartialMetadata::with_log_time(ns);
-        self.left.log_with_meta(&Self::image(f.pair.left(), ts), at);
-        self.right
-            .log_with_meta(&Self::image(f.pair.right(), ts), at);
+        self.left.log_with_meta(&image(f.pair.left(), ts), at);
+        self.right.log_with_meta(&image(f.pair.right(), ts), at);
         if self.disparity.has_sinks() {
-            let map = f.map;
+            let map = &f.map;
             self.bytes.clear();
             self.bytes.reserve(map.as_slice().len() * 4);
             for d in map.as_slice() {
@@ -383,7 +461,7 @@ impl FoxgloveTap {
             );
         }
         if self.decision.has_sinks() {
-            let mut v = serde_json::to_value(f.outcome).unwrap_or_default();
+            let mut v = serde_json::to_value(&f.outcome).unwrap_or_default();
             v["sequence"] = json!(f.pair.sequence());
             v["label"] = json!(f.label);
             v["sent"] = json!({
@@ -392,7 +470,7 @@ impl FoxgloveTap {
                 "guard_on": f.sent.guard.on, "guard_cut": f.sent.guard.cut,
                 "expired": f.sent.expired,
             });
-            v["remembered"] = match f.remembered {
+            v["remembered"] = match &f.remembered {
                 Some(r) => json!(
                     r.iter()
                         .map(|&d| avoid::is_valid(d).then_some(d))
@@ -409,14 +487,13 @@ impl FoxgloveTap {
             &serde_json::to_vec(&json!({"byte": f.byte, "label": f.label})).unwrap_or_default(),
             at,
         );
-        if let Some(s) = &self.sim {
-            let pose = s.handle.with(|sim| sim.pose());
+        if let (Some((solids, start)), Some(pose)) = (&self.scene, f.sim_pose) {
             self.tf.log_with_meta(
-                &Self::transform("world", "robot", pose.x, pose.y, pose.heading, ts),
+                &transform("world", "robot", pose.x, pose.y, pose.heading, ts),
                 at,
             );
             self.tf.log_with_meta(
-                &Self::transform("world", "odom", s.start.x, s.start.y, s.start.heading, ts),
+                &transform("world", "odom", start.x, start.y, start.heading, ts),
                 at,
             );
             let t = f.pair.timestamp();
@@ -425,12 +502,12 @@ impl FoxgloveTap {
                 .is_none_or(|w| t.saturating_sub(w) >= Duration::from_secs(1))
             {
                 self.last_world = Some(t);
-                self.world.log_with_meta(&scene_update(&s.solids, ts), at);
+                self.world.log_with_meta(&scene_update(solids, ts), at);
             }
-        } else if let Some(m) = f.memory {
-            let p = m.pose();
+        } else if let Some(m) = &f.memory {
+            let p = m.pose;
             self.tf.log_with_meta(
-                &Self::transform(
+                &transform(
                     "odom",
                     "robot",
                     p.x_m.into(),
@@ -441,7 +518,7 @@ impl FoxgloveTap {
                 at,
             );
         }
-        if let Some(m) = f.memory
+        if let Some(m) = &f.memory
             && self.grid.has_sinks()
         {
             self.grid.log_with_meta(&memory_grid(m, ts), at);
@@ -451,14 +528,14 @@ impl FoxgloveTap {
 
 /// The memory's cells in a square around its estimated pose, in `odom`: one byte a cell,
 /// the cell's strength (0: nothing remembered, 255: just seen).
-pub(crate) fn memory_grid(m: &ObstacleMemory, ts: Timestamp) -> Grid {
-    let cell = m.params().cell_m;
-    let side = ((m.params().extent_m / cell).round() as i64).max(1);
-    let p = m.pose();
+fn memory_grid(m: &Cells, ts: Timestamp) -> Grid {
+    let cell = m.cell_m;
+    let side = ((m.extent_m / cell).round() as i64).max(1);
+    let p = m.pose;
     let ox = (p.x_m / cell).floor() as i64 - side / 2;
     let oy = (p.y_m / cell).floor() as i64 - side / 2;
     let mut data = vec![0u8; (side * side) as usize];
-    for c in m.cells() {
+    for c in &m.cells {
         let i = (c.x_m / cell).floor() as i64 - ox;
         let j = (c.y_m / cell).floor() as i64 - oy;
         if (0..side).contains(&i) && (0..side).contains(&j) {
@@ -501,10 +578,46 @@ pub(crate) fn memory_grid(m: &ObstacleMemory, ts: Timestamp) -> Grid {
 impl Tap for FoxgloveTap {
     fn frame(&mut self, f: &FrameReport<'_>) -> Result<()> {
         let began = Instant::now();
-        self.publish_frame(f);
+        let memory = f.memory.map(|m| Cells {
+            cells: m.cells().collect(),
+            pose: m.pose(),
+            cell_m: m.params().cell_m,
+            extent_m: m.params().extent_m,
+        });
+        let sim_pose = self.sim.as_ref().map(|s| s.handle.with(|sim| sim.pose()));
+        let owned = Owned {
+            pair: f.pair.clone(),
+            map: f.map.clone(),
+            outcome: f.outcome.clone(),
+            remembered: f.remembered.map(<[f32]>::to_vec),
+            sent: f.sent,
+            byte: f.byte,
+            label: f.label.to_string(),
+            match_ms: f.match_ms,
+            latency_ms: f.latency_ms,
+            memory,
+            sim_pose,
+        };
+        let recording = self.mcap.is_some();
+        let queue = self.queue()?;
+        let ended = || anyhow::anyhow!("the foxglove-publish thread ended");
+        let job = Job::Frame(Box::new(owned));
+        // A recording keeps every frame: the loop waits for room (only ever when the loop
+        // outruns the thread, as a replay at --pace fastest can). Live only, it drops.
+        let dropped = if recording {
+            queue.send(job).map_err(|_| ended())?;
+            false
+        } else {
+            match queue.try_send(job) {
+                Ok(()) => false,
+                Err(TrySendError::Full(_)) => true,
+                Err(TrySendError::Disconnected(_)) => return Err(ended()),
+            }
+        };
         let took = began.elapsed().as_secs_f64();
         let mut c = self.cost.lock().unwrap_or_else(PoisonError::into_inner);
         c.frames += 1;
+        c.dropped += dropped as u64;
         c.total_s += took;
         c.max_s = c.max_s.max(took);
         Ok(())
@@ -518,7 +631,7 @@ impl Tap for FoxgloveTap {
             return Ok(());
         }
         self.last_status = Some(t.now);
-        let (ns, _) = self.stamp(t.now);
+        let (ns, _) = stamp(self.base_ns, t.now);
         let s = t.source;
         let v = json!({
             "health": t.health.as_str(),
@@ -529,15 +642,20 @@ impl Tap for FoxgloveTap {
             "max_skew_ms": s.max_skew.as_secs_f64() * 1e3,
             "reopens": s.reopens,
         });
-        self.status.log_with_meta(
-            &serde_json::to_vec(&v).unwrap_or_default(),
-            PartialMetadata::with_log_time(ns),
-        );
+        let job = Job::Status(serde_json::to_vec(&v).unwrap_or_default(), ns);
+        // A status line lost to a full queue is replaced by the next one.
+        let _ = self.queue()?.try_send(job);
         Ok(())
     }
 
     /// Stops the server, writes the MCAP summary and gives the file its name.
     fn finish(&mut self) -> Result<()> {
+        // The thread publishes what is queued, then ends.
+        self.queue = None;
+        if let Some(t) = self.thread.take() {
+            t.join()
+                .map_err(|_| anyhow::anyhow!("the foxglove-publish thread panicked"))?;
+        }
         if let Some(server) = self.server.take() {
             server.stop().detach_all();
         }
@@ -566,6 +684,10 @@ impl Tap for FoxgloveTap {
 
 impl Drop for FoxgloveTap {
     fn drop(&mut self) {
+        self.queue = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
         // A tap dropped without `finish` (the loop failed to start) leaves no file under
         // the asked-for name; the partial one is removed as well.
         if let Some(m) = self.mcap.take() {
