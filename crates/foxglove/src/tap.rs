@@ -8,12 +8,12 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use std::sync::mpsc::{SyncSender, TrySendError, sync_channel};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 
 use anyhow::{Context as _, Result};
 use avoid::Outcome;
 use avoid::memory::MemoryCell;
-use camera::{GrayFrame, StereoPair};
+use camera::GrayFrame;
 use foxglove::bytes::Bytes;
 use foxglove::messages::{
     FrameTransform, Grid, PackedElementField, Pose, Quaternion, RawImage, SceneUpdate, Timestamp,
@@ -128,7 +128,10 @@ struct Cells {
 
 /// One frame's results, owned, for the publishing thread.
 struct Owned {
-    pair: StereoPair,
+    left: GrayFrame,
+    right: GrayFrame,
+    timestamp: Duration,
+    sequence: u64,
     map: DisparityMap,
     outcome: Outcome,
     remembered: Option<Vec<f32>>,
@@ -184,6 +187,9 @@ pub struct FoxgloveTap {
     mcap: Option<Mcap>,
     publisher: Option<Publisher>,
     queue: Option<SyncSender<Job>>,
+    /// Frames the thread has published, back for their buffers to be reused: the loop
+    /// copies into them instead of allocating half a megabyte a frame.
+    spent: Option<Receiver<Box<Owned>>>,
     thread: Option<std::thread::JoinHandle<()>>,
     sim: Option<SimView>,
     base_ns: u64,
@@ -357,6 +363,7 @@ impl FoxgloveTap {
             mcap,
             publisher: Some(publisher),
             queue: None,
+            spent: None,
             thread: None,
             sim: None,
             base_ns,
@@ -392,12 +399,16 @@ impl FoxgloveTap {
                 .take()
                 .expect("the publisher until the thread has it");
             let (tx, rx) = sync_channel::<Job>(QUEUE);
+            let (back, spent) = sync_channel::<Box<Owned>>(QUEUE + 2);
             let thread = std::thread::Builder::new()
                 .name("foxglove-publish".into())
                 .spawn(move || {
                     for job in rx {
                         match job {
-                            Job::Frame(f) => p.frame(&f),
+                            Job::Frame(f) => {
+                                p.frame(&f);
+                                let _ = back.try_send(f);
+                            }
                             Job::Status(v, ns) => p
                                 .status
                                 .log_with_meta(&v, PartialMetadata::with_log_time(ns)),
@@ -406,6 +417,7 @@ impl FoxgloveTap {
                 })
                 .context("starting the foxglove-publish thread")?;
             self.queue = Some(tx);
+            self.spent = Some(spent);
             self.thread = Some(thread);
         }
         Ok(self.queue.as_ref().expect("just set"))
@@ -436,10 +448,10 @@ fn transform(parent: &str, child: &str, x: f64, y: f64, yaw: f64, ts: Timestamp)
 
 impl Publisher {
     fn frame(&mut self, f: &Owned) {
-        let (ns, ts) = stamp(self.base_ns, f.pair.timestamp());
+        let (ns, ts) = stamp(self.base_ns, f.timestamp);
         let at = PartialMetadata::with_log_time(ns);
-        self.left.log_with_meta(&image(f.pair.left(), ts), at);
-        self.right.log_with_meta(&image(f.pair.right(), ts), at);
+        self.left.log_with_meta(&image(&f.left, ts), at);
+        self.right.log_with_meta(&image(&f.right, ts), at);
         if self.disparity.has_sinks() {
             let map = &f.map;
             self.bytes.clear();
@@ -462,7 +474,7 @@ impl Publisher {
         }
         if self.decision.has_sinks() {
             let mut v = serde_json::to_value(&f.outcome).unwrap_or_default();
-            v["sequence"] = json!(f.pair.sequence());
+            v["sequence"] = json!(f.sequence);
             v["label"] = json!(f.label);
             v["sent"] = json!({
                 "left": f.sent.speeds.left, "right": f.sent.speeds.right,
@@ -496,7 +508,7 @@ impl Publisher {
                 &transform("world", "odom", start.x, start.y, start.heading, ts),
                 at,
             );
-            let t = f.pair.timestamp();
+            let t = f.timestamp;
             if self
                 .last_world
                 .is_none_or(|w| t.saturating_sub(w) >= Duration::from_secs(1))
@@ -575,6 +587,15 @@ fn memory_grid(m: &Cells, ts: Timestamp) -> Grid {
     }
 }
 
+/// Copies `src` into `dst`, reusing `dst`'s buffer when the sizes agree.
+fn copy_frame(dst: &mut GrayFrame, src: &GrayFrame) {
+    if (dst.width(), dst.height()) == (src.width(), src.height()) {
+        dst.data_mut().copy_from_slice(src.data());
+    } else {
+        *dst = src.clone();
+    }
+}
+
 impl Tap for FoxgloveTap {
     fn frame(&mut self, f: &FrameReport<'_>) -> Result<()> {
         let began = Instant::now();
@@ -585,23 +606,52 @@ impl Tap for FoxgloveTap {
             extent_m: m.params().extent_m,
         });
         let sim_pose = self.sim.as_ref().map(|s| s.handle.with(|sim| sim.pose()));
-        let owned = Owned {
-            pair: f.pair.clone(),
-            map: f.map.clone(),
-            outcome: f.outcome.clone(),
-            remembered: f.remembered.map(<[f32]>::to_vec),
-            sent: f.sent,
-            byte: f.byte,
-            label: f.label.to_string(),
-            match_ms: f.match_ms,
-            latency_ms: f.latency_ms,
-            memory,
-            sim_pose,
+        self.queue()?;
+        let reused = self.spent.as_ref().and_then(|r| r.try_recv().ok());
+        let owned = match reused {
+            Some(mut o) => {
+                copy_frame(&mut o.left, f.pair.left());
+                copy_frame(&mut o.right, f.pair.right());
+                if (o.map.width(), o.map.height()) == (f.map.width(), f.map.height()) {
+                    o.map.as_mut_slice().copy_from_slice(f.map.as_slice());
+                } else {
+                    o.map = f.map.clone();
+                }
+                o.timestamp = f.pair.timestamp();
+                o.sequence = f.pair.sequence();
+                o.outcome.clone_from(f.outcome);
+                o.remembered = f.remembered.map(<[f32]>::to_vec);
+                o.sent = f.sent;
+                o.byte = f.byte;
+                o.label.clear();
+                o.label.push_str(f.label);
+                o.match_ms = f.match_ms;
+                o.latency_ms = f.latency_ms;
+                o.memory = memory;
+                o.sim_pose = sim_pose;
+                o
+            }
+            None => Box::new(Owned {
+                left: f.pair.left().clone(),
+                right: f.pair.right().clone(),
+                timestamp: f.pair.timestamp(),
+                sequence: f.pair.sequence(),
+                map: f.map.clone(),
+                outcome: f.outcome.clone(),
+                remembered: f.remembered.map(<[f32]>::to_vec),
+                sent: f.sent,
+                byte: f.byte,
+                label: f.label.to_string(),
+                match_ms: f.match_ms,
+                latency_ms: f.latency_ms,
+                memory,
+                sim_pose,
+            }),
         };
         let recording = self.mcap.is_some();
         let queue = self.queue()?;
         let ended = || anyhow::anyhow!("the foxglove-publish thread ended");
-        let job = Job::Frame(Box::new(owned));
+        let job = Job::Frame(owned);
         // A recording keeps every frame: the loop waits for room (only ever when the loop
         // outruns the thread, as a replay at --pace fastest can). Live only, it drops.
         let dropped = if recording {
