@@ -89,7 +89,7 @@ pub struct Args {
     #[arg(long, value_name = "OUT")]
     pub json: Option<PathBuf>,
     /// Every bundled world with every policy; one table.
-    #[arg(long, conflicts_with_all = ["world", "policy", "record", "preview", "remote"])]
+    #[arg(long, conflicts_with_all = ["world", "policy", "record", "preview", "remote", "foxglove", "mcap"])]
     pub suite: bool,
     /// With --suite: only these worlds (comma-separated).
     #[arg(long, value_delimiter = ',', requires = "suite")]
@@ -102,6 +102,8 @@ pub struct Args {
     pub list: bool,
     #[command(flatten)]
     pub remote: crate::phone::RemoteArgs,
+    #[command(flatten)]
+    pub foxglove: crate::fox::FoxgloveArgs,
     /// Matching flags (default: --preset steer).
     #[command(flatten)]
     pub method: MethodArgs,
@@ -176,6 +178,8 @@ impl Setup {
 pub struct Planned {
     policy: SimPolicy,
     inner: simulate::Planned,
+    /// The Foxglove tap, and whether to pace to real time for its live view.
+    foxglove: Option<(stereopilot_foxglove::FoxgloveTap, bool)>,
 }
 
 /// Builds one simulation and everything its loop needs; every refusal happens here, before
@@ -199,7 +203,11 @@ pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> 
             Ok(crate::perception::with_test_faults(Box::new(m)))
         },
     )?;
-    Ok(Planned { policy, inner })
+    Ok(Planned {
+        policy,
+        inner,
+        foxglove: None,
+    })
 }
 
 /// A simulation someone watches or drives (`--remote`): paced to real time, with the
@@ -210,6 +218,17 @@ pub struct Live {
 }
 
 impl Planned {
+    /// Publishes to Foxglove too (with the true pose and the world); `real_time` paces the
+    /// simulation to the wall clock, for watching it live.
+    pub fn with_foxglove(
+        mut self,
+        tap: stereopilot_foxglove::FoxgloveTap,
+        real_time: bool,
+    ) -> Self {
+        self.foxglove = Some((tap, real_time));
+        self
+    }
+
     /// Runs the simulation through the run loop, on simulated time.
     pub fn run(
         self,
@@ -233,7 +252,17 @@ impl Planned {
             opts.command = Some(live.command);
             opts.taps.extend(live.taps);
         }
-        let f = self.inner.run(opts, real_time)?;
+        let real_time = real_time || self.foxglove.as_ref().is_some_and(|f| f.1);
+        let foxglove = self.foxglove.map(|f| f.0);
+        let f = self.inner.run_watched(opts, real_time, |handle| {
+            foxglove
+                .map(|tap| {
+                    let tap = handle.with(|s| tap.with_sim(handle.clone(), s.world()));
+                    Box::new(tap) as Box<dyn pilot::Tap>
+                })
+                .into_iter()
+                .collect()
+        })?;
         let summary = f.summary;
         Ok(Finished {
             outcome: Outcome {
@@ -372,8 +401,9 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(dir) = &a.record {
         Recorder::check(dir)?;
     }
+    a.foxglove.check()?;
     let world = load_world(&a.world)?;
-    let planned = plan(&world, a.policy, &setup)?;
+    let mut planned = plan(&world, a.policy, &setup)?;
     let interrupted = Arc::new(AtomicBool::new(false));
     let caught = crate::safety::on_signals(Default::default(), interrupted.clone())?;
     let started = a.remote.start(&note)?;
@@ -416,7 +446,23 @@ pub fn run(a: Args) -> Result<()> {
             describe(&setup.method)
         }
     ));
+    let settings = crate::cmd_run::settings_json(
+        &format!("simulation {} seed {}", world.name, a.seed),
+        &setup.method,
+        &crate::cmd_decide::DecisionArgs::new(decision_params(a.policy.library()).policy),
+        serde_json::json!({ "sim_policy": a.policy.name(), "seconds": a.seconds, "fps": a.fps }),
+    );
+    let fox_meter = match a.foxglove.start(settings, &note)? {
+        Some(s) => {
+            planned = planned.with_foxglove(s.tap, a.foxglove.foxglove.is_some());
+            Some(s.meter)
+        }
+        None => None,
+    };
     let f = planned.run(record, a.preview.clone(), Some(interrupted), live)?;
+    if let Some(m) = &fox_meter {
+        note(&crate::fox::cost_line(m));
+    }
     if let Some(sig) = caught.name() {
         note(&format!(
             "interrupted by {sig} after {:.1} simulated seconds",

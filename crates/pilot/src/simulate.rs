@@ -253,9 +253,21 @@ impl Planned {
     /// Runs the simulation through the run loop on simulated time, with the caller's taps,
     /// command input and interruption in `opts` (its clock and order are set here); paced to
     /// the wall clock when `real_time` (someone watches), as fast as it renders otherwise.
-    pub fn run(mut self, mut opts: Options, real_time: bool) -> Result<Finished> {
+    pub fn run(self, opts: Options, real_time: bool) -> Result<Finished> {
+        self.run_watched(opts, real_time, |_| Vec::new())
+    }
+
+    /// [`Planned::run`] with more taps made from the running simulation's handle (those
+    /// that show the true pose or the world, as Foxglove's does).
+    pub fn run_watched(
+        mut self,
+        mut opts: Options,
+        real_time: bool,
+        watch: impl FnOnce(&sim::SimHandle) -> Vec<Box<dyn crate::Tap>>,
+    ) -> Result<Finished> {
         let order = NibbleOrder::LeftRight;
         let (source, sink, handle) = sim::connect(self.simulation);
+        opts.taps.extend(watch(&handle));
         let mut source = Paced {
             inner: source,
             start: real_time.then(Instant::now),
