@@ -60,6 +60,20 @@ t=$(date +%s)
 echo "== $target: camera tests under qemu"
 cargo test -q -p camera --profile qemu --target "$target"
 echo "== $target: V4L2 capture against the fake webcams"
-cargo build -q --profile qemu --target "$target" --bin stereopilot
+# Without the phone remote and Foxglove (default features: tokio, TLS and the Foxglove SDK are
+# well over half of this build, and the capture path uses none of them).
+cargo build -q --profile qemu --target "$target" --bin stereopilot --no-default-features
 STEREOPILOT_FAKE_TARGET=$target STEREOPILOT_FAKE_PROFILE=qemu cargo test -q --test cli_v4l2
 echo "== $target: camera and capture: $(($(date +%s) - t)) s"
+# That build refuses what it left out, in one line and with a non-zero exit.
+bin=./target/$target/qemu/stereopilot
+qemu="qemu-arm -L /usr/arm-linux-gnueabihf"
+for flags in "--foxglove" "--mcap $tmp/x.mcap" "--remote"; do
+  # shellcheck disable=SC2086
+  if said=$($qemu "$bin" sim --world blank-wall --seconds 1 $flags 2>&1); then
+    echo "sim $flags ran in a build without its feature" >&2
+    exit 1
+  fi
+  grep -q "^error: .*built without .*(cargo feature [a-z]*)$" <<<"$said" || { echo "sim $flags: $said" >&2; exit 1; }
+done
+echo "$target without default features: --foxglove, --mcap and --remote refused in one line"

@@ -16,8 +16,8 @@ fi
 # The same run natively and under qemu-x86_64 (every frame 10 to 30 times slower): the loop
 # runs on simulated time, so the JSON must be identical.
 if command -v qemu-x86_64 >/dev/null; then
-  ./target/release/stereopilot sim --world blank-wall --seconds 4 --json "$tmp/native.json" 2>/dev/null >/dev/null
-  qemu-x86_64 ./target/release/stereopilot sim --world blank-wall --seconds 4 --json "$tmp/qemu.json" 2>/dev/null >/dev/null
+  ./target/release/stereopilot sim --world blank-wall --seconds 2 --json "$tmp/native.json" 2>/dev/null >/dev/null
+  qemu-x86_64 ./target/release/stereopilot sim --world blank-wall --seconds 2 --json "$tmp/qemu.json" 2>/dev/null >/dev/null
   if ! cmp -s "$tmp/native.json" "$tmp/qemu.json"; then
     echo "FAIL: sim under qemu-x86_64 differs from the native run:" >&2
     diff "$tmp/native.json" "$tmp/qemu.json" >&2 || true

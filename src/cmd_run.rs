@@ -109,7 +109,7 @@ pub struct Args {
 impl Args {
     fn source(&self) -> Result<Box<dyn FrameSource + Send>> {
         if let Some(dir) = &self.replay {
-            return replay(dir.as_ref(), self.pace);
+            return crate::fox::open_replay(dir.as_ref(), self.pace);
         }
         let left = self
             .left
@@ -119,7 +119,7 @@ impl Args {
             if self.right.is_some() {
                 bail!("--left replay:DIR replays both cameras; drop --right");
             }
-            return replay(dir.as_ref(), self.pace);
+            return crate::fox::open_replay(dir.as_ref(), self.pace);
         }
         let right = self
             .right
@@ -162,16 +162,6 @@ impl Args {
     fn cameras(&self, _left: &str, _right: &str) -> Result<Box<dyn FrameSource + Send>> {
         bail!("camera capture needs Video4Linux (Linux); use video:FILE or --replay")
     }
-}
-
-/// A recording folder, an image folder, or an MCAP file (by its extension).
-fn replay(path: &std::path::Path, pace: Pacing) -> Result<Box<dyn FrameSource + Send>> {
-    if path.extension().is_some_and(|e| e == "mcap") {
-        return Ok(Box::new(stereopilot_foxglove::McapSource::open(
-            path, pace,
-        )?));
-    }
-    Ok(camera::replay::open_replay(path, pace)?)
 }
 
 /// `--format`: auto, or one pixel format.
@@ -307,8 +297,8 @@ pub fn run(a: Args) -> Result<()> {
     let _remote = match a.remote.start(&note)? {
         Some(s) => {
             opts.command = Some(s.command);
-            opts.taps.push(Box::new(s.tap));
-            Some(s.remote)
+            opts.taps.push(s.tap);
+            Some(s.server)
         }
         None => None,
     };
@@ -329,8 +319,9 @@ pub fn run(a: Args) -> Result<()> {
         &note,
     )? {
         Some(s) => {
-            opts.taps.push(Box::new(s.tap));
-            Some(s.meter)
+            let meter = s.meter();
+            opts.taps.push(s.tap());
+            Some(meter)
         }
         None => None,
     };
@@ -365,7 +356,7 @@ pub fn run(a: Args) -> Result<()> {
         log(&format!("recorded to {}", dir.display()));
     }
     if let Some(m) = &fox_meter {
-        log(&crate::fox::cost_line(m));
+        log(&m.line());
     }
     if let Some(p) = &a.foxglove.mcap {
         log(&format!("recorded to {}", p.display()));

@@ -179,7 +179,7 @@ pub struct Planned {
     policy: SimPolicy,
     inner: simulate::Planned,
     /// The Foxglove tap, and whether to pace to real time for its live view.
-    foxglove: Option<(stereopilot_foxglove::FoxgloveTap, bool)>,
+    foxglove: Option<(crate::fox::Started, bool)>,
 }
 
 /// Builds one simulation and everything its loop needs; every refusal happens here, before
@@ -220,11 +220,7 @@ pub struct Live {
 impl Planned {
     /// Publishes to Foxglove too (with the true pose and the world); `real_time` paces the
     /// simulation to the wall clock, for watching it live.
-    pub fn with_foxglove(
-        mut self,
-        tap: stereopilot_foxglove::FoxgloveTap,
-        real_time: bool,
-    ) -> Self {
+    pub fn with_foxglove(mut self, tap: crate::fox::Started, real_time: bool) -> Self {
         self.foxglove = Some((tap, real_time));
         self
     }
@@ -256,10 +252,7 @@ impl Planned {
         let foxglove = self.foxglove.map(|f| f.0);
         let f = self.inner.run_watched(opts, real_time, |handle| {
             foxglove
-                .map(|tap| {
-                    let tap = handle.with(|s| tap.with_sim(handle.clone(), s.world()));
-                    Box::new(tap) as Box<dyn pilot::Tap>
-                })
+                .map(|tap| tap.sim_tap(handle))
                 .into_iter()
                 .collect()
         })?;
@@ -411,9 +404,9 @@ pub fn run(a: Args) -> Result<()> {
         Some(s) => (
             Some(Live {
                 command: s.command,
-                taps: vec![Box::new(s.tap)],
+                taps: vec![s.tap],
             }),
-            Some(s.remote),
+            Some(s.server),
         ),
         None => (None, None),
     };
@@ -454,14 +447,15 @@ pub fn run(a: Args) -> Result<()> {
     );
     let fox_meter = match a.foxglove.start(settings, &note)? {
         Some(s) => {
-            planned = planned.with_foxglove(s.tap, a.foxglove.foxglove.is_some());
-            Some(s.meter)
+            let meter = s.meter();
+            planned = planned.with_foxglove(s, a.foxglove.foxglove.is_some());
+            Some(meter)
         }
         None => None,
     };
     let f = planned.run(record, a.preview.clone(), Some(interrupted), live)?;
     if let Some(m) = &fox_meter {
-        note(&crate::fox::cost_line(m));
+        note(&m.line());
     }
     if let Some(sig) = caught.name() {
         note(&format!(

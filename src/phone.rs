@@ -1,10 +1,9 @@
-//! `--remote`: the phone remote's flags and start-up, shared by `run` and `sim`.
+//! `--remote`: the phone remote's flags and start-up, shared by `run` and `sim`. Behind the
+//! cargo feature `remote` (on by default); a build without it keeps the flags and refuses
+//! them in one line.
 
-use std::net::SocketAddr;
-
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use pilot::CommandInput;
-use remote::{Config, Remote};
 
 /// The remote's flags.
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -23,11 +22,12 @@ pub struct RemoteArgs {
     pub remote_http: bool,
 }
 
-/// A started remote: its command input and the tap feeding its views.
+/// A started remote: its command input and the tap feeding its views; the server runs as
+/// long as `server` is kept.
 pub struct Started {
-    pub remote: Remote,
+    pub server: Box<dyn std::any::Any>,
     pub command: CommandInput,
-    pub tap: remote::RemoteTap,
+    pub tap: Box<dyn pilot::Tap>,
 }
 
 impl RemoteArgs {
@@ -36,85 +36,100 @@ impl RemoteArgs {
         let Some(spec) = &self.remote else {
             return Ok(None);
         };
-        let addr: SocketAddr = spec
-            .parse()
-            .with_context(|| format!("--remote {spec}: expected ADDR:PORT, e.g. 0.0.0.0:8443"))?;
-        let token = match &self.remote_token {
-            Some(t) if t.len() < 8 || !t.bytes().all(|b| b.is_ascii_alphanumeric()) => {
-                bail!("--remote-token: at least 8 letters or digits")
-            }
-            Some(t) => t.clone(),
-            None => remote::random_token()?,
-        };
-        let tls = if self.remote_http {
-            if !addr.ip().is_loopback() {
-                note(
-                    "remote: plain HTTP on the network: the traffic and the token can be read by anyone on it",
-                );
-            }
-            None
-        } else {
-            let dir = remote::tls::config_dir()?;
-            let id = remote::tls::load_or_create(&dir, &remote::tls::names_for(addr))?;
-            note(&format!(
-                "remote: HTTPS with the {} certificate {} (SHA-256 {})",
-                if id.created { "new" } else { "kept" },
-                id.cert_path.display(),
-                id.fingerprint
-            ));
-            if id.created {
-                note(
-                    "remote: the phone warns about it once: check the fingerprint and accept it (see the README, Drive from your phone)",
-                );
-            }
-            Some((remote::tls::server_config(&id)?, id.fingerprint))
-        };
-        let (tls, fingerprint) = tls.unzip();
-        let command = CommandInput::default();
-        let remote = Remote::start(
-            Config {
-                addr,
-                token,
-                fps: 10.0,
-                tls,
-                fingerprint,
-            },
-            command.clone(),
-            |line| eprintln!("{line}"),
-        )?;
-        let tap = remote.tap(|f| {
-            [
-                crate::preview::rgb(&f.left),
-                crate::preview::rgb(&f.right),
-                crate::preview::with_decision(
-                    &crate::preview::disparity_panel(&f.map, f.max_disp, &f.params, &f.outcome),
-                    &f.outcome,
-                    false,
-                ),
-            ]
-        })?;
-        let host = if addr.ip().is_unspecified() {
-            remote::tls::route_address().map_or("localhost".to_string(), |ip| ip.to_string())
-        } else {
-            addr.ip().to_string()
-        };
-        let url = remote.url(&host);
-        note(&format!("remote: open {url}"));
-        if let Ok(code) = qrcode::QrCode::new(url.as_bytes()) {
-            use qrcode::render::unicode::Dense1x2;
+        serve(self, spec, note).map(Some)
+    }
+}
+
+#[cfg(not(feature = "remote"))]
+fn serve(_args: &RemoteArgs, _spec: &str, _note: &dyn Fn(&str)) -> Result<Started> {
+    anyhow::bail!(
+        "--remote: this stereopilot was built without the phone remote (cargo feature remote)"
+    )
+}
+
+#[cfg(feature = "remote")]
+fn serve(args: &RemoteArgs, spec: &str, note: &dyn Fn(&str)) -> Result<Started> {
+    use anyhow::{Context, bail};
+    use remote::{Config, Remote};
+    use std::net::SocketAddr;
+    let addr: SocketAddr = spec
+        .parse()
+        .with_context(|| format!("--remote {spec}: expected ADDR:PORT, e.g. 0.0.0.0:8443"))?;
+    let token = match &args.remote_token {
+        Some(t) if t.len() < 8 || !t.bytes().all(|b| b.is_ascii_alphanumeric()) => {
+            bail!("--remote-token: at least 8 letters or digits")
+        }
+        Some(t) => t.clone(),
+        None => remote::random_token()?,
+    };
+    let tls = if args.remote_http {
+        if !addr.ip().is_loopback() {
             note(
-                &code
-                    .render::<Dense1x2>()
-                    .dark_color(Dense1x2::Light)
-                    .light_color(Dense1x2::Dark)
-                    .quiet_zone(true)
-                    .build(),
+                "remote: plain HTTP on the network: the traffic and the token can be read by anyone on it",
             );
         }
-        Ok(Some(Started {
-            remote,
-            command,
-            tap,
-        }))
+        None
+    } else {
+        let dir = remote::tls::config_dir()?;
+        let id = remote::tls::load_or_create(&dir, &remote::tls::names_for(addr))?;
+        note(&format!(
+            "remote: HTTPS with the {} certificate {} (SHA-256 {})",
+            if id.created { "new" } else { "kept" },
+            id.cert_path.display(),
+            id.fingerprint
+        ));
+        if id.created {
+            note(
+                "remote: the phone warns about it once: check the fingerprint and accept it (see the README, Drive from your phone)",
+            );
+        }
+        Some((remote::tls::server_config(&id)?, id.fingerprint))
+    };
+    let (tls, fingerprint) = tls.unzip();
+    let command = CommandInput::default();
+    let remote = Remote::start(
+        Config {
+            addr,
+            token,
+            fps: 10.0,
+            tls,
+            fingerprint,
+        },
+        command.clone(),
+        |line| eprintln!("{line}"),
+    )?;
+    let tap = remote.tap(|f| {
+        [
+            crate::preview::rgb(&f.left),
+            crate::preview::rgb(&f.right),
+            crate::preview::with_decision(
+                &crate::preview::disparity_panel(&f.map, f.max_disp, &f.params, &f.outcome),
+                &f.outcome,
+                false,
+            ),
+        ]
+    })?;
+    let host = if addr.ip().is_unspecified() {
+        remote::tls::route_address().map_or("localhost".to_string(), |ip| ip.to_string())
+    } else {
+        addr.ip().to_string()
+    };
+    let url = remote.url(&host);
+    note(&format!("remote: open {url}"));
+    if let Ok(code) = qrcode::QrCode::new(url.as_bytes()) {
+        use qrcode::render::unicode::Dense1x2;
+        note(
+            &code
+                .render::<Dense1x2>()
+                .dark_color(Dense1x2::Light)
+                .light_color(Dense1x2::Dark)
+                .quiet_zone(true)
+                .build(),
+        );
     }
+    Ok(Started {
+        server: Box::new(remote),
+        command,
+        tap: Box::new(tap),
+    })
 }

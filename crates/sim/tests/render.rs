@@ -4,10 +4,7 @@ use common::*;
 use proptest::prelude::*;
 use sim::rng::SplitMix64;
 use sim::{CameraRig, Pose, Rendered, Renderer};
-use stereo::{
-    CensusWindow, Cost, DisparityMap, DisparityRange, ImageView, MatchParams, Matcher, Mode,
-    PostParams, Speckle, Subpixel, Window,
-};
+use stereo::{DisparityMap, DisparityRange, ImageView, MatchParams, Matcher};
 
 #[test]
 fn camera_defaults() {
@@ -103,22 +100,8 @@ fn sensor_noise_has_the_configured_sigma() {
 
 fn balanced(max: u32) -> MatchParams {
     MatchParams {
-        cost: Cost::Census,
-        census: CensusWindow::new(5, 5).unwrap(),
-        window: Window::new(9).unwrap(),
-        mode: Mode::Dense,
         range: DisparityRange::new(0, max).unwrap(),
-        post: PostParams {
-            subpixel: Subpixel::Parabola,
-            lr_check: Some(1),
-            speckle: Some(Speckle {
-                max_size: 100,
-                max_diff: 1.0,
-            }),
-            fill_holes: true,
-            ..Default::default()
-        },
-        ..Default::default()
+        ..stereo::method::Preset::Balanced.params()
     }
 }
 
