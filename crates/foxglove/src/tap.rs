@@ -159,10 +159,10 @@ struct Publisher {
     motor: Arc<RawChannel>,
     status: Arc<RawChannel>,
     tf: Channel<FrameTransform>,
-    world: Channel<SceneUpdate>,
     grid: Channel<Grid>,
-    /// The world's solids and the robot's start (sim).
-    scene: Option<(Vec<Solid>, sim::Pose)>,
+    /// The world's channel, its solids and the robot's start (sim only: `run` has no world
+    /// to advertise).
+    scene: Option<(Channel<SceneUpdate>, Vec<Solid>, sim::Pose)>,
     last_world: Option<Duration>,
     bytes: Vec<u8>,
 }
@@ -346,7 +346,6 @@ impl FoxgloveTap {
             right: ctx.channel_builder(crate::RIGHT_TOPIC).build(),
             disparity: ctx.channel_builder("/disparity").build(),
             tf: ctx.channel_builder("/tf").build(),
-            world: ctx.channel_builder("/world").build(),
             grid: ctx.channel_builder("/memory").build(),
             decision,
             motor,
@@ -375,7 +374,8 @@ impl FoxgloveTap {
     /// A simulation: also the robot's true pose and the world.
     pub fn with_sim(mut self, handle: sim::SimHandle, world: &sim::World) -> Self {
         if let Some(p) = &mut self.publisher {
-            p.scene = Some((crate::scene_of(world), world.start));
+            let channel = self._ctx.channel_builder("/world").build();
+            p.scene = Some((channel, crate::scene_of(world), world.start));
         }
         self.sim = Some(SimView { handle });
         self
@@ -499,7 +499,7 @@ impl Publisher {
             &serde_json::to_vec(&json!({"byte": f.byte, "label": f.label})).unwrap_or_default(),
             at,
         );
-        if let (Some((solids, start)), Some(pose)) = (&self.scene, f.sim_pose) {
+        if let (Some((world, solids, start)), Some(pose)) = (&self.scene, f.sim_pose) {
             self.tf.log_with_meta(
                 &transform("world", "robot", pose.x, pose.y, pose.heading, ts),
                 at,
@@ -514,7 +514,7 @@ impl Publisher {
                 .is_none_or(|w| t.saturating_sub(w) >= Duration::from_secs(1))
             {
                 self.last_world = Some(t);
-                self.world.log_with_meta(&scene_update(solids, ts), at);
+                world.log_with_meta(&scene_update(solids, ts), at);
             }
         } else if let Some(m) = &f.memory {
             let p = m.pose;

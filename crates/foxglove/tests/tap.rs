@@ -121,6 +121,59 @@ fn the_live_server_binds_port_zero_and_reports_its_port() {
     run(tap, pairs(3));
 }
 
+/// The topics a Foxglove WebSocket client is told of on connecting.
+fn advertised(addr: std::net::SocketAddr) -> Vec<String> {
+    use tungstenite::client::IntoClientRequest;
+    let mut request = format!("ws://{addr}").into_client_request().unwrap();
+    request
+        .headers_mut()
+        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut ws, _) = tungstenite::connect(request).expect("a WebSocket handshake");
+    if let tungstenite::stream::MaybeTlsStream::Plain(s) = ws.get_ref() {
+        s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    }
+    loop {
+        let text = match ws.read().expect("the server's messages") {
+            tungstenite::Message::Text(t) => t,
+            _ => continue,
+        };
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        if v["op"] == "advertise" {
+            let mut topics: Vec<String> = v["channels"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c["topic"].as_str().unwrap().to_string())
+                .collect();
+            topics.sort_unstable();
+            return topics;
+        }
+    }
+}
+
+#[test]
+fn a_run_advertises_no_world() {
+    let tap = FoxgloveTap::start(&Outputs {
+        live: Some("127.0.0.1:0".into()),
+        ..Default::default()
+    })
+    .unwrap();
+    let topics = advertised(tap.local_addr().unwrap());
+    for t in [
+        "/left",
+        "/right",
+        "/disparity",
+        "/decision",
+        "/motor",
+        "/status",
+        "/tf",
+    ] {
+        assert!(topics.iter().any(|x| x == t), "{t} in {topics:?}");
+    }
+    // The world is the simulator's: `with_sim` adds its channel.
+    assert!(!topics.iter().any(|x| x == "/world"), "{topics:?}");
+}
+
 #[test]
 fn bad_outputs_are_refused_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
