@@ -98,6 +98,9 @@ pub struct Args {
     /// No status line.
     #[arg(long)]
     pub quiet: bool,
+    /// The status line, where the config file says `quiet = true`.
+    #[arg(long, conflicts_with = "quiet")]
+    pub no_quiet: bool,
     #[command(flatten)]
     pub decision: DecisionArgs,
     #[command(flatten)]

@@ -510,8 +510,12 @@ pub fn settings(m: &clap::ArgMatches, expanded: &Expanded) -> serde_json::Value 
             .entry(k.table)
             .or_insert_with(|| serde_json::Value::Object(Default::default()));
         t[k.name] = value_json(m, k);
+        let negated = k.kind == Switch
+            && m.value_source(&format!("no_{}", k.arg)) == Some(ValueSource::CommandLine);
         let from = if expanded.from_file.iter().any(|f| std::ptr::eq(f.0, k)) {
             Some("file")
+        } else if negated {
+            Some("command line")
         } else {
             match m.value_source(k.arg) {
                 Some(ValueSource::CommandLine) => Some("command line"),
@@ -687,6 +691,21 @@ mod tests {
         for arg in run.get_arguments() {
             let id = arg.get_id().as_str();
             if NOT_KEYS.contains(&id) || arg.get_long().is_none() {
+                continue;
+            }
+            // `--no-X` turns a switch's key off from the command line.
+            if let Some(of) = id.strip_prefix("no_") {
+                let key = KEYS.iter().find(|k| k.arg == of);
+                assert!(
+                    key.is_some_and(|k| k.kind == Switch),
+                    "--{id} negates no switch key"
+                );
+                assert!(
+                    run.get_arguments()
+                        .find(|a| a.get_id() == of)
+                        .is_some_and(|a| run.get_arg_conflicts_with(arg).contains(&a)),
+                    "--{id} conflicts with --{of}"
+                );
                 continue;
             }
             let key = KEYS

@@ -20,6 +20,9 @@ pub struct RemoteArgs {
     /// joystick). Meant for loopback and desktops.
     #[arg(long, requires = "remote")]
     pub remote_http: bool,
+    /// HTTPS, where the config file says `http = true` in [remote].
+    #[arg(long, conflicts_with = "remote_http")]
+    pub no_remote_http: bool,
 }
 
 /// A started remote: its command input and the tap feeding its views; the server runs as

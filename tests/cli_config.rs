@@ -75,6 +75,28 @@ fn a_run_from_a_config_file_records_the_merged_settings() {
 }
 
 #[test]
+fn a_switch_the_file_turns_on_the_command_line_turns_off() {
+    let dir = tempfile::tempdir().unwrap();
+    sequence(&dir.path().join("seq"), 3);
+    std::fs::write(dir.path().join("robot.toml"), ROBOT).unwrap();
+    let o = run(&["run", "--config", "robot.toml", "--no-quiet"], dir.path());
+    assert!(o.status.success(), "{o:?}");
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("rec/settings.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(s["extra"]["settings"]["output"]["quiet"], false);
+    assert_eq!(s["extra"]["origin"]["output.quiet"], "command line");
+    // Both on the command line is a contradiction clap refuses.
+    let o = run(
+        &["run", "--config", "robot.toml", "--quiet", "--no-quiet"],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    assert!(text(&o.stderr).contains("cannot be used with"), "{o:?}");
+}
+
+#[test]
 fn bad_config_files_are_refused_with_file_and_line_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
     sequence(&dir.path().join("seq"), 2);
