@@ -28,38 +28,28 @@
 //! Disparities are `f32` left-image disparities in pixels; [`INVALID`] marks pixels with none.
 #![deny(missing_docs)]
 
+mod aggregate;
+mod base;
 mod cost;
-mod dense;
-#[cfg(target_arch = "x86_64")]
-mod dense_avx2;
-#[cfg(target_arch = "aarch64")]
-mod dense_neon;
-mod disparity;
-mod grid;
-mod image;
 mod matcher;
 pub mod method;
-mod par;
-mod params;
 mod post;
 mod prepare;
 pub mod reference;
-pub mod segment;
 mod select;
-pub mod sgm;
-mod sgm_cost;
-#[cfg(target_arch = "aarch64")]
-mod sgm_neon;
-mod sgm_rows;
 pub mod synthetic;
 
-pub use disparity::{DisparityMap, INVALID, is_valid};
-pub use image::{GrayImage, ImageError, ImageView, luma601};
-pub use matcher::{MatchError, Matcher, MemoryEstimate};
-pub use params::{
+pub use aggregate::sgm;
+pub use post::segment;
+
+pub use base::disparity::{DisparityMap, INVALID, is_valid};
+pub use base::error::MatchError;
+pub use base::image::{GrayImage, ImageError, ImageView, luma601};
+pub use base::params::{
     CensusWindow, ConfigError, Cost, DisparityRange, MatchParams, Mode, PostParams, Prefilter,
     Speckle, Subpixel, Window,
 };
+pub use matcher::{Matcher, MemoryEstimate};
 pub use segment::{Confidence, SegmentParams};
 
 /// Which vector unit the matching kernels use on this CPU, and whether that is the fast
@@ -68,7 +58,7 @@ pub use segment::{Confidence, SegmentParams};
 pub fn vector_unit() -> (bool, String) {
     #[cfg(target_arch = "x86_64")]
     {
-        if prepare::detect_avx2() {
+        if base::cpu::detect_avx2() {
             (true, "x86-64 with AVX2: the AVX2 kernels run".into())
         } else {
             (

@@ -4,49 +4,32 @@
 //!
 //! 1. **Prepare**: the x-Sobel prefilter or census transform, and integral images for ZNCC
 //!    statistics and the texture measure ([`crate::prepare`]).
-//! 2. **Costs**: window costs per row ([`crate::dense`]) or per block row ([`crate::grid`]).
+//! 2. **Costs**: window costs per row ([`crate::aggregate::dense`]) or per block row ([`crate::aggregate::grid`]).
 //! 3. **Per row**: texture threshold and x-widening, the ZNCC transform, then either
 //!    selection ([`crate::select`]: winner-take-all, uniqueness, sub-pixel) and the
 //!    left-right check, or (SGM) normalisation into the cost volume, aggregation
-//!    ([`crate::sgm`]) and selection from it.
+//!    ([`crate::aggregate::sgm`]) and selection from it.
 //! 4. **Map**: speckle filter ([`crate::post`]), the segmentation-guided plane fill
-//!    ([`crate::segment`]), hole filling ([`crate::post`]), and each pixel's
+//!    ([`crate::post::segment`]), hole filling ([`crate::post`]), and each pixel's
 //!    [`Confidence`]: measured, plane-filled, hole-filled or invalid.
 
-use thiserror::Error;
-
+use crate::aggregate::dense::{self, DenseScratch, PxBuffers, PxKind, Strip, StripPx};
+use crate::aggregate::grid::{self, GridScratch};
+use crate::aggregate::sgm::rows::{self as sgm_rows, Pass, RowSgm};
+use crate::base::disparity::{DisparityMap, INVALID, is_valid};
+use crate::base::error::{MatchError, try_zeroed};
+use crate::base::image::{ImageView, Plane};
+use crate::base::par::{both, each};
+use crate::base::params::{ConfigError, Cost, MatchParams, Mode, Prefilter, Subpixel};
+use crate::cost::UNSEARCHED;
+use crate::cost::sgm as sgm_cost;
+use crate::cost::zncc::zncc_cost;
 use crate::cost::{Hamming, Hamming32, PixelCost, Product, Sad, Ssd, fits_u16};
-use crate::dense::{self, DenseScratch, PxBuffers, PxKind, Strip, StripPx};
-use crate::disparity::{DisparityMap, INVALID, is_valid};
-use crate::grid::{self, GridScratch};
-use crate::image::ImageView;
-use crate::par::{both, each};
-use crate::params::{ConfigError, Cost, MatchParams, Mode, Prefilter, Subpixel};
+use crate::post::segment::{Confidence, SegmentFill};
 use crate::post::{self, SpeckleScratch};
-use crate::prepare::{self, Integral, Plane};
-use crate::segment::{Confidence, SegmentFill};
-use crate::select::{self, UNSEARCHED};
-use crate::sgm_cost;
-use crate::sgm_rows::{self, Pass, RowSgm};
-
-/// Why a frame could not be matched.
-#[derive(Debug, Clone, PartialEq, Eq, Error)]
-pub enum MatchError {
-    /// An image or the output does not have the size the matcher was built for.
-    #[error("{what} is {got_w}x{got_h}, but the matcher was built for {want_w}x{want_h}")]
-    SizeMismatch {
-        /// Which buffer: "left image", "right image" or "output".
-        what: &'static str,
-        /// Its width.
-        got_w: usize,
-        /// Its height.
-        got_h: usize,
-        /// Expected width.
-        want_w: usize,
-        /// Expected height.
-        want_h: usize,
-    },
-}
+use crate::prepare::rows::reversed;
+use crate::prepare::{self, Integral};
+use crate::select;
 
 #[derive(Debug)]
 enum Engine {
@@ -262,7 +245,7 @@ impl Ctx<'_> {
                     r.sum(x0 - d, x1 - d, y0, y1),
                     rr.sum(x0 - d, x1 - d, y0, y1),
                 );
-                *c = select::zncc_cost(n, sl, sll, sr, srr, *c as u64);
+                *c = zncc_cost(n, sl, sll, sr, srr, *c as u64);
             }
         }
     }
@@ -338,28 +321,6 @@ impl MemoryEstimate {
     pub fn largest(&self) -> (&'static str, u64) {
         self.parts.first().copied().unwrap_or(("nothing", 0))
     }
-}
-
-/// `n` zeros (`None`: a count that overflowed), or [`ConfigError::OutOfMemory`] where the
-/// allocator refuses: the buffers that grow with the image are allocated fallibly, so an
-/// absurd size is an error, not an abort.
-pub(crate) fn try_zeroed<T: Clone + Default>(
-    n: Option<usize>,
-    what: &'static str,
-) -> Result<Vec<T>, ConfigError> {
-    let size = |n: usize| (n as u64).saturating_mul(std::mem::size_of::<T>() as u64);
-    let n = n.ok_or(ConfigError::OutOfMemory {
-        what,
-        bytes: u64::MAX,
-    })?;
-    let mut v = Vec::new();
-    v.try_reserve_exact(n)
-        .map_err(|_| ConfigError::OutOfMemory {
-            what,
-            bytes: size(n),
-        })?;
-    v.resize(n, T::default());
-    Ok(v)
 }
 
 /// `n` elements of `T`, saturating.
@@ -629,7 +590,7 @@ impl Matcher {
                 .map(|_| SpeckleScratch::new(width, height)),
             segments,
             confidence: try_zeroed(Some(pixels), "the confidence map")?,
-            avx2: crate::prepare::detect_avx2(),
+            avx2: crate::base::cpu::detect_avx2(),
             neon: cfg!(target_arch = "aarch64"),
         })
     }
@@ -793,7 +754,7 @@ impl Matcher {
     }
 
     /// The segmentation of the last frame, when the segmentation stage is on.
-    pub fn segmenter(&self) -> Option<&crate::segment::Segmenter> {
+    pub fn segmenter(&self) -> Option<&crate::post::segment::Segmenter> {
         self.segments.as_ref().map(|s| s.segmenter())
     }
 
@@ -1065,7 +1026,7 @@ fn run<C: PixelCost>(
             if let Some(unit) = unit1 {
                 let buf = rev.one();
                 for y in 0..h {
-                    dense::reversed(right.row(y), C::Px::default(), buf);
+                    reversed(right.row(y), C::Px::default(), buf);
                     let (c, a) = (
                         &mut volume[y * row_len..(y + 1) * row_len],
                         &mut aggregated[y * row_len..(y + 1) * row_len],
@@ -1252,7 +1213,7 @@ fn sgm_threaded<C: PixelCost>(
                     Some(unit) => {
                         let one = buf.one();
                         for y in rows.clone() {
-                            dense::reversed(right.row(y), pad, one);
+                            reversed(right.row(y), pad, one);
                             let (l, c) = (left.row(y), &mut vol[at(y)]);
                             sgm_cost::row::<C>(l, one, dmin, nd, np, unit, c, nibbles, avx2, neon);
                         }
@@ -1302,7 +1263,7 @@ fn sgm_threaded<C: PixelCost>(
     let cost_row = |st: &mut SgmStrip, y: usize, c: &mut [u8]| {
         if let Some(unit) = own_costs {
             let one = C::Px::pick(&mut st.strip.bufs).one();
-            dense::reversed(right.row(y), pad, one);
+            reversed(right.row(y), pad, one);
             let l = left.row(y);
             sgm_cost::row::<C>(l, one, dmin, nd, np, unit, c, &mut st.nibbles, avx2, neon);
         }
@@ -1380,7 +1341,7 @@ fn sgm_threaded<C: PixelCost>(
 #[inline(always)]
 fn agg_row(
     agg: &mut RowSgm,
-    sgm: &crate::sgm::SgmParams,
+    sgm: &crate::aggregate::sgm::SgmParams,
     pass: Pass,
     first: bool,
     cost: &[u8],
@@ -1400,7 +1361,7 @@ fn agg_row(
 #[target_feature(enable = "avx2")]
 unsafe fn agg_row_avx2(
     agg: &mut RowSgm,
-    sgm: &crate::sgm::SgmParams,
+    sgm: &crate::aggregate::sgm::SgmParams,
     pass: Pass,
     first: bool,
     cost: &[u8],
@@ -1452,7 +1413,7 @@ fn sgm_normalise(ctx: &Ctx, y: usize, s: &mut DenseScratch, cost: &mut [u8]) {
         if p.cost == Cost::Zncc {
             ctx.zncc_curve(rc, dmin, xs, ys);
         }
-        select::sgm_normalise_pixel(rc, area, unit, &mut cost[x * np..(x + 1) * np]);
+        sgm_cost::sgm_normalise_pixel(rc, area, unit, &mut cost[x * np..(x + 1) * np]);
     }
 }
 

@@ -14,8 +14,8 @@
 
 use thiserror::Error;
 
-use crate::segment::SegmentParams;
-use crate::sgm::{Paths, SgmParams};
+use crate::aggregate::sgm::{Paths, SgmParams};
+use crate::post::segment::SegmentParams;
 use crate::{
     CensusWindow, ConfigError, Cost, DisparityRange, MatchParams, Mode, PostParams, Prefilter,
     Speckle, Subpixel, Window,
@@ -132,7 +132,7 @@ pub enum Preset {
     /// For steering: balanced without hole filling and with a texture threshold of 2, so
     /// that what the matcher is unsure of stays invalid.
     Steer,
-    /// Steer plus the segmentation-guided plane fill ([`crate::segment`]).
+    /// Steer plus the segmentation-guided plane fill ([`crate::post::segment`]).
     Planes,
 }
 

@@ -5,8 +5,8 @@
 //! see the same surface and the true disparity of every left pixel is known exactly, including
 //! which right pixels are occluded.
 
-use crate::disparity::DisparityMap;
-use crate::image::GrayImage;
+use crate::base::disparity::DisparityMap;
+use crate::base::image::GrayImage;
 
 /// A fronto-parallel rectangle at a constant disparity, in left-image coordinates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

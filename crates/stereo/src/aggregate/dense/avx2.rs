@@ -1,15 +1,15 @@
-//! AVX2 kernels of the fused dense path ([`crate::dense::select_row`]), for disparity counts
+//! AVX2 kernels of the fused dense path ([`crate::aggregate::dense::select_row`]), for disparity counts
 //! that are whole vectors of 16 (`nd = 16 * NC`, `NC <= 8`): the column-sum update with the
 //! cost's own 16-lane kernel ([`PixelCost::cost16_avx2`]), and the row pass with each
 //! pixel's running window sums held in registers. Other shapes, and other CPUs, run the
-//! portable kernels in [`crate::dense`], which give the same bits.
+//! portable kernels in [`crate::aggregate::dense`], which give the same bits.
 
 use std::arch::x86_64::*;
 
+use crate::base::disparity::INVALID;
+use crate::base::params::PostParams;
 use crate::cost::PixelCost;
-use crate::dense::RowPair;
-use crate::disparity::INVALID;
-use crate::params::PostParams;
+use crate::prepare::rows::RowPair;
 use crate::select::{argmin, select_with};
 
 /// Largest whole-vector count with a register kernel (128 disparities).
@@ -119,7 +119,7 @@ fn hmin_u32<const NV: usize>(v: &[__m256i; NV]) -> __m256i {
     _mm256_min_epu32(m, _mm256_shuffle_epi32::<0b10_11_00_01>(m))
 }
 
-/// The fused row pass ([`crate::dense::select_row`]) with `u16` window sums in registers.
+/// The fused row pass ([`crate::aggregate::dense::select_row`]) with `u16` window sums in registers.
 ///
 /// # Safety
 /// The CPU must support AVX2.
@@ -144,7 +144,7 @@ pub(crate) unsafe fn select_row_u16<const NC: usize>(
         }
     }
     let mut buf = [0u16; 16 * MAX_CHUNKS];
-    let plain = post.uniqueness == 0 && post.subpixel == crate::params::Subpixel::None;
+    let plain = post.uniqueness == 0 && post.subpixel == crate::base::params::Subpixel::None;
     for x in rad..w {
         if x > rad {
             let g = &cs[(x - rad - 1) * nd..(x - rad) * nd];
@@ -230,7 +230,7 @@ pub(crate) unsafe fn select_row_u32<const NV: usize>(
         }
     }
     let mut buf = [0u32; 16 * MAX_CHUNKS];
-    let plain = post.uniqueness == 0 && post.subpixel == crate::params::Subpixel::None;
+    let plain = post.uniqueness == 0 && post.subpixel == crate::base::params::Subpixel::None;
     for x in rad..w {
         if x > rad {
             let g = &cs[(x - rad - 1) * nd..(x - rad) * nd];
@@ -315,7 +315,7 @@ pub(crate) unsafe fn select_row(
     true
 }
 
-/// The grid's row accumulation ([`crate::grid`]) with each block's `NC` vectors of `u16`
+/// The grid's row accumulation ([`crate::aggregate::grid`]) with each block's `NC` vectors of `u16`
 /// sums in registers across its columns: `acc[bx][k] += cost(l[x], rev[w - 1 - x + min + k])`.
 ///
 /// # Safety

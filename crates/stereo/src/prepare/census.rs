@@ -1,63 +1,8 @@
-//! Per-frame image transforms that feed the costs: the x-Sobel prefilter, the census
-//! transform and integral images (for ZNCC statistics and the texture measure).
-//!
-//! Borders replicate the edge pixel. Each transform writes into a buffer the matcher owns.
+//! The census transform: each pixel's code of comparisons with its window, portable and
+//! with AVX2. Borders replicate the edge pixel.
 
-use crate::image::ImageView;
-use crate::params::CensusWindow;
-
-/// Whether this CPU runs the AVX2 builds of the kernels (x86-64 only; elsewhere the one
-/// portable build is already vectorised for the target).
-pub(crate) fn detect_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    false
-}
-
-/// A borrowed plane of any pixel type: the input of the window-cost kernels.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Plane<'a, T> {
-    data: &'a [T],
-    width: usize,
-    stride: usize,
-}
-
-impl<'a, T> Plane<'a, T> {
-    /// A plane over a buffer whose rows are `stride` apart (validated by the caller).
-    pub(crate) fn new(data: &'a [T], width: usize, stride: usize) -> Self {
-        Self {
-            data,
-            width,
-            stride,
-        }
-    }
-
-    #[inline]
-    pub(crate) fn row(&self, y: usize) -> &'a [T] {
-        &self.data[y * self.stride..y * self.stride + self.width]
-    }
-}
-
-/// Horizontal Sobel, clipped to `-31..=31` and offset by 31 (OpenCV StereoBM's `xsobel`
-/// prefilter with `preFilterCap = 31`).
-pub(crate) fn xsobel(img: &ImageView, out: &mut [u8]) {
-    let (w, h) = (img.width(), img.height());
-    for y in 0..h {
-        let rows = [
-            img.row(y.saturating_sub(1)),
-            img.row(y),
-            img.row((y + 1).min(h - 1)),
-        ];
-        let o = &mut out[y * w..(y + 1) * w];
-        for (x, v) in o.iter_mut().enumerate() {
-            let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            let g = |r: &[u8]| r[xr] as i32 - r[xl] as i32;
-            let s = g(rows[0]) + 2 * g(rows[1]) + g(rows[2]);
-            *v = (s.clamp(-31, 31) + 31) as u8;
-        }
-    }
-}
+use crate::base::image::ImageView;
+use crate::base::params::CensusWindow;
 
 /// A census code: `u64`, or `u32` for windows of at most 32 neighbours (half the work).
 pub(crate) trait Code: Copy + Default {
@@ -310,55 +255,11 @@ fn census_rows<T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T]) {
     }
 }
 
-/// Sums over rectangles in O(1): `(w + 1) x (h + 1)` running sums of a per-pixel value.
-#[derive(Debug)]
-pub(crate) struct Integral {
-    w: usize,
-    data: Vec<u64>,
-}
-
-impl Integral {
-    pub(crate) fn new(width: usize, height: usize) -> Self {
-        Self {
-            w: width,
-            data: vec![0; (width + 1) * (height + 1)],
-        }
-    }
-
-    /// Fills from `f(x, y)` for a `w x h` image.
-    pub(crate) fn build(&mut self, h: usize, f: impl Fn(usize, usize) -> u64) {
-        let s = self.w + 1;
-        for y in 0..h {
-            let mut acc = 0u64;
-            for x in 0..self.w {
-                acc += f(x, y);
-                self.data[(y + 1) * s + x + 1] = self.data[y * s + x + 1] + acc;
-            }
-        }
-    }
-
-    /// Sum over columns `x0..x1` and rows `y0..y1` (half-open).
-    #[inline]
-    pub(crate) fn sum(&self, x0: usize, x1: usize, y0: usize, y1: usize) -> u64 {
-        let s = self.w + 1;
-        self.data[y1 * s + x1] + self.data[y0 * s + x0]
-            - self.data[y0 * s + x1]
-            - self.data[y1 * s + x0]
-    }
-}
-
-/// The texture measure's per-pixel value: `|I(x + 1) - I(x - 1)|`, edges replicated.
-#[inline]
-pub(crate) fn xgrad(img: &ImageView, x: usize, y: usize) -> u64 {
-    let r = img.row(y);
-    let (xl, xr) = (x.saturating_sub(1), (x + 1).min(img.width() - 1));
-    r[xr].abs_diff(r[xl]) as u64
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::image::GrayImage;
+    use crate::base::cpu::detect_avx2;
+    use crate::base::image::GrayImage;
 
     fn image(w: usize, h: usize, seed: u64, levels: u8) -> GrayImage {
         let mut x = seed;

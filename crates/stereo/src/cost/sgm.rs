@@ -5,8 +5,9 @@
 //! a cost `c` becomes `min(63, floor(63 c / d))` with `d` the largest pixel cost,
 //! [`SGM_MAX_COST`] where the disparity is not searched, and 0 in the padding lanes.
 
-use crate::cost::PixelCost;
-use crate::select::{SGM_MAX_COST, SgmScale};
+use crate::base::sgm_params::SGM_MAX_COST;
+use crate::cost::pixel::{PixelCost, UNSEARCHED};
+use crate::cost::zncc::ZNCC_SCALE;
 
 /// The normalisation of one-pixel costs, for largest costs `d <= 256`.
 #[derive(Debug, Clone, Copy)]
@@ -36,7 +37,7 @@ impl Unit {
 }
 
 /// One row of the cost volume, `[x][np]`: `left` the row's pixels, `rev` the right row
-/// reversed as [`crate::dense::reversed`] writes it (`rev[w - 1 - x + dmin + k] = R[x - dmin
+/// reversed as [`crate::aggregate::dense::reversed`] writes it (`rev[w - 1 - x + dmin + k] = R[x - dmin
 /// - k]`), `nd` disparities from `dmin`, padded to `np`. `nibbles` is scratch of at least
 /// `2 * rev.len()` codes for the census kernel.
 #[allow(clippy::too_many_arguments)]
@@ -348,17 +349,131 @@ unsafe fn row_codes_avx2(
     }
 }
 
+/// A window cost (summed over `area` pixels) scaled to the SGM range `0..=63`; `unit` is the
+/// largest per-pixel cost (0 for ZNCC, whose cost is already a per-window measure).
+#[inline]
+pub(crate) fn sgm_normalise(cost: u32, area: u64, unit: u64) -> u16 {
+    if cost == UNSEARCHED {
+        return SGM_MAX_COST;
+    }
+    let full = sgm_full(area, unit);
+    ((cost as u64 * SGM_MAX_COST as u64) / full).min(SGM_MAX_COST as u64) as u16
+}
+
+/// The divisor of [`sgm_normalise`]: the largest window cost, `unit * area` (ZNCC: its
+/// full scale), at least 1.
+#[inline]
+fn sgm_full(area: u64, unit: u64) -> u64 {
+    if unit == 0 {
+        2 * ZNCC_SCALE as u64
+    } else {
+        unit * area
+    }
+    .max(1)
+}
+
+/// [`sgm_normalise`] for one divisor as a multiply and a shift, with no division per cost:
+/// `min(63, floor(c * m / 2^s))` with `m = ceil(63 * 2^s / d)` and `2^s >= d^2`.
+///
+/// It equals `min(63, floor(63 c / d))` for every `c`: write `m d = 63 * 2^s + e` with
+/// `0 <= e < d`; then `c m / 2^s = 63 c / d + c e / (d 2^s)`. For `c <= d` the second term is
+/// below `d^2 / (d 2^s) <= 1 / d`, and `63 c / d` is either an integer or at least `1 / d`
+/// below the next one, so the floor is unchanged. For `c > d` both sides are at least 63
+/// before the `min`. `m < 2^32` (so `c * m` fits in `u64`, and vectorises as a 32 x 32-bit
+/// multiply) needs `d <= 2^25`; larger divisors (SSD over windows wider than 31) get `None`
+/// and keep the division. `tests::sgm_scale_equals_division` checks it exhaustively for small
+/// divisors.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SgmScale {
+    m: u32,
+    shift: u32,
+}
+
+impl SgmScale {
+    pub(crate) fn new(area: u64, unit: u64) -> Option<Self> {
+        let d = sgm_full(area, unit);
+        if d > 1 << 25 {
+            return None;
+        }
+        let log = 64 - (d - 1).leading_zeros(); // ceil(log2 d)
+        let shift = 2 * log;
+        let m = ((SGM_MAX_COST as u64) << shift).div_ceil(d);
+        Some(Self {
+            m: u32::try_from(m).ok()?,
+            shift,
+        })
+    }
+
+    /// Whether [`SgmScale::apply_small`] applies: `d <= 4096`, so `shift <= 24` and
+    /// `min(c, d) * m <= 63 * 2^shift + d` fits in `u32`.
+    #[inline(always)]
+    pub(crate) fn small(self) -> bool {
+        self.shift <= 24
+    }
+
+    /// [`SgmScale::apply`] in `u32` arithmetic, for a [`small`](SgmScale::small) scale:
+    /// clamping `c` to `d` first changes nothing (both give 63 from `c = d` on).
+    #[inline(always)]
+    pub(crate) fn apply_small(self, c: u32, d: u32) -> u8 {
+        ((c.min(d) * self.m) >> self.shift).min(SGM_MAX_COST as u32) as u8
+    }
+
+    /// The multiplier and the shift: `floor(c * m / 2^shift)` (for the vector kernels).
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+    #[inline(always)]
+    pub(crate) fn parts(self) -> (u32, u32) {
+        (self.m, self.shift)
+    }
+
+    /// `sgm_normalise(c, area, unit)` for the `area` and `unit` of [`SgmScale::new`].
+    #[inline(always)]
+    pub(crate) fn apply(self, c: u32) -> u8 {
+        ((c as u64 * self.m as u64) >> self.shift).min(SGM_MAX_COST as u64) as u8
+    }
+}
+
+/// Normalises one pixel's window costs (`UNSEARCHED` included) into `out`: the costs of
+/// [`sgm_normalise`], as `u8`, then zeros for the padding lanes beyond `costs.len()`.
+#[inline(always)]
+pub(crate) fn sgm_normalise_pixel(costs: &[u32], area: u64, unit: u64, out: &mut [u8]) {
+    let (o, pad) = out.split_at_mut(costs.len());
+    match SgmScale::new(area, unit) {
+        Some(s) if s.small() => {
+            let d = sgm_full(area, unit) as u32;
+            for (o, &c) in o.iter_mut().zip(costs) {
+                *o = s.apply_small(c, d);
+            }
+        }
+        Some(s) => {
+            for (o, &c) in o.iter_mut().zip(costs) {
+                *o = s.apply(c);
+            }
+        }
+        None => {
+            for (o, &c) in o.iter_mut().zip(costs) {
+                *o = sgm_normalise(c, area, unit) as u8;
+            }
+        }
+    }
+    if !pad.is_empty() {
+        pad.fill(0);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cost::{Hamming, Hamming32, Sad};
-    use crate::dense::reversed;
+    use crate::cost::pixel::{Hamming, Hamming32, Sad};
+    use crate::prepare::rows::reversed;
 
     fn check<C: PixelCost>(unit: u64, px: impl Fn(u64) -> C::Px)
     where
         C::Px: Default,
     {
-        let (avx2, neon) = (crate::prepare::detect_avx2(), cfg!(target_arch = "aarch64"));
+        let (avx2, neon) = (
+            crate::base::cpu::detect_avx2(),
+            cfg!(target_arch = "aarch64"),
+        );
         if !avx2 && !neon {
             return;
         }
@@ -406,5 +521,49 @@ mod tests {
         check::<Hamming32>(24, |v| (v & 0xff_ffff) as u32);
         check::<Sad>(255, |v| v as u8);
         check::<Sad>(62, |v| (v % 63) as u8);
+    }
+
+    #[test]
+    fn sgm_scale_equals_division() {
+        // Every divisor up to 4096 with every cost up to it (and beyond), then sampled larger
+        // divisors up to the 2^25 limit, their edges and multiples included.
+        let check = |area: u64, unit: u64| {
+            let d = sgm_full(area, unit);
+            let s = SgmScale::new(area, unit).expect("divisor within the limit");
+            let cs = (0..=d.min(5000))
+                .chain((0..64).flat_map(|j| {
+                    let t = j * d / 63;
+                    [t.saturating_sub(1), t, t + 1]
+                }))
+                .chain([d - 1, d, d + 1, 2 * d, u32::MAX as u64 - 1, u32::MAX as u64]);
+            for c in cs.filter(|&c| c <= u32::MAX as u64) {
+                assert_eq!(
+                    s.apply(c as u32) as u16,
+                    sgm_normalise(c as u32, area, unit),
+                    "c {c} d {d}"
+                );
+            }
+        };
+        for d in 1..=4200 {
+            check(d, 1);
+        }
+        let mut x = 12345u64;
+        for _ in 0..2000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            check(1 + (x >> 20) % (1 << 25), 1);
+        }
+        for (area, unit) in [
+            (1, 0),
+            (81, 255),
+            (441, 62 * 62),
+            (3969, 255),
+            (3969, 64),
+            (8, 1 << 22),
+        ] {
+            check(area, unit);
+        }
+        assert!(SgmScale::new(3969, 255 * 255).is_none());
     }
 }

@@ -112,8 +112,8 @@ impl<'a> ImageView<'a> {
     }
 
     /// The same pixels as a plane for the cost kernels.
-    pub(crate) fn plane(&self) -> crate::prepare::Plane<'a, u8> {
-        crate::prepare::Plane::new(self.data, self.width, self.stride)
+    pub(crate) fn plane(&self) -> Plane<'a, u8> {
+        Plane::new(self.data, self.width, self.stride)
     }
 
     /// Pixel at `(x, y)`. Panics if out of bounds.
@@ -220,6 +220,30 @@ impl GrayImage {
     /// Consumes the image, returning its packed pixels.
     pub fn into_vec(self) -> Vec<u8> {
         self.data
+    }
+}
+
+/// A borrowed plane of any pixel type: the input of the window-cost kernels.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Plane<'a, T> {
+    data: &'a [T],
+    width: usize,
+    stride: usize,
+}
+
+impl<'a, T> Plane<'a, T> {
+    /// A plane over a buffer whose rows are `stride` apart (validated by the caller).
+    pub(crate) fn new(data: &'a [T], width: usize, stride: usize) -> Self {
+        Self {
+            data,
+            width,
+            stride,
+        }
+    }
+
+    #[inline]
+    pub(crate) fn row(&self, y: usize) -> &'a [T] {
+        &self.data[y * self.stride..y * self.stride + self.width]
     }
 }
 

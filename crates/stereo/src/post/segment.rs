@@ -64,154 +64,12 @@
 //!   if it lies inside the box of the inliers (widened by `margin`) and the value inside the
 //!   searched range, `min ..= max - 1`.
 
-use crate::disparity::{DisparityMap, is_valid};
-use crate::image::ImageView;
-use crate::matcher::{MatchError, try_zeroed};
-use crate::params::{ConfigError, DisparityRange};
-
-/// How far a pixel's disparity can be trusted, per pixel of the last frame
-/// ([`crate::Matcher::confidence`]).
-///
-/// The steering side can weigh them differently: a plane-filled or hole-filled pixel is an
-/// inference, not a measurement.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-#[repr(u8)]
-pub enum Confidence {
-    /// No disparity ([`crate::INVALID`]).
-    #[default]
-    Invalid = 0,
-    /// Matched, and left valid by every check (texture, uniqueness, left-right, speckles).
-    Measured = 1,
-    /// Filled by the segmentation stage from a supported plane.
-    Filled = 2,
-    /// Filled by scanline hole filling ([`crate::PostParams::fill_holes`]).
-    HoleFilled = 3,
-}
-
-/// Scored samples per RANSAC hypothesis: hypotheses are ranked on at most this many samples,
-/// evenly spaced in the segment's sample list, so a large segment costs no more per draw
-/// than a small one.
-pub const SCORE_SAMPLES: usize = 32;
-
-/// Judged samples per segment: the winning hypothesis is refitted and judged (inliers,
-/// their share and extent) on at most this many samples, evenly spaced. A few hundred
-/// samples pin a plane down as well as thousands, and a big segment then costs no more
-/// than a middling one.
-pub const JUDGE_SAMPLES: usize = 512;
-
-/// The segmentation-guided fill's settings, each with its default (see [`crate::segment`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SegmentParams {
-    /// FH's scale `k`: larger merges more (bigger segments). Default 200: at 320x240 a plain
-    /// wall stays one segment while an edge of a few grey levels between two large regions
-    /// stays an edge (on the shared Middlebury scenes 100 and 400 fill less or worse).
-    pub k: u32,
-    /// Segments smaller than this many half-resolution nodes (2x2 pixels each) are merged
-    /// into a neighbour. Default 30 (120 pixels): a segment must be large enough to hold a
-    /// plane's worth of samples.
-    pub min_size: u32,
-    /// Samples are taken from valid pixels up to this many half-resolution nodes (2 pixels
-    /// each) outside a segment's border (left, right, above, below), as well as inside it.
-    /// Default 2. `0`: inside only.
-    pub reach: u32,
-    /// A segment is a candidate only when fewer than this share of its pixels are valid.
-    /// Default 1: every segment with an invalid pixel, since the support tests below
-    /// decide better than the share measured does (on the shared Middlebury scenes 0.5
-    /// fills a third fewer pixels, no more accurately). Lower it to leave well-measured
-    /// segments' holes (occlusions, mostly) to later stages.
-    pub max_measured: f32,
-    /// Fewest inliers a plane needs (node samples, one per 2x2 block). Default 20.
-    pub min_inliers: u32,
-    /// Smallest share of the samples that must be inliers: a segment whose samples come
-    /// from two depths (a depth discontinuity) has a low share and is refused. Default 0.9
-    /// (0.8 fills 2% more of the pixels, but one in six of those is more than 2 px off).
-    pub min_share: f32,
-    /// A sample within this many pixels of the plane is an inlier. Default 1.
-    pub tolerance: f32,
-    /// RANSAC draws (triples of samples) per segment. Default 16: with the 0.9 share a plane
-    /// needs to be accepted, a draw is all inliers with probability 0.73 or more, so 16
-    /// draws all miss with probability below `1e-9`.
-    pub iterations: u32,
-    /// Pixels filled may lie this many pixels outside the inliers' bounding box (never
-    /// outside the segment). Default 0: no extrapolation past the evidence.
-    pub margin: u32,
-}
-
-impl Default for SegmentParams {
-    fn default() -> Self {
-        Self {
-            k: 200,
-            min_size: 30,
-            reach: 2,
-            max_measured: 1.0,
-            min_inliers: 20,
-            min_share: 0.9,
-            tolerance: 1.0,
-            iterations: 16,
-            margin: 0,
-        }
-    }
-}
-
-impl SegmentParams {
-    /// Largest [`reach`](Self::reach): samples come from near the border, not across the image.
-    pub const MAX_REACH: u32 = 16;
-    /// Largest [`iterations`](Self::iterations).
-    pub const MAX_ITERATIONS: u32 = 4096;
-
-    /// Checks every value, naming the first one out of range.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let bad = |what, value: f64, expected| {
-            Err(ConfigError::BadPost {
-                what,
-                value: value.to_string(),
-                expected,
-            })
-        };
-        if self.min_size == 0 {
-            return bad("segment min size", 0.0, "at least 1 pixel");
-        }
-        if self.reach > Self::MAX_REACH {
-            return bad("segment reach", self.reach as f64, "at most 16 nodes");
-        }
-        if !(0.0..=1.0).contains(&self.max_measured) {
-            return bad(
-                "segment max measured share",
-                self.max_measured as f64,
-                "a share from 0 to 1",
-            );
-        }
-        if self.min_inliers < 3 {
-            return bad(
-                "segment min inliers",
-                self.min_inliers as f64,
-                "at least 3 (a plane)",
-            );
-        }
-        if !(self.min_share > 0.0 && self.min_share <= 1.0) {
-            return bad(
-                "segment inlier share",
-                self.min_share as f64,
-                "a share above 0, at most 1",
-            );
-        }
-        if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
-            return bad(
-                "segment tolerance",
-                self.tolerance as f64,
-                "a number of pixels > 0",
-            );
-        }
-        if self.iterations == 0 || self.iterations > Self::MAX_ITERATIONS {
-            return bad(
-                "segment iterations",
-                self.iterations as f64,
-                "1 to 4096 draws",
-            );
-        }
-        Ok(())
-    }
-}
+pub use crate::base::disparity::Confidence;
+use crate::base::disparity::{DisparityMap, is_valid};
+use crate::base::error::{MatchError, try_zeroed};
+use crate::base::image::ImageView;
+use crate::base::params::{ConfigError, DisparityRange};
+pub use crate::base::params::{JUDGE_SAMPLES, SCORE_SAMPLES, SegmentParams};
 
 /// A plane `d = a x + b y + c` in pixel coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -450,7 +308,7 @@ pub(crate) fn block_mean(sum: u32, count: u32) -> u8 {
 }
 
 /// Felzenszwalb-Huttenlocher segmentation of grey images of one size, at half resolution,
-/// scratch allocated once (see [`crate::segment`] for the exact definition).
+/// scratch allocated once (see [`crate::post::segment`] for the exact definition).
 ///
 /// ```
 /// use stereo::{GrayImage, segment::Segmenter};

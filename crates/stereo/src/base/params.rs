@@ -93,7 +93,7 @@ pub enum ConfigError {
     },
     /// SGM penalties that cannot work.
     #[error(transparent)]
-    Sgm(#[from] crate::sgm::SgmError),
+    Sgm(#[from] crate::base::sgm_params::SgmError),
     /// Zero width or height.
     #[error("empty image size {width}x{height}")]
     EmptyImage {
@@ -294,7 +294,7 @@ pub struct Speckle {
 /// 3. sub-pixel fit,
 /// 4. left-right check,
 /// 5. speckle filter,
-/// 6. segmentation-guided plane fill ([`crate::segment`]), which sees what 1 to 5 left valid,
+/// 6. segmentation-guided plane fill ([`crate::post::segment`]), which sees what 1 to 5 left valid,
 /// 7. hole filling.
 ///
 /// Every step is off by default.
@@ -322,8 +322,8 @@ pub struct PostParams {
     pub speckle: Option<Speckle>,
     /// Segmentation-guided fill: sparsely measured segments of the left image get the
     /// disparities of a plane fitted to the valid pixels in and around them, where the fit is
-    /// supported ([`crate::segment`]). `None` (default) is off. Every mode.
-    pub segments: Option<crate::segment::SegmentParams>,
+    /// supported ([`crate::post::segment`]). `None` (default) is off. Every mode.
+    pub segments: Option<SegmentParams>,
     /// Fill invalid pixels from the farther (smaller) of the nearest valid neighbours on the
     /// scanline, for a dense map. Default: off.
     pub fill_holes: bool,
@@ -359,8 +359,8 @@ pub struct MatchParams {
     pub range: DisparityRange,
     /// Dense, grid or SGM. Default: [`Mode::Dense`].
     pub mode: Mode,
-    /// SGM penalties and paths, for [`Mode::Sgm`]. Default: see [`crate::sgm::SgmParams`].
-    pub sgm: crate::sgm::SgmParams,
+    /// SGM penalties and paths, for [`Mode::Sgm`]. Default: see [`crate::base::sgm_params::SgmParams`].
+    pub sgm: crate::base::sgm_params::SgmParams,
     /// Post-processing. Default: none.
     pub post: PostParams,
 }
@@ -430,7 +430,8 @@ impl MatchParams {
             Mode::Sgm if p.widen > 1 => return not_in("x-widening"),
             Mode::Sgm => {
                 self.sgm.validate()?;
-                self.sgm.check_max_cost(crate::select::SGM_MAX_COST)?;
+                self.sgm
+                    .check_max_cost(crate::base::sgm_params::SGM_MAX_COST)?;
             }
             _ => {}
         }
@@ -454,6 +455,131 @@ impl MatchParams {
                 min: self.range.min,
                 width,
             });
+        }
+        Ok(())
+    }
+}
+
+/// Scored samples per RANSAC hypothesis: hypotheses are ranked on at most this many samples,
+/// evenly spaced in the segment's sample list, so a large segment costs no more per draw
+/// than a small one.
+pub const SCORE_SAMPLES: usize = 32;
+
+/// Judged samples per segment: the winning hypothesis is refitted and judged (inliers,
+/// their share and extent) on at most this many samples, evenly spaced. A few hundred
+/// samples pin a plane down as well as thousands, and a big segment then costs no more
+/// than a middling one.
+pub const JUDGE_SAMPLES: usize = 512;
+
+/// The segmentation-guided fill's settings, each with its default (see [`crate::segment`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentParams {
+    /// FH's scale `k`: larger merges more (bigger segments). Default 200: at 320x240 a plain
+    /// wall stays one segment while an edge of a few grey levels between two large regions
+    /// stays an edge (on the shared Middlebury scenes 100 and 400 fill less or worse).
+    pub k: u32,
+    /// Segments smaller than this many half-resolution nodes (2x2 pixels each) are merged
+    /// into a neighbour. Default 30 (120 pixels): a segment must be large enough to hold a
+    /// plane's worth of samples.
+    pub min_size: u32,
+    /// Samples are taken from valid pixels up to this many half-resolution nodes (2 pixels
+    /// each) outside a segment's border (left, right, above, below), as well as inside it.
+    /// Default 2. `0`: inside only.
+    pub reach: u32,
+    /// A segment is a candidate only when fewer than this share of its pixels are valid.
+    /// Default 1: every segment with an invalid pixel, since the support tests below
+    /// decide better than the share measured does (on the shared Middlebury scenes 0.5
+    /// fills a third fewer pixels, no more accurately). Lower it to leave well-measured
+    /// segments' holes (occlusions, mostly) to later stages.
+    pub max_measured: f32,
+    /// Fewest inliers a plane needs (node samples, one per 2x2 block). Default 20.
+    pub min_inliers: u32,
+    /// Smallest share of the samples that must be inliers: a segment whose samples come
+    /// from two depths (a depth discontinuity) has a low share and is refused. Default 0.9
+    /// (0.8 fills 2% more of the pixels, but one in six of those is more than 2 px off).
+    pub min_share: f32,
+    /// A sample within this many pixels of the plane is an inlier. Default 1.
+    pub tolerance: f32,
+    /// RANSAC draws (triples of samples) per segment. Default 16: with the 0.9 share a plane
+    /// needs to be accepted, a draw is all inliers with probability 0.73 or more, so 16
+    /// draws all miss with probability below `1e-9`.
+    pub iterations: u32,
+    /// Pixels filled may lie this many pixels outside the inliers' bounding box (never
+    /// outside the segment). Default 0: no extrapolation past the evidence.
+    pub margin: u32,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        Self {
+            k: 200,
+            min_size: 30,
+            reach: 2,
+            max_measured: 1.0,
+            min_inliers: 20,
+            min_share: 0.9,
+            tolerance: 1.0,
+            iterations: 16,
+            margin: 0,
+        }
+    }
+}
+
+impl SegmentParams {
+    /// Largest [`reach`](Self::reach): samples come from near the border, not across the image.
+    pub const MAX_REACH: u32 = 16;
+    /// Largest [`iterations`](Self::iterations).
+    pub const MAX_ITERATIONS: u32 = 4096;
+
+    /// Checks every value, naming the first one out of range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |what, value: f64, expected| {
+            Err(ConfigError::BadPost {
+                what,
+                value: value.to_string(),
+                expected,
+            })
+        };
+        if self.min_size == 0 {
+            return bad("segment min size", 0.0, "at least 1 pixel");
+        }
+        if self.reach > Self::MAX_REACH {
+            return bad("segment reach", self.reach as f64, "at most 16 nodes");
+        }
+        if !(0.0..=1.0).contains(&self.max_measured) {
+            return bad(
+                "segment max measured share",
+                self.max_measured as f64,
+                "a share from 0 to 1",
+            );
+        }
+        if self.min_inliers < 3 {
+            return bad(
+                "segment min inliers",
+                self.min_inliers as f64,
+                "at least 3 (a plane)",
+            );
+        }
+        if !(self.min_share > 0.0 && self.min_share <= 1.0) {
+            return bad(
+                "segment inlier share",
+                self.min_share as f64,
+                "a share above 0, at most 1",
+            );
+        }
+        if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
+            return bad(
+                "segment tolerance",
+                self.tolerance as f64,
+                "a number of pixels > 0",
+            );
+        }
+        if self.iterations == 0 || self.iterations > Self::MAX_ITERATIONS {
+            return bad(
+                "segment iterations",
+                self.iterations as f64,
+                "1 to 4096 draws",
+            );
         }
         Ok(())
     }

@@ -1,5 +1,5 @@
-//! aarch64 NEON kernels of the fused dense path ([`crate::dense::select_row`]), the
-//! counterparts of [`crate::dense`]'s AVX2 ones for disparity counts that are whole chunks of
+//! aarch64 NEON kernels of the fused dense path ([`crate::aggregate::dense::select_row`]), the
+//! counterparts of [`crate::aggregate::dense`]'s AVX2 ones for disparity counts that are whole chunks of
 //! 16 (`nd = 16 * NC`, `NC <= 8`): the `u16` column-sum update with the cost's 16-lane
 //! kernel ([`PixelCost::cost16_neon`], bytes, widened by `vaddw_u8` / `vsubw_u8`), and the
 //! row pass with each pixel's running window sums held in registers, the first minimum
@@ -8,10 +8,10 @@
 
 use std::arch::aarch64::*;
 
+use crate::base::disparity::INVALID;
+use crate::base::params::PostParams;
 use crate::cost::PixelCost;
-use crate::dense::RowPair;
-use crate::disparity::INVALID;
-use crate::params::PostParams;
+use crate::prepare::rows::RowPair;
 use crate::select::{argmin, select_with};
 
 /// Largest whole-chunk count with a register kernel (128 disparities).
@@ -132,7 +132,7 @@ fn first_eq_u32<const NV: usize>(v: &[uint32x4_t; NV], m: u32) -> Option<usize> 
     None
 }
 
-/// The fused row pass ([`crate::dense::select_row`]) with `u16` window sums in registers:
+/// The fused row pass ([`crate::aggregate::dense::select_row`]) with `u16` window sums in registers:
 /// `NV = 2 * NC` vectors of 8 lanes, `nd = 8 * NV`.
 #[target_feature(enable = "neon")]
 fn select_row_u16<const NV: usize>(
@@ -155,7 +155,7 @@ fn select_row_u16<const NV: usize>(
         }
     }
     let mut buf = [0u16; 16 * MAX_CHUNKS];
-    let plain = post.uniqueness == 0 && post.subpixel == crate::params::Subpixel::None;
+    let plain = post.uniqueness == 0 && post.subpixel == crate::base::params::Subpixel::None;
     for x in rad..w {
         if x > rad {
             let g = &cs[(x - rad - 1) * nd..(x - rad) * nd];
@@ -239,7 +239,7 @@ fn select_row_u32<const NV: usize>(
         update::<NV, true>(&mut cur, &cs[x * nd..]);
     }
     let mut buf = [0u32; 16 * MAX_CHUNKS];
-    let plain = post.uniqueness == 0 && post.subpixel == crate::params::Subpixel::None;
+    let plain = post.uniqueness == 0 && post.subpixel == crate::base::params::Subpixel::None;
     for x in rad..w {
         if x > rad {
             if x + rad < w {

@@ -3,20 +3,24 @@
 //! Written for clarity, not speed: every window cost is summed from scratch, the whole cost
 //! volume is built before anything is selected, and each transform (prefilter, census) is
 //! evaluated per pixel where it is used. Border rules are the ones documented in
-//! [`crate::dense`] and [`crate::grid`]; ties go to the smallest disparity. Only a few
+//! [`crate::aggregate::dense`] and [`crate::aggregate::grid`]; ties go to the smallest disparity. Only a few
 //! one-line formulas are shared with the fast code ([`crate::select`]'s ZNCC, sub-pixel and
 //! SGM normalisation, the segmentation's rounding), so that both round the same way, and the
-//! segment stage's plane fit ([`crate::segment`]'s RANSAC and least squares), which is
+//! segment stage's plane fit ([`crate::post::segment`]'s RANSAC and least squares), which is
 //! plain code already: what the reference spells out there is which samples it is given.
 
-use crate::disparity::{DisparityMap, INVALID, is_valid};
-use crate::grid::blocks_along;
-use crate::image::ImageView;
-use crate::params::{
+use crate::aggregate::grid::blocks_along;
+use crate::base::disparity::{DisparityMap, INVALID, is_valid};
+use crate::base::image::ImageView;
+use crate::base::params::{
     ConfigError, Cost, DisparityRange, MatchParams, Mode, PostParams, Prefilter, Speckle, Subpixel,
 };
-use crate::segment::{Confidence, SegmentParams, block_mean, fit, is_candidate, pack, seed};
-use crate::select::{SGM_MAX_COST, UNSEARCHED, sgm_normalise, subpixel_offset, zncc_cost};
+use crate::base::sgm_params::SGM_MAX_COST;
+use crate::cost::UNSEARCHED;
+use crate::cost::sgm::sgm_normalise;
+use crate::cost::zncc::zncc_cost;
+use crate::post::segment::{Confidence, SegmentParams, block_mean, fit, is_candidate, pack, seed};
+use crate::select::subpixel_offset;
 
 fn at(img: &ImageView, x: i64, y: i64) -> u8 {
     let x = x.clamp(0, img.width() as i64 - 1) as usize;
@@ -200,7 +204,7 @@ fn dense_with_confidence(
                 }
             }
         }
-        let agg = crate::sgm::reference_aggregate(&p.sgm, w, h, nd, &norm);
+        let agg = crate::aggregate::sgm::reference_aggregate(&p.sgm, w, h, nd, &norm);
         for (i, v) in volume.iter_mut().enumerate() {
             if *v != UNSEARCHED {
                 *v = agg[i] as u32;
@@ -281,7 +285,7 @@ fn finish(p: &MatchParams, left: &ImageView, map: &mut DisparityMap) -> Vec<Conf
     confidence
 }
 
-/// Felzenszwalb-Huttenlocher segmentation as [`crate::segment`] defines it, spelled out: each
+/// Felzenszwalb-Huttenlocher segmentation as [`crate::post::segment`] defines it, spelled out: each
 /// node's block summed pixel by pixel, every edge listed with its weight and sorted,
 /// components kept as member lists (the smaller relabelled into the larger), segments
 /// numbered by first pixel. Returns the segment of every pixel, row-major.
@@ -359,7 +363,7 @@ pub fn segment(left: &ImageView, k: u32, min_size: u32) -> Vec<u32> {
     labels
 }
 
-/// The segmentation-guided fill as [`crate::segment`] defines it, spelled out: each node's
+/// The segmentation-guided fill as [`crate::post::segment`] defines it, spelled out: each node's
 /// neighbouring segments found by walking from it, samples listed per segment by looking at
 /// every pixel, and every invalid pixel of an accepted segment tested. Returns the
 /// confidence of every pixel.

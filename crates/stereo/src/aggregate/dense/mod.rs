@@ -11,7 +11,7 @@
 //!   `nd` lanes that the compiler vectorises (the right row is read reversed, so that
 //!   `R[x - d]` runs forward as `d` grows). The kernels are compiled twice on x86-64, for the
 //!   baseline and for AVX2, and chosen at run time; on aarch64 the fused path has NEON
-//!   kernels ([`crate::dense_neon`]) and the rest of the baseline vectorises.
+//!   kernels ([`crate::aggregate::dense::neon`]) and the rest of the baseline vectorises.
 //!
 //! The dense and SGM modes both start here; [`crate::matcher`] turns each row's costs into
 //! disparities (or into the SGM volume).
@@ -25,11 +25,18 @@
 //!   `d <= x - radius`, so that the right window stays inside the right image. A pixel where
 //!   not even `min` fits (`x < min + radius`) is invalid: the right camera never saw it.
 
-use crate::cost::{Lane, PixelCost};
-use crate::disparity::INVALID;
-use crate::params::PostParams;
-use crate::prepare::Plane;
-use crate::select::UNSEARCHED;
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2;
+#[cfg(target_arch = "aarch64")]
+pub(crate) mod neon;
+
+use crate::base::disparity::INVALID;
+use crate::base::image::Plane;
+use crate::base::params::PostParams;
+use crate::cost::PixelCost;
+use crate::cost::UNSEARCHED;
+use crate::prepare::rows::{RowPair, reversed};
+use crate::select::Lane;
 
 /// Scratch for one image size, allocated once when the matcher is built.
 #[derive(Debug)]
@@ -57,7 +64,7 @@ impl DenseScratch {
     /// Scratch for the `u32` kernels ([`for_each_row`] with [`horizontal_row`]) or, with
     /// `fused`, for the `u16` column sums of [`select_row`] (no cost row is kept).
     pub(crate) fn new(width: usize, nd: usize, fused: bool) -> Self {
-        let avx2 = crate::prepare::detect_avx2();
+        let avx2 = crate::base::cpu::detect_avx2();
         let (wide, narrow) = if fused {
             (0, nd * width)
         } else {
@@ -97,20 +104,6 @@ impl DenseScratch {
         self.prefix[(x1 + 1) * nd + k].wrapping_sub(self.prefix[x0 * nd + k])
     }
 }
-
-/// A right-image row reversed and padded: `rev[(w - 1 - x + dmin) + k] = R[x - dmin - k]`,
-/// with pad values where `x - dmin - k < 0` (their costs are never searched).
-#[inline]
-pub(crate) fn reversed<T: Copy>(row: &[T], pad: T, out: &mut [T]) {
-    let w = row.len();
-    for (o, &v) in out[..w].iter_mut().zip(row.iter().rev()) {
-        *o = v;
-    }
-    out[w..].fill(pad);
-}
-
-/// A left row and the matching reversed right row.
-pub(crate) type RowPair<'a, T> = Option<(&'a [T], &'a [T])>;
 
 /// The lane type of the column sums, and where the scratch keeps them.
 pub(crate) trait ColLane: Lane {
@@ -220,7 +213,7 @@ unsafe fn slide_rows_avx2<C: PixelCost, A: Lane, const SET: bool>(
         && let Some(cs) = A::as_u16(colsum)
     {
         // SAFETY: this function runs only on AVX2 CPUs.
-        return unsafe { crate::dense_avx2::slide_u16::<C>(cs, nd, dmin, add, sub) };
+        return unsafe { crate::aggregate::dense::avx2::slide_u16::<C>(cs, nd, dmin, add, sub) };
     }
     slide_rows::<C, A, SET>(colsum, nd, dmin, rows)
 }
@@ -387,9 +380,9 @@ pub(crate) fn for_each_row<C: PixelCost, A: ColLane>(
             // SAFETY: NEON is part of the aarch64 baseline.
             unsafe {
                 if set {
-                    crate::dense_neon::slide_u16::<C, true>(cs, nd, dmin, add, sub)
+                    crate::aggregate::dense::neon::slide_u16::<C, true>(cs, nd, dmin, add, sub)
                 } else {
-                    crate::dense_neon::slide_u16::<C, false>(cs, nd, dmin, add, sub)
+                    crate::aggregate::dense::neon::slide_u16::<C, false>(cs, nd, dmin, add, sub)
                 }
             };
             return;
@@ -462,7 +455,14 @@ pub(crate) fn select_row<H: Lane>(
         let shape = (s.width, s.nd);
         // SAFETY: NEON is part of the aarch64 baseline.
         if unsafe {
-            crate::dense_neon::select_row(&s.colsum16, shape, (rad, dmin), post, narrow, row)
+            crate::aggregate::dense::neon::select_row(
+                &s.colsum16,
+                shape,
+                (rad, dmin),
+                post,
+                narrow,
+                row,
+            )
         } {
             return;
         }
@@ -473,7 +473,14 @@ pub(crate) fn select_row<H: Lane>(
         unsafe {
             let narrow = size_of::<H>() == 2;
             let shape = (s.width, s.nd);
-            if !crate::dense_avx2::select_row(&s.colsum16, shape, (rad, dmin), post, narrow, row) {
+            if !crate::aggregate::dense::avx2::select_row(
+                &s.colsum16,
+                shape,
+                (rad, dmin),
+                post,
+                narrow,
+                row,
+            ) {
                 select_row_avx2::<H>(s, rad, dmin, post, row)
             }
         };

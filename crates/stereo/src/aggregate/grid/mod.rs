@@ -8,11 +8,13 @@
 //! `d <= x0` (the right block must stay inside the right image); a block with `x0 < min`
 //! is invalid.
 
-use crate::cost::{Lane, PixelCost};
-use crate::dense::{PxBuffers, PxKind, reversed};
-use crate::disparity::DisparityMap;
-use crate::prepare::Plane;
-use crate::select::UNSEARCHED;
+use crate::aggregate::dense::{PxBuffers, PxKind};
+use crate::base::disparity::DisparityMap;
+use crate::base::image::Plane;
+use crate::cost::PixelCost;
+use crate::cost::UNSEARCHED;
+use crate::prepare::rows::reversed;
+use crate::select::Lane;
 
 /// Scratch and the block map, allocated once.
 #[derive(Debug)]
@@ -52,7 +54,7 @@ impl GridWorker {
             acc32: vec![0; a32],
             curve: vec![0; nd],
             rev,
-            avx2: crate::prepare::detect_avx2(),
+            avx2: crate::base::cpu::detect_avx2(),
         }
     }
 }
@@ -152,7 +154,7 @@ unsafe fn accumulate_avx2<C: PixelCost, H: Lane>(
 ) {
     if let Some(a16) = H::as_u16(acc) {
         // SAFETY: this function runs only on AVX2 CPUs.
-        if unsafe { crate::dense_avx2::grid_row::<C>(a16, shape, l, rev) } {
+        if unsafe { crate::aggregate::dense::avx2::grid_row::<C>(a16, shape, l, rev) } {
             return;
         }
     }

@@ -1,6 +1,6 @@
 //! The matcher's SGM aggregation, one image row at a time, fused with the stages around it.
 //!
-//! [`crate::sgm::Aggregator`] is the general, public stage: a whole `u16` volume in, a whole
+//! [`crate::aggregate::sgm::Aggregator`] is the general, public stage: a whole `u16` volume in, a whole
 //! aggregated volume out. The matcher does not need either volume whole. It runs:
 //!
 //! * a **forward pass**, top to bottom, in step with the window costs: each row's costs are
@@ -11,7 +11,7 @@
 //!   lower diagonals) are added into the partial aggregate's row, which is then final, so
 //!   the matcher selects that row's disparities while it is still in cache.
 //!
-//! The recurrence is the one of [`crate::sgm`] (and its reference), bit for bit. What differs
+//! The recurrence is the one of [`crate::aggregate::sgm`] (and its reference), bit for bit. What differs
 //! is the layout, chosen so that every inner loop runs over whole chunks of 16 `u16` lanes
 //! with no scalar ends and no branches:
 //!
@@ -33,14 +33,14 @@
 //!   registers; the backward pass finds each pixel's winner on the way
 //!   ([`RowSgm::winners`]);
 //! * **wide** `u16` kernels for other penalties and shapes: x86-64 AVX2 (`x86`) and aarch64
-//!   NEON ([`crate::sgm_neon`]), both paths of a 4-path pass in one sweep, or one path at a
+//!   NEON ([`crate::aggregate::sgm::neon`]), both paths of a 4-path pass in one sweep, or one path at a
 //!   time for 8 paths.
 
-use crate::select::SGM_MAX_COST;
-use crate::sgm::{Paths, SgmParams};
-
-/// Disparity lanes per chunk: one AVX2 vector of `u16` (two NEON vectors).
-pub(crate) const LANES: usize = 16;
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+use crate::aggregate::sgm::chunks::Vert8;
+pub(crate) use crate::aggregate::sgm::chunks::{LANES, Pen};
+use crate::base::sgm_params::SGM_MAX_COST;
+use crate::base::sgm_params::{Paths, SgmParams};
 
 /// The value of padding lanes and of the missing neighbours beyond `0..ndisp`.
 const PAD: u16 = 0x7fff;
@@ -51,12 +51,6 @@ const PAD8: u8 = u8::MAX;
 /// `ndisp` rounded up to whole chunks.
 pub(crate) fn padded(nd: usize) -> usize {
     nd.div_ceil(LANES) * LANES
-}
-
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Pen {
-    pub(crate) p1: u16,
-    pub(crate) p2: u16,
 }
 
 /// The row state of one row-to-row path: two rows of `[PAD, L.., PAD]` pixels and their
@@ -267,7 +261,7 @@ impl RowSgm {
             // aarch64 baseline.
             unsafe {
                 #[cfg(target_arch = "aarch64")]
-                use crate::sgm_neon::row_u8;
+                use crate::aggregate::sgm::neon::row_u8;
                 #[cfg(target_arch = "x86_64")]
                 use x86::row_u8;
                 match (pass == Pass::Forward, np / (2 * LANES), diagonals) {
@@ -339,7 +333,7 @@ impl RowSgm {
         }
         #[cfg(target_arch = "aarch64")]
         if NEON && !diagonals {
-            use crate::sgm_neon;
+            use crate::aggregate::sgm::neon as sgm_neon;
             let [vert, ..] = &mut self.rows;
             let (vl_prev, vl_cur) = split(&mut vert.l, prev);
             let (vm_prev, vm_cur) = split(&mut vert.mins, prev);
@@ -437,17 +431,6 @@ impl RowSgm {
     }
 }
 
-/// A row path's state in `u8` lanes, for the narrow kernels (the vertical path's or a
-/// diagonal's): the previous row's `[PAD8, L.., PAD8]` pixels and minima, and the current
-/// row's.
-#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
-pub(crate) struct Vert8<'a> {
-    pub(crate) l_prev: &'a [u8],
-    pub(crate) m_prev: &'a [u16],
-    pub(crate) l_cur: &'a mut [u8],
-    pub(crate) m_cur: &'a mut [u16],
-}
-
 /// The two buffers of a double-buffered pair: `(previous, current)`.
 fn split<T>(pair: &mut [Vec<T>; 2], prev: usize) -> (&[T], &mut [T]) {
     let [a, b] = pair;
@@ -474,7 +457,9 @@ fn path<const ASSIGN: bool, const AVX2: bool, const NEON: bool>(
     #[cfg(target_arch = "aarch64")]
     if NEON {
         // SAFETY: NEON is part of the aarch64 baseline.
-        return unsafe { crate::sgm_neon::path::<ASSIGN>(cost, prev, pen, tail, l, out) };
+        return unsafe {
+            crate::aggregate::sgm::neon::path::<ASSIGN>(cost, prev, pen, tail, l, out)
+        };
     }
     match prev {
         None => start::<ASSIGN>(cost, tail, l, out),

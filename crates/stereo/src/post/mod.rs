@@ -1,10 +1,12 @@
 //! Map-level post-processing: the speckle filter, scanline hole filling and the confidence
 //! they leave.
 
-use crate::disparity::{INVALID, is_valid};
-use crate::par::each;
-use crate::params::Speckle;
-use crate::segment::Confidence;
+pub mod segment;
+
+use crate::base::disparity::Confidence;
+use crate::base::disparity::{INVALID, is_valid};
+use crate::base::par::each;
+use crate::base::params::Speckle;
 
 /// Scratch for the speckle filter, sized once: one strip of rows per thread.
 ///

@@ -1,11 +1,11 @@
-//! The aarch64 NEON kernels of the fused SGM row aggregation ([`crate::sgm_rows`]): the
+//! The aarch64 NEON kernels of the fused SGM row aggregation ([`crate::aggregate::sgm::rows`]): the
 //! counterparts of its AVX2 `path` and `row4`, each 16-lane chunk as two `uint16x8_t`, the
 //! minimum by `vminvq_u16`; and of its narrow AVX2 `row_u8` ([`row_u8`], `u8` lanes, each
 //! 32-lane AVX2 vector as two `uint8x16_t`). NEON is part of the aarch64 baseline, so these need no run-time
 //! detection; the recurrence and the padding are those of `sgm_rows`' portable
 //! `start` and `step`, bit for bit.
 
-use crate::sgm_rows::{LANES, Pen, Vert8};
+use crate::aggregate::sgm::chunks::{LANES, Pen, Vert8};
 use std::arch::aarch64::*;
 
 /// Two vectors of 8 `u16`: one 16-lane chunk.

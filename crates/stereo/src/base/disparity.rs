@@ -80,3 +80,22 @@ impl DisparityMap {
         self.data.iter().filter(|d| is_valid(**d)).count() as f64 / self.data.len() as f64
     }
 }
+
+/// How far a pixel's disparity can be trusted, per pixel of the last frame
+/// ([`crate::Matcher::confidence`]).
+///
+/// The steering side can weigh them differently: a plane-filled or hole-filled pixel is an
+/// inference, not a measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[repr(u8)]
+pub enum Confidence {
+    /// No disparity ([`crate::INVALID`]).
+    #[default]
+    Invalid = 0,
+    /// Matched, and left valid by every check (texture, uniqueness, left-right, speckles).
+    Measured = 1,
+    /// Filled by the segmentation stage from a supported plane.
+    Filled = 2,
+    /// Filled by scanline hole filling ([`crate::PostParams::fill_holes`]).
+    HoleFilled = 3,
+}

@@ -1,6 +1,9 @@
 //! Per-pixel matching costs, as a trait so each kernel is compiled once per cost with the
 //! cost inlined (no branch on the cost in the inner loops). Window costs are sums of these.
 
+/// A cost-curve entry that was not searched (the right window would leave the image).
+pub(crate) const UNSEARCHED: u32 = u32::MAX;
+
 /// A cost between one left and one right "pixel" (a grey value, a census code, ...).
 pub(crate) trait PixelCost {
     type Px: Copy;
@@ -318,98 +321,6 @@ impl PixelCost for Hamming32 {
         };
         let (x0, x1) = (count(b.as_ptr()), count(b[8..].as_ptr()));
         _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packus_epi32(x0, x1))
-    }
-}
-
-/// An accumulator lane of the window-cost kernels: `u16` where the window's largest cost
-/// fits (16 lanes per AVX2 operation), else `u32`. Sums wrap, so that an exact result is
-/// exact whatever the order of the additions and subtractions that lead to it: a running
-/// sum only needs its final value to fit.
-pub(crate) trait Lane:
-    Copy + Ord + Default + Send + Sync + std::fmt::Debug + 'static
-{
-    /// The largest value (an argmin's starting point).
-    const MAX: Self;
-    /// `c` truncated to the lane (exact where the caller's bound holds).
-    fn of(c: u32) -> Self;
-    /// A column-sum lane widened.
-    fn of16(c: u16) -> Self;
-    /// The value as `u32`.
-    fn get(self) -> u32;
-    fn wadd(self, o: Self) -> Self;
-    fn wsub(self, o: Self) -> Self;
-    /// The slice as `u16` lanes, if these are.
-    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
-    fn as_u16(s: &mut [Self]) -> Option<&mut [u16]>;
-    /// [`crate::select::argmin`] with AVX2 where this lane has a kernel for it.
-    ///
-    /// # Safety
-    /// The CPU must support AVX2.
-    #[cfg(target_arch = "x86_64")]
-    unsafe fn argmin_avx2(curve: &[Self]) -> Option<(Self, usize)> {
-        crate::select::argmin(curve)
-    }
-}
-
-impl Lane for u16 {
-    const MAX: Self = u16::MAX;
-    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
-    fn as_u16(s: &mut [Self]) -> Option<&mut [u16]> {
-        Some(s)
-    }
-    #[inline(always)]
-    fn of(c: u32) -> Self {
-        c as u16
-    }
-    #[inline(always)]
-    fn of16(c: u16) -> Self {
-        c
-    }
-    #[inline(always)]
-    fn get(self) -> u32 {
-        self as u32
-    }
-    #[inline(always)]
-    fn wadd(self, o: Self) -> Self {
-        self.wrapping_add(o)
-    }
-    #[inline(always)]
-    fn wsub(self, o: Self) -> Self {
-        self.wrapping_sub(o)
-    }
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    unsafe fn argmin_avx2(curve: &[u16]) -> Option<(u16, usize)> {
-        crate::select::argmin_u16_avx2(curve)
-    }
-}
-
-impl Lane for u32 {
-    const MAX: Self = u32::MAX;
-    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
-    fn as_u16(_: &mut [Self]) -> Option<&mut [u16]> {
-        None
-    }
-    #[inline(always)]
-    fn of(c: u32) -> Self {
-        c
-    }
-    #[inline(always)]
-    fn of16(c: u16) -> Self {
-        c as u32
-    }
-    #[inline(always)]
-    fn get(self) -> u32 {
-        self
-    }
-    #[inline(always)]
-    fn wadd(self, o: Self) -> Self {
-        self.wrapping_add(o)
-    }
-    #[inline(always)]
-    fn wsub(self, o: Self) -> Self {
-        self.wrapping_sub(o)
     }
 }
 

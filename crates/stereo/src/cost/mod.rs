@@ -1,0 +1,9 @@
+//! Matching costs: per-pixel costs ([`pixel`]: SAD, SSD, census Hamming, products for
+//! ZNCC), ZNCC from window sums ([`zncc`]), and the SGM mode's costs ([`sgm`]: window costs
+//! normalised to the SGM range, and the one-pixel cost rows).
+
+pub(crate) mod pixel;
+pub(crate) mod sgm;
+pub(crate) mod zncc;
+
+pub(crate) use pixel::{Hamming, Hamming32, PixelCost, Product, Sad, Ssd, UNSEARCHED, fits_u16};
