@@ -26,6 +26,15 @@
 //!   the results; property tests check the fast kernels against them bit for bit.
 //!
 //! Disparities are `f32` left-image disparities in pixels; [`INVALID`] marks pixels with none.
+//!
+//! The source is laid out as the pipeline, and imports point one way, down it (checked by
+//! `scripts/stereo-imports.py` in the test command): `base` (parameters, images, maps,
+//! threads, CPU detection: imports nothing of the pipeline), `prepare` (prefilter, census,
+//! integral images, reversed rows), `cost` (per-pixel costs, ZNCC, SGM costs), `select` (the
+//! winner, uniqueness, sub-pixel), `aggregate` (dense box sums, grid blocks, SGM paths, with
+//! their AVX2 and NEON kernels as children), `post` (speckles, the segment fill, holes), and
+//! `matcher`, which composes them; [`reference`] stands beside them. `docs/architecture.md`
+//! draws the tree.
 #![deny(missing_docs)]
 
 mod aggregate;

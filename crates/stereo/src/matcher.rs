@@ -4,13 +4,14 @@
 //!
 //! 1. **Prepare**: the x-Sobel prefilter or census transform, and integral images for ZNCC
 //!    statistics and the texture measure ([`crate::prepare`]).
-//! 2. **Costs**: window costs per row ([`crate::aggregate::dense`]) or per block row ([`crate::aggregate::grid`]).
+//! 2. **Costs**: per-pixel costs ([`crate::cost`]) summed into window costs per row
+//!    ([`crate::aggregate::dense`]) or per block row ([`crate::aggregate::grid`]).
 //! 3. **Per row**: texture threshold and x-widening, the ZNCC transform, then either
 //!    selection ([`crate::select`]: winner-take-all, uniqueness, sub-pixel) and the
 //!    left-right check, or (SGM) normalisation into the cost volume, aggregation
-//!    ([`crate::aggregate::sgm`]) and selection from it.
-//! 4. **Map**: speckle filter ([`crate::post`]), the segmentation-guided plane fill
-//!    ([`crate::post::segment`]), hole filling ([`crate::post`]), and each pixel's
+//!    ([`crate::sgm`]) and selection from it.
+//! 4. **Map**: speckle filter ([`crate::post::speckle`]), the segmentation-guided plane fill
+//!    ([`crate::segment`]), hole filling ([`crate::post::holes`]), and each pixel's
 //!    [`Confidence`]: measured, plane-filled, hole-filled or invalid.
 
 use crate::aggregate::dense::{self, DenseScratch, PxBuffers, PxKind, Strip, StripPx};
@@ -733,7 +734,7 @@ impl Matcher {
         }
         let conf = &mut self.confidence[..];
         if let Some(s) = &mut self.segments {
-            s.fill_segmented(map, conf, pool);
+            s.fill(map, conf, pool);
         }
         post::finish_rows(
             map,

@@ -132,7 +132,7 @@ pub enum Preset {
     /// For steering: balanced without hole filling and with a texture threshold of 2, so
     /// that what the matcher is unsure of stays invalid.
     Steer,
-    /// Steer plus the segmentation-guided plane fill ([`crate::post::segment`]).
+    /// Steer plus the segmentation-guided plane fill ([`crate::segment`]).
     Planes,
 }
 

@@ -294,7 +294,7 @@ pub struct Speckle {
 /// 3. sub-pixel fit,
 /// 4. left-right check,
 /// 5. speckle filter,
-/// 6. segmentation-guided plane fill ([`crate::post::segment`]), which sees what 1 to 5 left valid,
+/// 6. segmentation-guided plane fill ([`crate::segment`]), which sees what 1 to 5 left valid,
 /// 7. hole filling.
 ///
 /// Every step is off by default.
@@ -322,7 +322,7 @@ pub struct PostParams {
     pub speckle: Option<Speckle>,
     /// Segmentation-guided fill: sparsely measured segments of the left image get the
     /// disparities of a plane fitted to the valid pixels in and around them, where the fit is
-    /// supported ([`crate::post::segment`]). `None` (default) is off. Every mode.
+    /// supported ([`crate::segment`]). `None` (default) is off. Every mode.
     pub segments: Option<SegmentParams>,
     /// Fill invalid pixels from the farther (smaller) of the nearest valid neighbours on the
     /// scanline, for a dense map. Default: off.
@@ -359,7 +359,7 @@ pub struct MatchParams {
     pub range: DisparityRange,
     /// Dense, grid or SGM. Default: [`Mode::Dense`].
     pub mode: Mode,
-    /// SGM penalties and paths, for [`Mode::Sgm`]. Default: see [`crate::base::sgm_params::SgmParams`].
+    /// SGM penalties and paths, for [`Mode::Sgm`]. Default: see [`crate::sgm::SgmParams`].
     pub sgm: crate::base::sgm_params::SgmParams,
     /// Post-processing. Default: none.
     pub post: PostParams,

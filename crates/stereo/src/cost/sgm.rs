@@ -37,7 +37,7 @@ impl Unit {
 }
 
 /// One row of the cost volume, `[x][np]`: `left` the row's pixels, `rev` the right row
-/// reversed as [`crate::aggregate::dense::reversed`] writes it (`rev[w - 1 - x + dmin + k] = R[x - dmin
+/// reversed as [`crate::prepare::rows::reversed`] writes it (`rev[w - 1 - x + dmin + k] = R[x - dmin
 /// - k]`), `nd` disparities from `dmin`, padded to `np`. `nibbles` is scratch of at least
 /// `2 * rev.len()` codes for the census kernel.
 #[allow(clippy::too_many_arguments)]

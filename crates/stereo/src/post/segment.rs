@@ -308,7 +308,7 @@ pub(crate) fn block_mean(sum: u32, count: u32) -> u8 {
 }
 
 /// Felzenszwalb-Huttenlocher segmentation of grey images of one size, at half resolution,
-/// scratch allocated once (see [`crate::post::segment`] for the exact definition).
+/// scratch allocated once (see [`crate::segment`] for the exact definition).
 ///
 /// ```
 /// use stereo::{GrayImage, segment::Segmenter};
@@ -737,23 +737,12 @@ impl SegmentFill {
 
     /// The half of [`SegmentFill::apply`] that needs only the left image: segments it and
     /// finds each node's neighbouring segments. [`crate::Matcher`] runs it beside the
-    /// matching, then [`SegmentFill::fill_segmented`].
+    /// matching, then [`SegmentFill::fill`].
     pub(crate) fn segment(&mut self, left: &ImageView) -> Result<(), MatchError> {
         self.segmenter
             .segment(left, self.params.k, self.params.min_size)?;
         self.find_neighbours();
         Ok(())
-    }
-
-    /// The other half of [`SegmentFill::apply`], on the segments of the last
-    /// [`SegmentFill::segment`]; `map` and `confidence` are of the matcher's size.
-    pub(crate) fn fill_segmented(
-        &mut self,
-        map: &mut [f32],
-        confidence: &mut [Confidence],
-        pool: Option<&rayon::ThreadPool>,
-    ) -> usize {
-        self.fill(map, confidence, pool)
     }
 
     /// Each node's neighbouring segments: the first other segment in each direction within
@@ -788,8 +777,9 @@ impl SegmentFill {
         }
     }
 
-    /// [`apply`](Self::apply) after the segmentation and the size checks.
-    fn fill(
+    /// The other half of [`SegmentFill::apply`], after its size checks, on the segments of
+    /// the last [`SegmentFill::segment`]; `map` and `confidence` are of the matcher's size.
+    pub(crate) fn fill(
         &mut self,
         map: &mut [f32],
         conf: &mut [Confidence],

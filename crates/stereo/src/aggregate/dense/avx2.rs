@@ -1,8 +1,8 @@
-//! AVX2 kernels of the fused dense path ([`crate::aggregate::dense::select_row`]), for disparity counts
+//! AVX2 kernels of the fused dense path ([`super::select_row`]), for disparity counts
 //! that are whole vectors of 16 (`nd = 16 * NC`, `NC <= 8`): the column-sum update with the
 //! cost's own 16-lane kernel ([`PixelCost::cost16_avx2`]), and the row pass with each
 //! pixel's running window sums held in registers. Other shapes, and other CPUs, run the
-//! portable kernels in [`crate::aggregate::dense`], which give the same bits.
+//! portable kernels in [`dense`](super), which give the same bits.
 
 use std::arch::x86_64::*;
 
@@ -17,7 +17,7 @@ pub(crate) const MAX_CHUNKS: usize = 8;
 
 #[target_feature(enable = "avx2")]
 #[inline]
-fn load(p: &[u16]) -> __m256i {
+pub(crate) fn load(p: &[u16]) -> __m256i {
     assert!(p.len() >= 16);
     // SAFETY: `p` holds at least 16 `u16`s, 32 readable bytes; the load is unaligned.
     unsafe { _mm256_loadu_si256(p.as_ptr().cast()) }
@@ -25,7 +25,7 @@ fn load(p: &[u16]) -> __m256i {
 
 #[target_feature(enable = "avx2")]
 #[inline]
-fn store(p: &mut [u16], v: __m256i) {
+pub(crate) fn store(p: &mut [u16], v: __m256i) {
     assert!(p.len() >= 16);
     // SAFETY: `p` holds at least 16 `u16`s, 32 writable bytes; the store is unaligned.
     unsafe { _mm256_storeu_si256(p.as_mut_ptr().cast(), v) }
@@ -119,7 +119,7 @@ fn hmin_u32<const NV: usize>(v: &[__m256i; NV]) -> __m256i {
     _mm256_min_epu32(m, _mm256_shuffle_epi32::<0b10_11_00_01>(m))
 }
 
-/// The fused row pass ([`crate::aggregate::dense::select_row`]) with `u16` window sums in registers.
+/// The fused row pass ([`super::select_row`]) with `u16` window sums in registers.
 ///
 /// # Safety
 /// The CPU must support AVX2.
@@ -310,69 +310,6 @@ pub(crate) unsafe fn select_row(
     }
     if !nd.is_multiple_of(16) {
         return false;
-    }
-    go!(1 2 3 4 5 6 7 8);
-    true
-}
-
-/// The grid's row accumulation ([`crate::aggregate::grid`]) with each block's `NC` vectors of `u16`
-/// sums in registers across its columns: `acc[bx][k] += cost(l[x], rev[w - 1 - x + min + k])`.
-///
-/// # Safety
-/// The CPU must support AVX2.
-#[target_feature(enable = "avx2")]
-pub(crate) unsafe fn grid_accumulate<C: PixelCost, const NC: usize>(
-    acc: &mut [u16],
-    (n, dmin, w): (usize, usize, usize),
-    l: &[C::Px],
-    rev: &[C::Px],
-) {
-    let nd = 16 * NC;
-    for (bx, a) in acc.chunks_exact_mut(nd).enumerate() {
-        let (x0, x1) = (bx * n, ((bx + 1) * n).min(w));
-        if x0 < dmin {
-            continue;
-        }
-        let mut v = [_mm256_setzero_si256(); NC];
-        for (j, v) in v.iter_mut().enumerate() {
-            *v = load(&a[16 * j..]);
-        }
-        for (x, &lx) in l.iter().enumerate().take(x1).skip(x0) {
-            let base = w - 1 - x + dmin;
-            let r = rev[base..base + nd].as_chunks::<16>().0;
-            for (v, r) in v.iter_mut().zip(r) {
-                // SAFETY: AVX2 is enabled for this function.
-                *v = _mm256_add_epi16(*v, unsafe { C::cost16_avx2(lx, r) });
-            }
-        }
-        for (j, &v) in v.iter().enumerate() {
-            store(&mut a[16 * j..], v);
-        }
-    }
-}
-
-/// Runs [`grid_accumulate`] for `nd = 16 * NC`; `false` where no register kernel fits.
-///
-/// # Safety
-/// The CPU must support AVX2.
-#[target_feature(enable = "avx2")]
-pub(crate) unsafe fn grid_row<C: PixelCost>(
-    acc: &mut [u16],
-    (n, nd, dmin, w): (usize, usize, usize, usize),
-    l: &[C::Px],
-    rev: &[C::Px],
-) -> bool {
-    if !C::HAS_COST16 || !nd.is_multiple_of(16) {
-        return false;
-    }
-    let shape = (n, dmin, w);
-    macro_rules! go {
-        ($($nc:literal)*) => {
-            match nd / 16 {
-                $($nc => unsafe { grid_accumulate::<C, $nc>(acc, shape, l, rev) },)*
-                _ => return false,
-            }
-        };
     }
     go!(1 2 3 4 5 6 7 8);
     true

@@ -1,5 +1,5 @@
-//! aarch64 NEON kernels of the fused dense path ([`crate::aggregate::dense::select_row`]), the
-//! counterparts of [`crate::aggregate::dense`]'s AVX2 ones for disparity counts that are whole chunks of
+//! aarch64 NEON kernels of the fused dense path ([`super::select_row`]), the
+//! counterparts of [`dense`](super)'s AVX2 ones for disparity counts that are whole chunks of
 //! 16 (`nd = 16 * NC`, `NC <= 8`): the `u16` column-sum update with the cost's 16-lane
 //! kernel ([`PixelCost::cost16_neon`], bytes, widened by `vaddw_u8` / `vsubw_u8`), and the
 //! row pass with each pixel's running window sums held in registers, the first minimum
@@ -132,7 +132,7 @@ fn first_eq_u32<const NV: usize>(v: &[uint32x4_t; NV], m: u32) -> Option<usize> 
     None
 }
 
-/// The fused row pass ([`crate::aggregate::dense::select_row`]) with `u16` window sums in registers:
+/// The fused row pass ([`super::select_row`]) with `u16` window sums in registers:
 /// `NV = 2 * NC` vectors of 8 lanes, `nd = 8 * NV`.
 #[target_feature(enable = "neon")]
 fn select_row_u16<const NV: usize>(

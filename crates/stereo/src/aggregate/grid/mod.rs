@@ -8,6 +8,9 @@
 //! `d <= x0` (the right block must stay inside the right image); a block with `x0 < min`
 //! is invalid.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 use crate::aggregate::dense::{PxBuffers, PxKind};
 use crate::base::disparity::DisparityMap;
 use crate::base::image::Plane;
@@ -154,7 +157,7 @@ unsafe fn accumulate_avx2<C: PixelCost, H: Lane>(
 ) {
     if let Some(a16) = H::as_u16(acc) {
         // SAFETY: this function runs only on AVX2 CPUs.
-        if unsafe { crate::aggregate::dense::avx2::grid_row::<C>(a16, shape, l, rev) } {
+        if unsafe { avx2::grid_row::<C>(a16, shape, l, rev) } {
             return;
         }
     }

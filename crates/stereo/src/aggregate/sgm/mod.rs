@@ -36,6 +36,8 @@ pub(crate) mod chunks;
 #[cfg(target_arch = "aarch64")]
 pub(crate) mod neon;
 pub(crate) mod rows;
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod x86;
 
 pub use crate::base::sgm_params::{Paths, SgmError, SgmParams};
 

@@ -1,8 +1,8 @@
-//! The aarch64 NEON kernels of the fused SGM row aggregation ([`crate::aggregate::sgm::rows`]): the
+//! The aarch64 NEON kernels of the fused SGM row aggregation ([`super::rows`]): the
 //! counterparts of its AVX2 `path` and `row4`, each 16-lane chunk as two `uint16x8_t`, the
 //! minimum by `vminvq_u16`; and of its narrow AVX2 `row_u8` ([`row_u8`], `u8` lanes, each
 //! 32-lane AVX2 vector as two `uint8x16_t`). NEON is part of the aarch64 baseline, so these need no run-time
-//! detection; the recurrence and the padding are those of `sgm_rows`' portable
+//! detection; the recurrence and the padding are those of `rows`' portable
 //! `start` and `step`, bit for bit.
 
 use crate::aggregate::sgm::chunks::{LANES, Pen, Vert8};
@@ -116,7 +116,7 @@ unsafe fn emit<const ASSIGN: bool>(o: *mut u16, v: V2) {
     }
 }
 
-/// `sgm_rows`' portable `start` (`prev` is `None`) or `step`: one pixel of a path into the
+/// `rows`' portable `start` (`prev` is `None`) or `step`: one pixel of a path into the
 /// padded `l`, written (`ASSIGN`) or added to `out`; returns `min_k l`.
 ///
 /// Slice lengths are checked here (a panic, never an out-of-bounds access): `cost.len()` a
@@ -187,7 +187,7 @@ pub(crate) struct Vert<'a> {
 /// A whole row of the 4-path aggregation (the horizontal and the vertical path of the pass),
 /// both paths in one loop over each pixel's chunks: the cost read once and their sum written
 /// (`FORWARD`) or added to `out` once. A path's first pixel steps from `zeros` with minimum
-/// 0, which gives `L = C` as `sgm_rows`' `start` does.
+/// 0, which gives `L = C` as `rows`' `start` does.
 ///
 /// Lengths are checked here: `np` a multiple of [`LANES`], `cost` and `out` `w * np`, `tail`
 /// `np`, `zeros`, `line`'s two buffers `np + 2` (zeros all 0), the vertical state
@@ -286,7 +286,7 @@ fn step8(
     vaddq_u8(c, vsubq_u8(best, pm))
 }
 
-/// `sgm_rows`' AVX2 `row_u8` in NEON: one pass's paths along the row in `u8` lanes, `K`
+/// the AVX2 `row_u8` (`x86`) in NEON: one pass's paths along the row in `u8` lanes, `K`
 /// 32-lane vectors per pixel held as `2 K` `uint8x16_t` (`np = 32 K`): the horizontal and
 /// the vertical path, and with `DIAG` the two diagonal ones (whose previous pixel is the
 /// previous row's `x -/+ 1`). For the penalties of `RowSgm::narrow_fits`: `L + p1`
