@@ -13,6 +13,13 @@ step() {
   echo "== $name: $(($(date +%s) - t)) s (total $(($(date +%s) - started)) s)"
 }
 step "system packages" bash scripts/install-deps.sh
+# The stereo crate's modules import one way, down its pipeline: the graph drawn from its own
+# paths has no cycle (the script's self-test first: a tree with a cycle must fail).
+stereo_imports() {
+  python3 scripts/stereo-imports.py --self-test
+  python3 scripts/stereo-imports.py
+}
+step "stereo imports" stereo_imports
 step "Rust suites" cargo test --workspace
 # The parsers under cargo-fuzz (nightly, for the fuzzer only), 20 s a target; the regression
 # inputs replay first. The long run is `bash scripts/fuzz.sh 300` (fuzz/README.md).
