@@ -1,9 +1,11 @@
-//! The SGM cost volume's rows for a one-pixel window (SAD or census): each pixel's costs
-//! straight from the pixels, normalised to `u8` in the same pass, with no column or window
-//! sums. It writes exactly what the general path (window sums, then
-//! [`crate::select::sgm_normalise_pixel`]) writes for a window of one pixel: `area = 1`, so
-//! a cost `c` becomes `min(63, floor(63 c / d))` with `d` the largest pixel cost,
-//! [`SGM_MAX_COST`] where the disparity is not searched, and 0 in the padding lanes.
+//! The SGM mode's costs: window costs normalised to the SGM range ([`sgm_normalise`],
+//! [`SgmScale`], [`sgm_normalise_pixel`], shared with the reference), and the cost volume's
+//! rows for a one-pixel window (SAD or census): each pixel's costs straight from the pixels,
+//! normalised to `u8` in the same pass, with no column or window sums. It writes exactly
+//! what the general path (window sums, then [`sgm_normalise_pixel`]) writes for a window
+//! of one pixel: `area = 1`, so a cost `c` becomes `min(63, floor(63 c / d))` with `d` the
+//! largest pixel cost, [`SGM_MAX_COST`] where the disparity is not searched, and 0 in the
+//! padding lanes.
 
 use crate::base::sgm_params::SGM_MAX_COST;
 use crate::cost::pixel::{PixelCost, UNSEARCHED};

@@ -1,5 +1,6 @@
-//! What the fused row kernels ([`super::rows`], portable and AVX2, and [`super::neon`]) share:
-//! the chunk of disparity lanes, the penalties and the narrow path state.
+//! What the fused row kernels share ([`super::rows`], portable, and its AVX2 and NEON
+//! kernels, `x86` and `neon`): the chunk of disparity lanes, the penalties and the narrow
+//! path state.
 
 /// Disparity lanes per chunk: one AVX2 vector of `u16` (two NEON vectors).
 pub(crate) const LANES: usize = 16;
