@@ -14,8 +14,8 @@
 
 use thiserror::Error;
 
-use crate::segment::SegmentParams;
-use crate::sgm::{Paths, SgmParams};
+use crate::aggregate::sgm::{Paths, SgmParams};
+use crate::post::segment::SegmentParams;
 use crate::{
     CensusWindow, ConfigError, Cost, DisparityRange, MatchParams, Mode, PostParams, Prefilter,
     Speckle, Subpixel, Window,
