@@ -23,9 +23,10 @@ step "firmware" make -C firmware test
 step "ARM under qemu" bash scripts/arm.sh
 # Python tools (OpenCV calibration) in a project venv.
 python_tools() {
-  if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest, maturin, mcap, websockets" 2>/dev/null; then
+  if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import cv2, numpy, pytest, maturin, mcap, websockets, cyclonedds" 2>/dev/null; then
     python3 -m venv .venv
-    .venv/bin/pip install -q "opencv-python-headless<5" numpy pytest "maturin>=1.5,<2" mcap websockets
+    .venv/bin/pip install -q "opencv-python-headless<5" numpy pytest "maturin>=1.5,<2" mcap websockets \
+      "cyclonedds>=11,<12" --only-binary=cyclonedds
   fi
   .venv/bin/python -m pytest tools -q
 }
@@ -57,6 +58,10 @@ step "remote page in Chromium" web_tests
 # replayed by run --replay FILE.mcap, and the live server spoken to by a `websockets`
 # client (foxglove.websocket.v1: advertised channels, subscriptions deliver).
 step "Foxglove and MCAP" .venv/bin/python tools/foxglove_check.py target/release/stereopilot
+# ROS 2 over DDS without ROS: a Python peer on Eclipse Cyclone DDS (the `cyclonedds` wheel,
+# ROS 2 message types in IDL, `rt/` topic names, discovery by unicast over loopback) against
+# sim --ros2: the disparity image and cmd_vel arrive with the right fields, its Twist drives.
+step "ROS 2 over DDS" .venv/bin/python tools/ros2_check.py target/release/stereopilot
 # The Debian package (cargo-deb) from the release build the simulator suite made, installed
 # with dpkg (as root) and run from /usr/bin; the unit verified where it is installed. The
 # cross-built packages and tarballs are scripts/release.sh (slow, not run here).

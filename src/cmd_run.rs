@@ -63,6 +63,8 @@ pub struct Args {
     pub remote: crate::phone::RemoteArgs,
     #[command(flatten)]
     pub foxglove: crate::fox::FoxgloveArgs,
+    #[command(flatten)]
+    pub ros2: crate::ros::Ros2Args,
     /// Replay and video speed: recorded, fastest or a frame rate.
     #[arg(long, default_value = "recorded")]
     pub pace: Pacing,
@@ -292,6 +294,14 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => None,
     };
+    let ros_robot = crate::ros::Robot {
+        top_speed_mps: a.top_speed.into(),
+        wheel_base_m: a.wheel_base.into(),
+        camera: perception
+            .rectification()
+            .map(|r| (r.focal_length(), r.p1[0][2], r.p1[1][2], r.baseline())),
+    };
+    a.ros2.check(&ros_robot)?;
     let mut perception = crate::perception::with_test_faults(Box::new(perception));
     let label = Label::new(a.decision.order);
     let mut motors = Motors::open(
@@ -334,6 +344,16 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => None,
     };
+    let ros_meter = if a.ros2.ros2 {
+        // The phone's command input when it is on too: one input, whoever sends.
+        let command = opts.command.get_or_insert_with(Default::default).clone();
+        a.ros2.start(&ros_robot, &command, &note)?.map(|s| {
+            opts.taps.push(Box::new(s.tap));
+            s.meter
+        })
+    } else {
+        None
+    };
     opts.stall = Duration::from_millis(a.stall_ms);
     if !a.quiet {
         opts.taps.push(Box::new(StatusLine::new(
@@ -369,6 +389,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     if let Some(p) = &a.foxglove.mcap {
         log(&format!("recorded to {}", p.display()));
+    }
+    if let Some(m) = &ros_meter {
+        log(&crate::ros::cost_line(m));
     }
     shutdown?;
     let how = match (end, caught.name()) {

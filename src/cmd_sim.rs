@@ -89,7 +89,7 @@ pub struct Args {
     #[arg(long, value_name = "OUT")]
     pub json: Option<PathBuf>,
     /// Every bundled world with every policy; one table.
-    #[arg(long, conflicts_with_all = ["world", "policy", "record", "preview", "remote", "foxglove", "mcap"])]
+    #[arg(long, conflicts_with_all = ["world", "policy", "record", "preview", "remote", "foxglove", "mcap", "ros2"])]
     pub suite: bool,
     /// With --suite: only these worlds (comma-separated).
     #[arg(long, value_delimiter = ',', requires = "suite")]
@@ -104,6 +104,8 @@ pub struct Args {
     pub remote: crate::phone::RemoteArgs,
     #[command(flatten)]
     pub foxglove: crate::fox::FoxgloveArgs,
+    #[command(flatten)]
+    pub ros2: crate::ros::Ros2Args,
     /// Matching flags (default: --preset steer).
     #[command(flatten)]
     pub method: MethodArgs,
@@ -402,6 +404,20 @@ pub fn run(a: Args) -> Result<()> {
         Recorder::check(dir)?;
     }
     a.foxglove.check()?;
+    let ros_robot = {
+        let c = setup.config();
+        crate::ros::Robot {
+            top_speed_mps: c.robot.speed_per_step * 7.0,
+            wheel_base_m: c.robot.wheel_base_m,
+            camera: Some((
+                c.camera.focal_px(),
+                c.camera.cx(),
+                c.camera.cy(),
+                c.camera.baseline_m,
+            )),
+        }
+    };
+    a.ros2.check(&ros_robot)?;
     let world = load_world(&a.world)?;
     let mut planned = plan(&world, a.policy, &setup)?;
     let interrupted = Arc::new(AtomicBool::new(false));
@@ -416,6 +432,20 @@ pub fn run(a: Args) -> Result<()> {
             Some(s.remote),
         ),
         None => (None, None),
+    };
+    // ROS 2 drives through the phone's command input when it is on too, else its own.
+    let (live, ros_meter) = if a.ros2.ros2 {
+        let mut live = live.unwrap_or_else(|| Live {
+            command: Default::default(),
+            taps: Vec::new(),
+        });
+        let meter = a.ros2.start(&ros_robot, &live.command, &note)?.map(|s| {
+            live.taps.push(Box::new(s.tap));
+            s.meter
+        });
+        (Some(live), meter)
+    } else {
+        (live, None)
     };
     let record = match &a.record {
         Some(dir) => Some(Recorder::create_with_columns(
@@ -462,6 +492,9 @@ pub fn run(a: Args) -> Result<()> {
     let f = planned.run(record, a.preview.clone(), Some(interrupted), live)?;
     if let Some(m) = &fox_meter {
         note(&crate::fox::cost_line(m));
+    }
+    if let Some(m) = &ros_meter {
+        note(&crate::ros::cost_line(m));
     }
     if let Some(sig) = caught.name() {
         note(&format!(

@@ -80,7 +80,7 @@ use Kind::*;
 
 /// The tables, in the order of the example file, with the line that heads each.
 #[rustfmt::skip]
-pub const TABLES: [(&str, &str); 7] = [
+pub const TABLES: [(&str, &str); 8] = [
     (
         "camera",
         "The cameras (or a video, or a recording) and how they are captured.",
@@ -103,11 +103,16 @@ pub const TABLES: [(&str, &str); 7] = [
         "Recording, the preview picture, the status line and Foxglove (live view and MCAP recording).",
     ),
     ("remote", "The phone remote (off unless address is set)."),
+    (
+        "ros2",
+        "The ROS 2 node over DDS (off unless enabled): disparity, camera_info, cmd_vel and status out, a Twist on cmd_vel_in drives.",
+    ),
 ];
 
 /// Every `run` flag's key. A key's name is its flag's name with `_` for `-`, except
 /// `motor.port` (`--motor`), `remote.address` (`--remote`), `remote.token`
-/// (`--remote-token`) and `remote.http` (`--remote-http`).
+/// (`--remote-token`), `remote.http` (`--remote-http`), `ros2.enabled` (`--ros2`),
+/// `ros2.domain` (`--ros2-domain`) and `ros2.namespace` (`--ros2-namespace`).
 #[rustfmt::skip]
 pub const KEYS: &[Key] = &[
     key("camera", "left", "left", Text, S("\"/dev/video0\"")),
@@ -168,6 +173,9 @@ pub const KEYS: &[Key] = &[
     key("remote", "address", "remote", Text, C("\"0.0.0.0:8443\"")),
     key("remote", "token", "remote_token", Text, C("\"changeme1234\"")),
     key("remote", "http", "remote_http", Switch, D),
+    key("ros2", "enabled", "ros2", Switch, D),
+    key("ros2", "domain", "ros2_domain", Integer, D),
+    key("ros2", "namespace", "ros2_namespace", Text, D),
 ];
 
 /// A bad config file: `file:line: problem`, or a file that cannot be read.
@@ -571,7 +579,8 @@ pub fn example(cmd: &clap::Command) -> String {
         "# stereopilot run --config FILE: every `run` flag as a key (`stereopilot config example`\n\
          # prints this file). A flag given on the command line wins over its key. A key's name is\n\
          # its flag's with `_` for `-` (motor.port is --motor; remote.address, .token and .http\n\
-         # are --remote, --remote-token and --remote-http). Commented keys have no default.\n",
+         # are --remote, --remote-token and --remote-http; ros2.enabled, .domain and .namespace\n\
+         # are --ros2, --ros2-domain and --ros2-namespace). Commented keys have no default.\n",
     );
     for (table, about) in &TABLES {
         s.push('\n');

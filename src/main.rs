@@ -21,6 +21,7 @@ mod output;
 mod perception;
 mod phone;
 mod preview;
+mod ros;
 mod safety;
 
 use std::io::Write;
