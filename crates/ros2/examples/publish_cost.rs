@@ -13,6 +13,18 @@ use pilot::{FrameReport, Sent, Tap};
 use stereo::DisparityMap;
 use stereopilot_ros2::{Peer, Ros2Tap, Settings};
 
+/// This thread's CPU time: what `frame` costs the loop apart from the scheduler's
+/// preemptions (on a loaded machine the wall clock counts other processes' time too).
+fn thread_cpu() -> Duration {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec for the call to write into.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
+}
+
 fn main() {
     let mut args = std::env::args().skip(1);
     let frames: u64 = args.next().map_or(150, |a| a.parse().expect("FRAMES"));
@@ -81,9 +93,12 @@ fn main() {
     let before = *tap.meter().lock().unwrap();
     let period = Duration::from_secs_f64(1.0 / fps);
     let mut received = 0u64;
+    let mut cpu = Duration::ZERO;
     let began = Instant::now();
     for i in 0..frames {
+        let c0 = thread_cpu();
         tap.frame(&report(Sent::auto(&outcome))).unwrap();
+        cpu += thread_cpu() - c0;
         while let Ok(Some(_)) = peer.disparity.take() {
             received += 1;
         }
@@ -108,6 +123,10 @@ fn main() {
         "loop's thread: {:.4} ms per frame (slowest {:.4} ms) -- the copy into a spent buffer and the hand-off",
         (c.loop_s - before.loop_s) * 1e3 / n.max(1) as f64,
         c.loop_max_s * 1e3
+    );
+    println!(
+        "loop's thread, CPU time: {:.4} ms per frame",
+        cpu.as_secs_f64() * 1e3 / n.max(1) as f64
     );
     println!(
         "publishing thread: {:.3} ms per frame converting (NaN, bytes), {:.3} ms in publish (serialise + write; slowest {:.3} ms)",
