@@ -23,6 +23,7 @@ pub struct Ros2Args {
 }
 
 /// What the robot and camera are, for the Twists and the camera_info.
+#[cfg_attr(not(feature = "ros2"), allow(dead_code))]
 pub struct Robot {
     /// Wheel speed at motor level 7, m/s.
     pub top_speed_mps: f64,
