@@ -518,8 +518,10 @@ pub fn settings(m: &clap::ArgMatches, expanded: &Expanded) -> serde_json::Value 
             .entry(k.table)
             .or_insert_with(|| serde_json::Value::Object(Default::default()));
         t[k.name] = value_json(m, k);
+        let no = format!("no_{}", k.arg);
         let negated = k.kind == Switch
-            && m.value_source(&format!("no_{}", k.arg)) == Some(ValueSource::CommandLine);
+            && m.ids().any(|id| id == no.as_str())
+            && m.value_source(&no) == Some(ValueSource::CommandLine);
         let from = if expanded.from_file.iter().any(|f| std::ptr::eq(f.0, k)) {
             Some("file")
         } else if negated {

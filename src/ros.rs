@@ -14,6 +14,9 @@ pub struct Ros2Args {
     /// string on mode (auto, manual, stopped) hands it back.
     #[arg(long)]
     pub ros2: bool,
+    /// No ROS 2 node, where the config file says `enabled = true` in [ros2].
+    #[arg(long, conflicts_with = "ros2")]
+    pub no_ros2: bool,
     /// The DDS domain id, 0..=232 (as ROS_DOMAIN_ID).
     #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=232))]
     pub ros2_domain: u16,
