@@ -68,12 +68,12 @@ echo "== $target: camera and capture: $(($(date +%s) - t)) s"
 # That build refuses what it left out, in one line and with a non-zero exit.
 bin=./target/$target/qemu/stereopilot
 qemu="qemu-arm -L /usr/arm-linux-gnueabihf"
-for flags in "--foxglove" "--mcap $tmp/x.mcap" "--remote"; do
+for flags in "--foxglove" "--mcap $tmp/x.mcap" "--remote" "--ros2"; do
   # shellcheck disable=SC2086
   if said=$($qemu "$bin" sim --world blank-wall --seconds 1 $flags 2>&1); then
     echo "sim $flags ran in a build without its feature" >&2
     exit 1
   fi
-  grep -q "^error: .*built without .*(cargo feature [a-z]*)$" <<<"$said" || { echo "sim $flags: $said" >&2; exit 1; }
+  grep -q "^error: .*built without .*(cargo feature [a-z0-9]*)$" <<<"$said" || { echo "sim $flags: $said" >&2; exit 1; }
 done
-echo "$target without default features: --foxglove, --mcap and --remote refused in one line"
+echo "$target without default features: --foxglove, --mcap, --remote and --ros2 refused in one line"
