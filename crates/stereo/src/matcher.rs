@@ -20,6 +20,12 @@ use crate::aggregate::sgm::rows::{self as sgm_rows, Pass, RowSgm};
 use crate::base::disparity::{DisparityMap, INVALID, is_valid};
 use crate::base::error::{MatchError, try_zeroed};
 use crate::base::image::{ImageView, Plane};
+#[cfg(target_arch = "x86_64")]
+use crate::base::lanes::avx2::Avx2;
+#[cfg(target_arch = "aarch64")]
+use crate::base::lanes::neon::Neon;
+use crate::base::lanes::scalar::Scalar;
+use crate::base::lanes::{Isa, Lanes};
 use crate::base::par::{both, each};
 use crate::base::params::{ConfigError, Cost, MatchParams, Mode, Prefilter, Subpixel};
 use crate::cost::UNSEARCHED;
@@ -1623,26 +1629,19 @@ fn sgm_select<const AVX: bool>(
 }
 
 /// The lanes [`lr_check_rows`] runs on: `u16` SGM totals, `u32` dense costs; each with its
-/// scratch and its AVX2 kernel.
+/// scratch and its vectors.
 trait LrLane: Copy + PartialOrd + Into<u32> {
     /// Above every cost ([`UNSEARCHED`] for `u32`): a right pixel's start, and "no `k`".
     const NONE: Self;
+    /// The vectors of this lane type in `S`.
+    type V<S: Isa>: Lanes<E = Self>;
     fn from_k(k: usize) -> Self;
     fn scratch(rs: &mut RowScratch) -> (&mut [Self], &mut [Self], &mut [u32], &[u32]);
-    /// [`right_minima`] in AVX2.
-    ///
-    /// # Safety
-    ///
-    /// The CPU must support AVX2.
-    #[cfg(target_arch = "x86_64")]
-    unsafe fn minima_avx2(t: &[Self], m: &mut [Self], a: &mut [Self]);
-    /// [`right_minima`] in NEON (part of the aarch64 baseline).
-    #[cfg(target_arch = "aarch64")]
-    fn minima_neon(t: &[Self], m: &mut [Self], a: &mut [Self]);
 }
 
 impl LrLane for u16 {
     const NONE: Self = u16::MAX;
+    type V<S: Isa> = S::U16;
     fn from_k(k: usize) -> Self {
         k as u16
     }
@@ -1654,19 +1653,11 @@ impl LrLane for u16 {
             &rs.best_k,
         )
     }
-    #[cfg(target_arch = "x86_64")]
-    unsafe fn minima_avx2(t: &[u16], m: &mut [u16], a: &mut [u16]) {
-        // SAFETY: the caller's contract.
-        unsafe { right_minima_u16_avx2(t, m, a) }
-    }
-    #[cfg(target_arch = "aarch64")]
-    fn minima_neon(t: &[u16], m: &mut [u16], a: &mut [u16]) {
-        right_minima_u16_neon(t, m, a)
-    }
 }
 
 impl LrLane for u32 {
     const NONE: Self = UNSEARCHED;
+    type V<S: Isa> = S::U32;
     fn from_k(k: usize) -> Self {
         k as u32
     }
@@ -1678,15 +1669,6 @@ impl LrLane for u32 {
             &rs.best_k,
         )
     }
-    #[cfg(target_arch = "x86_64")]
-    unsafe fn minima_avx2(t: &[u32], m: &mut [u32], a: &mut [u32]) {
-        // SAFETY: the caller's contract.
-        unsafe { right_minima_u32_avx2(t, m, a) }
-    }
-    #[cfg(target_arch = "aarch64")]
-    fn minima_neon(t: &[u32], m: &mut [u32], a: &mut [u32]) {
-        right_minima_u32_neon(t, m, a)
-    }
 }
 
 /// The left-right check of one row: a pixel whose match disagrees with the right image's
@@ -1696,8 +1678,9 @@ impl LrLane for u32 {
 /// one pass: pixel `x`'s costs at `k = 0, 1, ..` belong to the right pixels
 /// `xr = x - dmin - k`, so with the right pixels' minima stored reversed (`j = w - 1 - xr`)
 /// they update the contiguous `j0 + k`. Taking a cost only where it is strictly lower, in
-/// increasing `x` (increasing `k` for each `xr`), keeps the smallest `k` of a tie. With `AVX` (only inside AVX2 code) by the AVX2 kernels, with `neon`
-/// (aarch64 only, unless the portable kernels were asked for) by the NEON ones.
+/// increasing `x` (increasing `k` for each `xr`), keeps the smallest `k` of a tie. On AVX2
+/// vectors with `AVX` (only inside AVX2 code), on NEON ones with `neon` (aarch64 only,
+/// unless the portable kernels were asked for).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn lr_check_rows<T: LrLane, const AVX: bool>(
@@ -1724,16 +1707,16 @@ fn lr_check_rows<T: LrLane, const AVX: bool>(
         let (m, a) = (&mut mins[j0..j0 + n], &mut args[j0..j0 + n]);
         #[cfg(target_arch = "x86_64")]
         if AVX {
-            // SAFETY: `AVX` is set only in AVX2 code, run only on AVX2 CPUs.
-            unsafe { T::minima_avx2(t, m, a) };
+            // `AVX` is set only in AVX2 code, run only on AVX2 CPUs.
+            right_minima_lanes::<T::V<Avx2>>(t, m, a);
             continue;
         }
         #[cfg(target_arch = "aarch64")]
         if neon {
-            T::minima_neon(t, m, a);
+            right_minima_lanes::<T::V<Neon>>(t, m, a);
             continue;
         }
-        right_minima(t, m, a, 0);
+        right_minima_lanes::<T::V<Scalar>>(t, m, a);
     }
     for (xr, rk) in right_k.iter_mut().enumerate() {
         let a = args[w - 1 - xr];
@@ -1753,109 +1736,26 @@ fn right_minima<T: LrLane>(t: &[T], m: &mut [T], a: &mut [T], k0: usize) {
     }
 }
 
-/// [`right_minima`] for `u16`, 16 lanes at a time (`c < m` as not `max(c, m) == c`), the
-/// scalar one for the last partial chunk.
-///
-/// # Safety
-///
-/// The CPU must support AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn right_minima_u16_avx2(t: &[u16], m: &mut [u16], a: &mut [u16]) {
-    use std::arch::x86_64::*;
+/// [`right_minima`] `V::N` lanes at a time (`c < m` as not `c >= m`), the scalar one for
+/// the last partial chunk.
+#[inline(always)]
+fn right_minima_lanes<V: Lanes>(t: &[V::E], m: &mut [V::E], a: &mut [V::E])
+where
+    V::E: LrLane,
+{
     let n = t.len().min(m.len()).min(a.len());
-    let full = n / 16 * 16;
-    let iota = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    let full = n / V::N * V::N;
+    let iota = V::iota();
     let (tp, mp, ap) = (t.as_ptr(), m.as_mut_ptr(), a.as_mut_ptr());
-    for k in (0..full).step_by(16) {
-        // SAFETY: `k + 16 <= n`, inside all three slices; unaligned loads and stores.
+    for k in (0..full).step_by(V::N) {
+        // SAFETY: `k + N <= n`, inside all three slices.
         unsafe {
-            let c = _mm256_loadu_si256(tp.add(k).cast());
-            let old = _mm256_loadu_si256(mp.add(k).cast());
-            let not_lower = _mm256_cmpeq_epi16(_mm256_max_epu16(c, old), c);
-            let kv = _mm256_add_epi16(iota, _mm256_set1_epi16(k as i16));
-            let av = _mm256_blendv_epi8(kv, _mm256_loadu_si256(ap.add(k).cast()), not_lower);
-            _mm256_storeu_si256(mp.add(k).cast(), _mm256_min_epu16(c, old));
-            _mm256_storeu_si256(ap.add(k).cast(), av);
-        }
-    }
-    right_minima(&t[full..n], &mut m[full..n], &mut a[full..n], full);
-}
-
-/// [`right_minima`] for `u32`, 8 lanes at a time, as [`right_minima_u16_avx2`].
-///
-/// # Safety
-///
-/// The CPU must support AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn right_minima_u32_avx2(t: &[u32], m: &mut [u32], a: &mut [u32]) {
-    use std::arch::x86_64::*;
-    let n = t.len().min(m.len()).min(a.len());
-    let full = n / 8 * 8;
-    let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    let (tp, mp, ap) = (t.as_ptr(), m.as_mut_ptr(), a.as_mut_ptr());
-    for k in (0..full).step_by(8) {
-        // SAFETY: `k + 8 <= n`, inside all three slices; unaligned loads and stores.
-        unsafe {
-            let c = _mm256_loadu_si256(tp.add(k).cast());
-            let old = _mm256_loadu_si256(mp.add(k).cast());
-            let not_lower = _mm256_cmpeq_epi32(_mm256_max_epu32(c, old), c);
-            let kv = _mm256_add_epi32(iota, _mm256_set1_epi32(k as i32));
-            let av = _mm256_blendv_epi8(kv, _mm256_loadu_si256(ap.add(k).cast()), not_lower);
-            _mm256_storeu_si256(mp.add(k).cast(), _mm256_min_epu32(c, old));
-            _mm256_storeu_si256(ap.add(k).cast(), av);
-        }
-    }
-    right_minima(&t[full..n], &mut m[full..n], &mut a[full..n], full);
-}
-
-/// [`right_minima`] for `u16` in NEON, 8 lanes at a time (`c < m` by `vcltq_u16`, the `k`
-/// picked by `vbslq_u16`), the scalar one for the last partial chunk.
-#[cfg(target_arch = "aarch64")]
-fn right_minima_u16_neon(t: &[u16], m: &mut [u16], a: &mut [u16]) {
-    use std::arch::aarch64::*;
-    const IOTA: [u16; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
-    let n = t.len().min(m.len()).min(a.len());
-    let full = n / 8 * 8;
-    let (tp, mp, ap) = (t.as_ptr(), m.as_mut_ptr(), a.as_mut_ptr());
-    // SAFETY: `IOTA` holds 8 `u16`.
-    let iota = unsafe { vld1q_u16(IOTA.as_ptr()) };
-    for k in (0..full).step_by(8) {
-        // SAFETY: `k + 8 <= n`, inside all three slices; unaligned loads and stores.
-        unsafe {
-            let c = vld1q_u16(tp.add(k));
-            let old = vld1q_u16(mp.add(k));
-            let lower = vcltq_u16(c, old);
-            let kv = vaddq_u16(iota, vdupq_n_u16(k as u16));
-            let av = vbslq_u16(lower, kv, vld1q_u16(ap.add(k)));
-            vst1q_u16(mp.add(k), vminq_u16(c, old));
-            vst1q_u16(ap.add(k), av);
-        }
-    }
-    right_minima(&t[full..n], &mut m[full..n], &mut a[full..n], full);
-}
-
-/// [`right_minima`] for `u32` in NEON, 4 lanes at a time, as [`right_minima_u16_neon`].
-#[cfg(target_arch = "aarch64")]
-fn right_minima_u32_neon(t: &[u32], m: &mut [u32], a: &mut [u32]) {
-    use std::arch::aarch64::*;
-    const IOTA: [u32; 4] = [0, 1, 2, 3];
-    let n = t.len().min(m.len()).min(a.len());
-    let full = n / 4 * 4;
-    let (tp, mp, ap) = (t.as_ptr(), m.as_mut_ptr(), a.as_mut_ptr());
-    // SAFETY: `IOTA` holds 4 `u32`.
-    let iota = unsafe { vld1q_u32(IOTA.as_ptr()) };
-    for k in (0..full).step_by(4) {
-        // SAFETY: `k + 4 <= n`, inside all three slices; unaligned loads and stores.
-        unsafe {
-            let c = vld1q_u32(tp.add(k));
-            let old = vld1q_u32(mp.add(k));
-            let lower = vcltq_u32(c, old);
-            let kv = vaddq_u32(iota, vdupq_n_u32(k as u32));
-            let av = vbslq_u32(lower, kv, vld1q_u32(ap.add(k)));
-            vst1q_u32(mp.add(k), vminq_u32(c, old));
-            vst1q_u32(ap.add(k), av);
+            let c = V::load(tp.add(k));
+            let old = V::load(mp.add(k));
+            let kv = iota.add(V::splat(V::E::from_k(k)));
+            let av = V::select(c.ge(old), V::load(ap.add(k)), kv);
+            c.min(old).store(mp.add(k));
+            av.store(ap.add(k));
         }
     }
     right_minima(&t[full..n], &mut m[full..n], &mut a[full..n], full);

@@ -5,6 +5,7 @@ pub(crate) mod cpu;
 pub(crate) mod disparity;
 pub(crate) mod error;
 pub(crate) mod image;
+pub(crate) mod lanes;
 pub(crate) mod par;
 pub(crate) mod params;
 pub(crate) mod sgm_params;

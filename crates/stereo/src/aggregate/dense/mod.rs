@@ -27,6 +27,7 @@
 
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx2;
+pub(crate) mod kernels;
 #[cfg(target_arch = "aarch64")]
 pub(crate) mod neon;
 
@@ -449,21 +450,12 @@ pub(crate) fn select_row<H: Lane>(
 ) where
     DenseScratch: CurLane<H>,
 {
+    let (narrow, shape) = (size_of::<H>() == 2, (s.width, s.nd));
     #[cfg(target_arch = "aarch64")]
     if s.neon {
-        let narrow = size_of::<H>() == 2;
-        let shape = (s.width, s.nd);
-        // SAFETY: NEON is part of the aarch64 baseline.
-        if unsafe {
-            crate::aggregate::dense::neon::select_row(
-                &s.colsum16,
-                shape,
-                (rad, dmin),
-                post,
-                narrow,
-                row,
-            )
-        } {
+        use crate::base::lanes::neon::Neon;
+        let cs = &s.colsum16;
+        if kernels::select_row::<Neon>(cs, shape, (rad, dmin), post, narrow, row) {
             return;
         }
     }
@@ -471,16 +463,7 @@ pub(crate) fn select_row<H: Lane>(
         // SAFETY: `avx2` is only set when the CPU supports AVX2.
         #[cfg(target_arch = "x86_64")]
         unsafe {
-            let narrow = size_of::<H>() == 2;
-            let shape = (s.width, s.nd);
-            if !crate::aggregate::dense::avx2::select_row(
-                &s.colsum16,
-                shape,
-                (rad, dmin),
-                post,
-                narrow,
-                row,
-            ) {
+            if !select_registers_avx2(&s.colsum16, shape, (rad, dmin), post, narrow, row) {
                 select_row_avx2::<H>(s, rad, dmin, post, row)
             }
         };
@@ -504,6 +487,24 @@ impl CurLane<u32> for DenseScratch {
     fn parts(&mut self) -> (&[u16], &mut [u32]) {
         (&self.colsum16, &mut self.cur32)
     }
+}
+
+/// [`kernels::select_row`] on the AVX2 vectors.
+///
+/// # Safety
+///
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn select_registers_avx2(
+    cs: &[u16],
+    shape: (usize, usize),
+    rd: (usize, usize),
+    post: &PostParams,
+    narrow: bool,
+    row: &mut [f32],
+) -> bool {
+    kernels::select_row::<crate::base::lanes::avx2::Avx2>(cs, shape, rd, post, narrow, row)
 }
 
 /// [`select_row_kernel`] compiled for AVX2.

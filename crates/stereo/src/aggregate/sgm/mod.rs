@@ -33,11 +33,8 @@
 //!   volume explicitly in `u32`; property tests require the fast version to equal it bit for bit.
 
 pub(crate) mod chunks;
-#[cfg(target_arch = "aarch64")]
-pub(crate) mod neon;
+pub(crate) mod kernels;
 pub(crate) mod rows;
-#[cfg(target_arch = "x86_64")]
-pub(crate) mod x86;
 
 pub use crate::base::sgm_params::{Paths, SgmError, SgmParams};
 

@@ -24,23 +24,27 @@
 //!   exceeds `min + p2 <= 32766`);
 //! * row-to-row paths double-buffer their row state, so a step never reads what it wrote.
 //!
-//! The kernels, each bit-exact with the portable one (`start` / `step` over chunks, which the
-//! compiler vectorises):
+//! The kernels ([`super::kernels`]), each written once over the lane vectors and bit-exact
+//! with the portable path-by-path one:
 //!
-//! * **narrow** (x86-64 AVX2, aarch64 NEON; see [`RowSgm::narrow_fits`]): with the default
-//!   penalties every `L` fits a byte, so the states run in `u8` lanes, 32 disparities per
-//!   AVX2 vector; the horizontal path, a chain from pixel to pixel, keeps its state in
-//!   registers; the backward pass finds each pixel's winner on the way
-//!   ([`RowSgm::winners`]);
-//! * **wide** `u16` kernels for other penalties and shapes: x86-64 AVX2 (`x86`) and aarch64
-//!   NEON ([`super::neon`]), both paths of a 4-path pass in one sweep, or one path at a
-//!   time for 8 paths.
+//! * **narrow** (where vectors are fused: AVX2 on x86-64, NEON on aarch64; see
+//!   [`RowSgm::narrow_fits`]): with the default penalties every `L` fits a byte, so the
+//!   states run in `u8` lanes, 32 disparities per vector; the horizontal path, a chain from
+//!   pixel to pixel, keeps its state in registers; the backward pass finds each pixel's
+//!   winner on the way ([`RowSgm::winners`]);
+//! * **wide** `u16` kernels for other penalties and shapes: both paths of a 4-path pass in
+//!   one sweep, or one path at a time for 8 paths (and everywhere on the portable
+//!   vectors, which the compiler vectorises for the target).
 
-#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
-use crate::aggregate::sgm::chunks::Vert8;
 pub(crate) use crate::aggregate::sgm::chunks::{LANES, Pen};
+use crate::aggregate::sgm::chunks::{Vert, Vert8};
+use crate::aggregate::sgm::kernels;
+use crate::base::lanes::Isa;
 #[cfg(target_arch = "x86_64")]
-use crate::aggregate::sgm::x86;
+use crate::base::lanes::avx2::Avx2;
+#[cfg(target_arch = "aarch64")]
+use crate::base::lanes::neon::Neon;
+use crate::base::lanes::scalar::Scalar;
 use crate::base::sgm_params::SGM_MAX_COST;
 use crate::base::sgm_params::{Paths, SgmParams};
 
@@ -86,8 +90,7 @@ pub(crate) struct RowSgm {
     /// Which buffer of each [`RowState`] holds the previous row.
     prev: usize,
     /// A padded pixel of zeros: a path's start is a step from it (`L = C + 0 - 0`), in the
-    /// vector kernels' fused 4-path rows.
-    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+    /// fused 4-path rows.
     zeros: Vec<u16>,
     /// Whether the NEON kernels run (aarch64, unless [`RowSgm::use_portable_kernels`]).
     neon: bool,
@@ -96,13 +99,8 @@ pub(crate) struct RowSgm {
     narrow: Narrow,
 }
 
-/// The `u8` path states of the narrow kernel (see [`RowSgm::narrow_fits`]; x86-64 and
-/// aarch64 only).
+/// The `u8` path states of the narrow kernel (see [`RowSgm::narrow_fits`]).
 #[derive(Debug)]
-#[cfg_attr(
-    not(any(target_arch = "x86_64", target_arch = "aarch64")),
-    allow(dead_code)
-)]
 struct Narrow {
     tail: Vec<u8>,
     /// The vertical and the two diagonal paths' rows (the diagonals' only for 8 paths).
@@ -133,7 +131,6 @@ impl RowSgm {
             rows: std::array::from_fn(|_| RowState::new(w, np)),
             line: std::array::from_fn(|_| vec![PAD; np + 2]),
             prev: 0,
-            #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
             zeros: vec![0; np + 2],
             neon: cfg!(target_arch = "aarch64"),
             narrow: Narrow {
@@ -153,10 +150,6 @@ impl RowSgm {
     /// wins either, as its exact value would not). The same values as the `u16` lanes,
     /// bit for bit; `np` must be one to four whole 32-lane vectors (the horizontal path's
     /// pixel is held in registers).
-    #[cfg_attr(
-        not(any(target_arch = "x86_64", target_arch = "aarch64")),
-        allow(dead_code)
-    )]
     fn narrow_fits(&self, params: &SgmParams) -> bool {
         self.np.is_multiple_of(2 * LANES)
             && self.np <= 8 * LANES
@@ -192,13 +185,34 @@ impl RowSgm {
         debug_assert!(pass == Pass::Forward || fwd.len() == out.len());
         #[cfg(target_arch = "aarch64")]
         if self.neon {
-            return self.row_impl::<false, true>(params, pass, first, cost, fwd, out);
+            return self.row_impl::<Neon, true>(params, pass, first, cost, fwd, out);
         }
+        #[cfg(target_arch = "x86_64")]
         if avx2 {
-            self.row_impl::<true, false>(params, pass, first, cost, fwd, out)
-        } else {
-            self.row_impl::<false, false>(params, pass, first, cost, fwd, out)
+            // SAFETY: `avx2` is only set when the CPU supports AVX2.
+            return unsafe { self.row_avx2(params, pass, first, cost, fwd, out) };
         }
+        let _ = avx2;
+        self.row_impl::<Scalar, false>(params, pass, first, cost, fwd, out)
+    }
+
+    /// [`RowSgm::row`] on the AVX2 kernels.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn row_avx2(
+        &mut self,
+        params: &SgmParams,
+        pass: Pass,
+        first: bool,
+        cost: &[u8],
+        fwd: &[u16],
+        out: &mut [u16],
+    ) {
+        self.row_impl::<Avx2, true>(params, pass, first, cost, fwd, out)
     }
 
     /// After a backward [`RowSgm::row`], each pixel's winner over all `ndisp` disparities (the
@@ -208,9 +222,10 @@ impl RowSgm {
         self.narrow.fused.then_some(&self.narrow.best[..])
     }
 
-    /// [`RowSgm::row`], with the kernels' choice resolved at compile time.
+    /// [`RowSgm::row`] on `S`'s vectors: with `FUSED` the narrow kernel where it fits and
+    /// both 4-path paths in one sweep, else path by path.
     #[inline(always)]
-    fn row_impl<const AVX2: bool, const NEON: bool>(
+    fn row_impl<S: Isa, const FUSED: bool>(
         &mut self,
         params: &SgmParams,
         pass: Pass,
@@ -228,15 +243,7 @@ impl RowSgm {
         let (cur, prev) = (1 - self.prev, self.prev);
         self.prev = cur;
         self.narrow.fused = false;
-        // The narrow kernel: AVX2 on x86-64, NEON on aarch64.
-        #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
-        let vector = if cfg!(target_arch = "x86_64") {
-            AVX2
-        } else {
-            NEON
-        };
-        #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
-        if vector && self.narrow_fits(params) {
+        if FUSED && self.narrow_fits(params) {
             let Narrow {
                 tail,
                 rows,
@@ -259,30 +266,57 @@ impl RowSgm {
             let r = std::array::from_fn(|_| states.next().expect("three row paths"));
             let k = (&tail[..], &zeros[..], pen, first, &mut best[..]);
             let fwd = if pass == Pass::Forward { &[][..] } else { fwd };
-            // SAFETY: `AVX2` is only set when the CPU supports AVX2; NEON is part of the
-            // aarch64 baseline.
-            unsafe {
-                #[cfg(target_arch = "aarch64")]
-                use crate::aggregate::sgm::neon::row_u8;
-                #[cfg(target_arch = "x86_64")]
-                use x86::row_u8;
+            {
+                use kernels::row_u8;
                 match (pass == Pass::Forward, np / (2 * LANES), diagonals) {
-                    (true, 1, false) => row_u8::<true, 1, false>(k, r, cost, fwd, out),
-                    (true, 2, false) => row_u8::<true, 2, false>(k, r, cost, fwd, out),
-                    (true, 3, false) => row_u8::<true, 3, false>(k, r, cost, fwd, out),
-                    (true, _, false) => row_u8::<true, 4, false>(k, r, cost, fwd, out),
-                    (false, 1, false) => row_u8::<false, 1, false>(k, r, cost, fwd, out),
-                    (false, 2, false) => row_u8::<false, 2, false>(k, r, cost, fwd, out),
-                    (false, 3, false) => row_u8::<false, 3, false>(k, r, cost, fwd, out),
-                    (false, _, false) => row_u8::<false, 4, false>(k, r, cost, fwd, out),
-                    (true, 1, true) => row_u8::<true, 1, true>(k, r, cost, fwd, out),
-                    (true, 2, true) => row_u8::<true, 2, true>(k, r, cost, fwd, out),
-                    (true, 3, true) => row_u8::<true, 3, true>(k, r, cost, fwd, out),
-                    (true, _, true) => row_u8::<true, 4, true>(k, r, cost, fwd, out),
-                    (false, 1, true) => row_u8::<false, 1, true>(k, r, cost, fwd, out),
-                    (false, 2, true) => row_u8::<false, 2, true>(k, r, cost, fwd, out),
-                    (false, 3, true) => row_u8::<false, 3, true>(k, r, cost, fwd, out),
-                    (false, _, true) => row_u8::<false, 4, true>(k, r, cost, fwd, out),
+                    (true, 1, false) => {
+                        S::enter(|| row_u8::<S, true, 1, false>(k, r, cost, fwd, out))
+                    }
+                    (true, 2, false) => {
+                        S::enter(|| row_u8::<S, true, 2, false>(k, r, cost, fwd, out))
+                    }
+                    (true, 3, false) => {
+                        S::enter(|| row_u8::<S, true, 3, false>(k, r, cost, fwd, out))
+                    }
+                    (true, _, false) => {
+                        S::enter(|| row_u8::<S, true, 4, false>(k, r, cost, fwd, out))
+                    }
+                    (false, 1, false) => {
+                        S::enter(|| row_u8::<S, false, 1, false>(k, r, cost, fwd, out))
+                    }
+                    (false, 2, false) => {
+                        S::enter(|| row_u8::<S, false, 2, false>(k, r, cost, fwd, out))
+                    }
+                    (false, 3, false) => {
+                        S::enter(|| row_u8::<S, false, 3, false>(k, r, cost, fwd, out))
+                    }
+                    (false, _, false) => {
+                        S::enter(|| row_u8::<S, false, 4, false>(k, r, cost, fwd, out))
+                    }
+                    (true, 1, true) => {
+                        S::enter(|| row_u8::<S, true, 1, true>(k, r, cost, fwd, out))
+                    }
+                    (true, 2, true) => {
+                        S::enter(|| row_u8::<S, true, 2, true>(k, r, cost, fwd, out))
+                    }
+                    (true, 3, true) => {
+                        S::enter(|| row_u8::<S, true, 3, true>(k, r, cost, fwd, out))
+                    }
+                    (true, _, true) => {
+                        S::enter(|| row_u8::<S, true, 4, true>(k, r, cost, fwd, out))
+                    }
+                    (false, 1, true) => {
+                        S::enter(|| row_u8::<S, false, 1, true>(k, r, cost, fwd, out))
+                    }
+                    (false, 2, true) => {
+                        S::enter(|| row_u8::<S, false, 2, true>(k, r, cost, fwd, out))
+                    }
+                    (false, 3, true) => {
+                        S::enter(|| row_u8::<S, false, 3, true>(k, r, cost, fwd, out))
+                    }
+                    (false, _, true) => {
+                        S::enter(|| row_u8::<S, false, 4, true>(k, r, cost, fwd, out))
+                    }
                 }
             }
             return;
@@ -290,92 +324,25 @@ impl RowSgm {
         if pass == Pass::Backward {
             out.copy_from_slice(fwd);
         }
-        #[cfg(target_arch = "x86_64")]
-        if AVX2 && !diagonals {
+        if FUSED && !diagonals {
             let [vert, ..] = &mut self.rows;
-            let (vl_prev, vl_cur) = split(&mut vert.l, prev);
-            let (vm_prev, vm_cur) = split(&mut vert.mins, prev);
-            let [la, lb] = &mut self.line;
-            let v = x86::Vert {
-                l_prev: vl_prev,
-                m_prev: vm_prev,
-                l_cur: vl_cur,
-                m_cur: vm_cur,
+            let (l_prev, l_cur) = split(&mut vert.l, prev);
+            let (m_prev, m_cur) = split(&mut vert.mins, prev);
+            let v = Vert {
+                l_prev,
+                m_prev,
+                l_cur,
+                m_cur,
             };
-            // SAFETY: `AVX2` is only set when the CPU supports AVX2.
-            unsafe {
-                match pass {
-                    Pass::Forward => x86::row4::<true>(
-                        w,
-                        np,
-                        pen,
-                        first,
-                        &self.tail,
-                        &self.zeros,
-                        [la, lb],
-                        v,
-                        cost,
-                        out,
-                    ),
-                    Pass::Backward => x86::row4::<false>(
-                        w,
-                        np,
-                        pen,
-                        first,
-                        &self.tail,
-                        &self.zeros,
-                        [la, lb],
-                        v,
-                        cost,
-                        out,
-                    ),
+            let (tail, zeros, line) = (&self.tail, &self.zeros, self.line.each_mut());
+            S::enter(|| match pass {
+                Pass::Forward => {
+                    kernels::row4::<S, true>(w, np, pen, first, tail, zeros, line, v, cost, out)
                 }
-            }
-            return;
-        }
-        #[cfg(target_arch = "aarch64")]
-        if NEON && !diagonals {
-            use crate::aggregate::sgm::neon as sgm_neon;
-            let [vert, ..] = &mut self.rows;
-            let (vl_prev, vl_cur) = split(&mut vert.l, prev);
-            let (vm_prev, vm_cur) = split(&mut vert.mins, prev);
-            let [la, lb] = &mut self.line;
-            let v = sgm_neon::Vert {
-                l_prev: vl_prev,
-                m_prev: vm_prev,
-                l_cur: vl_cur,
-                m_cur: vm_cur,
-            };
-            let (tail, zeros) = (&self.tail, &self.zeros);
-            // SAFETY: NEON is part of the aarch64 baseline.
-            unsafe {
-                match pass {
-                    Pass::Forward => sgm_neon::row4::<true>(
-                        w,
-                        np,
-                        pen,
-                        first,
-                        tail,
-                        zeros,
-                        [la, lb],
-                        v,
-                        cost,
-                        out,
-                    ),
-                    Pass::Backward => sgm_neon::row4::<false>(
-                        w,
-                        np,
-                        pen,
-                        first,
-                        tail,
-                        zeros,
-                        [la, lb],
-                        v,
-                        cost,
-                        out,
-                    ),
+                Pass::Backward => {
+                    kernels::row4::<S, false>(w, np, pen, first, tail, zeros, line, v, cost, out)
                 }
-            }
+            });
             return;
         }
         let Self {
@@ -403,15 +370,15 @@ impl RowSgm {
             // Along the row: the previous pixel of the scan.
             let prev_h = (i > 0).then_some((&*hp, hmin));
             hmin = if forward {
-                path::<true, AVX2, NEON>(c, prev_h, pen, tail, hc, o)
+                kernels::path::<S, true>(c, prev_h, pen, tail, hc, o)
             } else {
-                path::<false, AVX2, NEON>(c, prev_h, pen, tail, hc, o)
+                kernels::path::<S, false>(c, prev_h, pen, tail, hc, o)
             };
             std::mem::swap(&mut hp, &mut hc);
             // Down (up) the image: the same pixel of the previous row.
             let px = |x: usize| x * st..(x + 1) * st;
             let prev_v = (!first).then(|| (&vl_prev[px(x)], vm_prev[x]));
-            vm_cur[x] = path::<false, AVX2, NEON>(c, prev_v, pen, tail, &mut vl_cur[px(x)], o);
+            vm_cur[x] = kernels::path::<S, false>(c, prev_v, pen, tail, &mut vl_cur[px(x)], o);
             if diagonals {
                 // Path a comes from x - 1 forward (top-left) and x + 1 backward (bottom-right);
                 // path b the other way round.
@@ -426,7 +393,7 @@ impl RowSgm {
                 ] {
                     let prev_d = q.filter(|_| !first).map(|q| (&l_prev[px(q)], m_prev[q]));
                     m_cur[x] =
-                        path::<false, AVX2, NEON>(c, prev_d, pen, tail, &mut l_cur[px(x)], o);
+                        kernels::path::<S, false>(c, prev_d, pen, tail, &mut l_cur[px(x)], o);
                 }
             }
         }
@@ -439,116 +406,92 @@ fn split<T>(pair: &mut [Vec<T>; 2], prev: usize) -> (&[T], &mut [T]) {
     if prev == 0 { (a, b) } else { (b, a) }
 }
 
-/// One pixel of a path: [`start`] where the path enters the image (`prev` is `None`), else
-/// [`step`] from the previous pixel's padded `L` and its minimum; the AVX2 kernels with
-/// `AVX2` (only ever set when the CPU has it), the NEON ones with `NEON` (aarch64 only).
-#[inline(always)]
-fn path<const ASSIGN: bool, const AVX2: bool, const NEON: bool>(
-    cost: &[u8],
-    prev: Option<(&[u16], u16)>,
-    pen: Pen,
-    tail: &[u16],
-    l: &mut [u16],
-    out: &mut [u16],
-) -> u16 {
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        // SAFETY: `AVX2` is only set when the CPU supports AVX2.
-        return unsafe { x86::path::<ASSIGN>(cost, prev, pen, tail, l, out) };
-    }
-    #[cfg(target_arch = "aarch64")]
-    if NEON {
-        // SAFETY: NEON is part of the aarch64 baseline.
-        return unsafe {
-            crate::aggregate::sgm::neon::path::<ASSIGN>(cost, prev, pen, tail, l, out)
-        };
-    }
-    match prev {
-        None => start::<ASSIGN>(cost, tail, l, out),
-        Some((prev, prev_min)) => step::<ASSIGN>(cost, prev, prev_min, pen, tail, l, out),
-    }
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
 
-/// `LANES` entries of `s` from `at`, as an array (one bounds check per chunk).
-#[inline(always)]
-fn chunk<T: Copy>(s: &[T], at: usize) -> &[T; LANES] {
-    s[at..at + LANES].try_into().expect("LANES entries")
-}
-
-#[inline(always)]
-fn chunk_mut<T>(s: &mut [T], at: usize) -> &mut [T; LANES] {
-    (&mut s[at..at + LANES]).try_into().expect("LANES entries")
-}
-
-/// The first pixel of a path: `L = C`. `l` is a padded `[PAD, L.., PAD]` pixel (only its
-/// inner lanes are written). Returns `min_k L`.
-#[inline(always)]
-fn start<const ASSIGN: bool>(cost: &[u8], tail: &[u16], l: &mut [u16], out: &mut [u16]) -> u16 {
-    let mut mins = [u16::MAX; LANES];
-    for o0 in (0..cost.len()).step_by(LANES) {
-        let (c, t) = (chunk(cost, o0), chunk(tail, o0));
-        let mut v = [0u16; LANES];
-        for j in 0..LANES {
-            v[j] = (c[j] as u16).max(t[j]);
-            mins[j] = mins[j].min(v[j]);
+    /// Both passes over a `w` x `h` volume on `S`'s vectors, fused or path by path: each
+    /// row's total and (fused backward rows) the winners.
+    fn aggregate<S: Isa, const FUSED: bool>(
+        params: &SgmParams,
+        (w, h, nd): (usize, usize, usize),
+        cost: &[u8],
+    ) -> (Vec<u16>, Vec<Option<Vec<u16>>>) {
+        let np = padded(nd);
+        let row = w * np;
+        let (mut fwd, mut total) = (vec![0u16; h * row], vec![0u16; h * row]);
+        let mut agg = RowSgm::new(w, nd);
+        for y in 0..h {
+            let (c, o) = (
+                &cost[y * row..(y + 1) * row],
+                &mut fwd[y * row..(y + 1) * row],
+            );
+            agg.row_impl::<S, FUSED>(params, Pass::Forward, y == 0, c, &[], o);
         }
-        *chunk_mut(l, o0 + 1) = v;
-        let o = chunk_mut(out, o0);
-        for j in 0..LANES {
-            o[j] = if ASSIGN {
-                v[j]
-            } else {
-                o[j].wrapping_add(v[j])
+        let mut winners = vec![None; h];
+        for y in (0..h).rev() {
+            let c = &cost[y * row..(y + 1) * row];
+            let (f, o) = (
+                &fwd[y * row..(y + 1) * row],
+                &mut total[y * row..(y + 1) * row],
+            );
+            agg.row_impl::<S, FUSED>(params, Pass::Backward, y + 1 == h, c, f, o);
+            winners[y] = agg.winners().map(<[u16]>::to_vec);
+        }
+        (total, winners)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// The fused kernels (narrow `u8` lanes where the penalties fit, both 4-path paths
+        /// in one sweep otherwise) on the portable vectors give what the path-by-path
+        /// kernel does, and the winners they find are each pixel's first minimum: so they
+        /// are checked on every target, not only where AVX2 or NEON runs them.
+        #[test]
+        fn the_fused_kernels_aggregate_what_the_path_by_path_one_does(
+            w in 1usize..9,
+            h in 1usize..6,
+            // Often a shape whose winners the narrow kernel finds (up to 64 disparities).
+            nd in prop_oneof![1usize..=128, 17usize..=64],
+            p1 in 1u16..40,
+            extra in prop_oneof![0u16..150, 150u16..400],
+            eight in any::<bool>(),
+            seed in any::<u64>(),
+        ) {
+            let params = SgmParams {
+                p1,
+                p2: p1 + extra,
+                paths: if eight { Paths::Eight } else { Paths::Four },
             };
-        }
-    }
-    lane_min(mins)
-}
-
-/// One step of the recurrence from the previous pixel of the path, `prev` (padded, with its
-/// minimum `prev_min`), into `l` (padded), added to (with `ASSIGN`, written to) `out`.
-/// Returns `min_k l`. Wrapping arithmetic only spares checks: see the module docs' bound.
-#[inline(always)]
-fn step<const ASSIGN: bool>(
-    cost: &[u8],
-    prev: &[u16],
-    prev_min: u16,
-    pen: Pen,
-    tail: &[u16],
-    l: &mut [u16],
-    out: &mut [u16],
-) -> u16 {
-    let Pen { p1, p2 } = pen;
-    let jump = prev_min.wrapping_add(p2);
-    let mut mins = [u16::MAX; LANES];
-    for o0 in (0..cost.len()).step_by(LANES) {
-        let (c, t) = (chunk(cost, o0), chunk(tail, o0));
-        let (b, s, a) = (chunk(prev, o0), chunk(prev, o0 + 1), chunk(prev, o0 + 2));
-        let mut v = [0u16; LANES];
-        for j in 0..LANES {
-            let best = s[j]
-                .min(b[j].wrapping_add(p1))
-                .min(a[j].wrapping_add(p1))
-                .min(jump);
-            v[j] = (c[j] as u16)
-                .wrapping_add(best.wrapping_sub(prev_min))
-                .max(t[j]);
-            mins[j] = mins[j].min(v[j]);
-        }
-        *chunk_mut(l, o0 + 1) = v;
-        let o = chunk_mut(out, o0);
-        for j in 0..LANES {
-            o[j] = if ASSIGN {
-                v[j]
-            } else {
-                o[j].wrapping_add(v[j])
+            let np = padded(nd);
+            let mut state = seed | 1;
+            let cost: Vec<u8> = (0..w * h * np)
+                .map(|i| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    if i % np < nd { (state % 64) as u8 } else { 0 }
+                })
+                .collect();
+            let shape = (w, h, nd);
+            let (fused, winners) = aggregate::<Scalar, true>(&params, shape, &cost);
+            let (plain, none) = aggregate::<Scalar, false>(&params, shape, &cost);
+            // The padding lanes differ (`PAD8` sums against `PAD` sums) and are never read.
+            let real = |t: &[u16]| -> Vec<u16> {
+                t.chunks(np).flat_map(|p| p[..nd].to_vec()).collect()
             };
+            prop_assert_eq!(real(&fused), real(&plain));
+            prop_assert!(none.iter().all(Option::is_none));
+            for (y, best) in winners.iter().enumerate() {
+                let Some(best) = best else { continue };
+                for x in 0..w {
+                    let t = &plain[(y * w + x) * np..][..nd];
+                    let first = (0..nd).min_by_key(|&k| (t[k], k)).unwrap();
+                    prop_assert_eq!(best[x] as usize, first);
+                }
+            }
         }
     }
-    lane_min(mins)
-}
-
-#[inline(always)]
-fn lane_min(m: [u16; LANES]) -> u16 {
-    m.into_iter().fold(u16::MAX, u16::min)
 }

@@ -1,0 +1,290 @@
+//! The register kernels of the fused dense row pass ([`super::select_row`]), written once over
+//! the lane vectors of [`crate::base::lanes`] and instantiated for AVX2 and NEON (and, in the
+//! tests, the portable vectors), for disparity counts that are whole chunks of 16
+//! (`nd = 16 * NC`, `NC <= MAX_CHUNKS`): each pixel's running window sums slide along the row
+//! over the `u16` column sums in registers, `u16` where the window's bound fits
+//! ([`select_row_u16`]) and `u32` where it does not ([`select_row_u32`]), and the pixel
+//! selects from them at once. Other shapes run the portable [`super::select_row`] kernel,
+//! which gives the same bits.
+
+use crate::base::disparity::INVALID;
+use crate::base::lanes::{Dwords, Isa, Lanes};
+use crate::base::params::{PostParams, Subpixel};
+use crate::select::{argmin, select_with};
+
+/// Largest whole-chunk count with a register kernel (128 disparities).
+pub(crate) const MAX_CHUNKS: usize = 8;
+
+/// The first lane of `cur` holding its minimum.
+#[inline(always)]
+fn first_min<V: Lanes>(cur: &[V]) -> usize {
+    let m = cur[1..].iter().fold(cur[0], |m, &c| m.min(c)).hmin_splat();
+    cur.iter()
+        .enumerate()
+        .find_map(|(j, c)| c.first_eq(m).map(|i| V::N * j + i))
+        .expect("the minimum is a lane")
+}
+
+/// `V::N` lanes of `p` (at least that long: a panic otherwise).
+#[inline(always)]
+fn load<V: Lanes>(p: &[V::E]) -> V {
+    assert!(p.len() >= V::N);
+    // SAFETY: `p` holds at least `N` lanes.
+    unsafe { V::load(p.as_ptr()) }
+}
+
+/// The row pass with `u16` window sums in `NC` vectors.
+#[inline(always)]
+fn select_row_u16<S: Isa, const NC: usize>(
+    cs: &[u16],
+    w: usize,
+    (rad, dmin): (usize, usize),
+    post: &PostParams,
+    row: &mut [f32],
+) {
+    type V<S> = <S as Isa>::U16;
+    let nd = 16 * NC;
+    let first = (dmin + rad).min(w);
+    row[..first].fill(INVALID);
+    if rad >= w {
+        return;
+    }
+    let mut cur = [V::<S>::splat(0); NC];
+    for x in 0..=(2 * rad).min(w - 1) {
+        for (j, c) in cur.iter_mut().enumerate() {
+            *c = c.add(load(&cs[x * nd + 16 * j..]));
+        }
+    }
+    let mut buf = [0u16; 16 * MAX_CHUNKS];
+    let plain = post.uniqueness == 0 && post.subpixel == Subpixel::None;
+    for x in rad..w {
+        if x > rad {
+            let g = &cs[(x - rad - 1) * nd..(x - rad) * nd];
+            if x + rad < w {
+                let n = &cs[(x + rad) * nd..(x + rad + 1) * nd];
+                for (j, c) in cur.iter_mut().enumerate() {
+                    *c = c.add(load(&n[16 * j..])).sub(load(&g[16 * j..]));
+                }
+            } else {
+                for (j, c) in cur.iter_mut().enumerate() {
+                    *c = c.sub(load(&g[16 * j..]));
+                }
+            }
+        }
+        if x < first {
+            continue;
+        }
+        // Pixel x searches k <= x - rad - dmin only.
+        let searched = (x + 1 - rad - dmin).min(nd);
+        if plain && searched == nd {
+            // Winner-take-all alone: the first lane equal to the minimum.
+            row[x] = (dmin + first_min(&cur)) as f32;
+            continue;
+        }
+        for (j, &c) in cur.iter().enumerate() {
+            let b = &mut buf[16 * j..16 * j + 16];
+            // SAFETY: `b` holds 16 lanes.
+            unsafe { c.store(b.as_mut_ptr()) };
+        }
+        let curve = &buf[..searched];
+        let m = if searched == nd {
+            let k = first_min(&cur);
+            Some((buf[k], k))
+        } else {
+            argmin(curve)
+        };
+        row[x] = select_with(curve, post, m).map_or(INVALID, |(_, pos)| dmin as f32 + pos);
+    }
+}
+
+/// [`select_row_u16`] with `u32` window sums (over `u16` column sums) in `NV = 2 * NC`
+/// vectors, for windows whose bound does not fit `u16`.
+#[inline(always)]
+fn select_row_u32<S: Isa, const NV: usize>(
+    cs: &[u16],
+    w: usize,
+    (rad, dmin): (usize, usize),
+    post: &PostParams,
+    row: &mut [f32],
+) {
+    type V<S> = <S as Isa>::U32;
+    let nd = 8 * NV;
+    let first = (dmin + rad).min(w);
+    row[..first].fill(INVALID);
+    if rad >= w {
+        return;
+    }
+    let wide = |p: &[u16]| {
+        assert!(p.len() >= 8);
+        // SAFETY: `p` holds at least 8 `u16`s.
+        unsafe { V::<S>::load_words(p.as_ptr()) }
+    };
+    let mut cur = [V::<S>::splat(0); NV];
+    for x in 0..=(2 * rad).min(w - 1) {
+        for (j, c) in cur.iter_mut().enumerate() {
+            *c = c.add(wide(&cs[x * nd + 8 * j..]));
+        }
+    }
+    let mut buf = [0u32; 16 * MAX_CHUNKS];
+    let plain = post.uniqueness == 0 && post.subpixel == Subpixel::None;
+    for x in rad..w {
+        if x > rad {
+            let g = &cs[(x - rad - 1) * nd..(x - rad) * nd];
+            if x + rad < w {
+                let n = &cs[(x + rad) * nd..(x + rad + 1) * nd];
+                for (j, c) in cur.iter_mut().enumerate() {
+                    *c = c.add(wide(&n[8 * j..])).sub(wide(&g[8 * j..]));
+                }
+            } else {
+                for (j, c) in cur.iter_mut().enumerate() {
+                    *c = c.sub(wide(&g[8 * j..]));
+                }
+            }
+        }
+        if x < first {
+            continue;
+        }
+        let searched = (x + 1 - rad - dmin).min(nd);
+        if plain && searched == nd {
+            row[x] = (dmin + first_min(&cur)) as f32;
+            continue;
+        }
+        for (j, &c) in cur.iter().enumerate() {
+            let b = &mut buf[8 * j..8 * j + 8];
+            // SAFETY: `b` holds 8 lanes.
+            unsafe { c.store(b.as_mut_ptr()) };
+        }
+        let curve = &buf[..searched];
+        let m = if searched == nd {
+            let k = first_min(&cur);
+            Some((buf[k], k))
+        } else {
+            argmin(curve)
+        };
+        row[x] = select_with(curve, post, m).map_or(INVALID, |(_, pos)| dmin as f32 + pos);
+    }
+}
+
+/// Runs [`select_row_u16`] (`narrow`) or [`select_row_u32`] on `S`'s vectors for
+/// `nd = 16 * NC`; `false` where no register kernel fits `nd`.
+#[inline(always)]
+pub(crate) fn select_row<S: Isa>(
+    cs: &[u16],
+    (w, nd): (usize, usize),
+    rd: (usize, usize),
+    post: &PostParams,
+    narrow: bool,
+    row: &mut [f32],
+) -> bool {
+    macro_rules! go {
+        ($($nc:literal)*) => {
+            match nd / 16 {
+                $($nc if narrow => S::enter(|| select_row_u16::<S, $nc>(cs, w, rd, post, row)),
+                  $nc => S::enter(|| select_row_u32::<S, { 2 * $nc }>(cs, w, rd, post, row)),)*
+                _ => return false,
+            }
+        };
+    }
+    if !nd.is_multiple_of(16) {
+        return false;
+    }
+    // The match arms: 1 ..= MAX_CHUNKS.
+    const _: () = assert!(MAX_CHUNKS == 8);
+    go!(1 2 3 4 5 6 7 8);
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::base::lanes::scalar::Scalar;
+    use proptest::prelude::*;
+
+    /// Each pixel's window sums over the clipped window (wrapping in `u16` where `narrow`),
+    /// cut to the disparities it searches, and selected: what the kernels compute.
+    fn naive(
+        cs: &[u16],
+        (w, nd): (usize, usize),
+        (rad, dmin): (usize, usize),
+        post: &PostParams,
+        narrow: bool,
+    ) -> Vec<f32> {
+        let first = (dmin + rad).min(w);
+        (0..w)
+            .map(|x| {
+                if x < first {
+                    return INVALID;
+                }
+                let xs = x.saturating_sub(rad)..(x + rad + 1).min(w);
+                let searched = (x + 1 - rad - dmin).min(nd);
+                let sum = |k: usize| xs.clone().map(move |c| cs[c * nd + k] as u32);
+                let pick = |p: Option<(usize, f32)>| p.map_or(INVALID, |(_, d)| dmin as f32 + d);
+                if narrow {
+                    let curve: Vec<u16> = (0..searched)
+                        .map(|k| sum(k).fold(0u16, |a, v| a.wrapping_add(v as u16)))
+                        .collect();
+                    pick(select_with(&curve, post, argmin(&curve)))
+                } else {
+                    let curve: Vec<u32> = (0..searched).map(|k| sum(k).sum()).collect();
+                    pick(select_with(&curve, post, argmin(&curve)))
+                }
+            })
+            .collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(96))]
+
+        /// The register kernels, on the portable vectors (so on every target), select what
+        /// the window sums select, and on other instruction sets the same bits (the
+        /// matcher's property tests).
+        #[test]
+        fn the_register_kernels_select_what_the_window_sums_do(
+            w in 1usize..40,
+            chunks in 1usize..=MAX_CHUNKS,
+            rad in 0usize..5,
+            dmin in 0usize..4,
+            narrow in any::<bool>(),
+            small in any::<bool>(),
+            uniqueness in prop_oneof![Just(0u32), 1u32..30],
+            subpixel in prop_oneof![Just(Subpixel::None), Just(Subpixel::Parabola)],
+            seed in any::<u64>(),
+        ) {
+            let nd = 16 * chunks;
+            let mut state = seed | 1;
+            // Small costs make ties, large ones wrap the narrow sums.
+            let cs: Vec<u16> = (0..w * nd)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    if small { (state % 4) as u16 } else { state as u16 }
+                })
+                .collect();
+            let post = PostParams { uniqueness, subpixel, ..PostParams::default() };
+            let mut row = vec![0.0; w];
+            let ran = select_row::<Scalar>(&cs, (w, nd), (rad, dmin), &post, narrow, &mut row);
+            prop_assert!(ran);
+            let want = naive(&cs, (w, nd), (rad, dmin), &post, narrow);
+            prop_assert_eq!(row.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+                want.iter().map(|d| d.to_bits()).collect::<Vec<_>>());
+        }
+    }
+
+    #[test]
+    fn only_whole_chunks_up_to_the_largest_have_a_register_kernel() {
+        let post = PostParams::default();
+        let mut row = vec![0.0; 4];
+        for nd in [8, 24, 16 * MAX_CHUNKS + 16] {
+            let cs = vec![0; 4 * nd];
+            assert!(!select_row::<Scalar>(
+                &cs,
+                (4, nd),
+                (1, 0),
+                &post,
+                true,
+                &mut row
+            ));
+        }
+    }
+}

@@ -1,0 +1,285 @@
+//! The AVX2 vectors: one 256-bit register each. See the module docs of [`super`] for when
+//! they may be used: every method here runs AVX2 instructions.
+
+use super::{Bytes, Dwords, Isa, Lanes, Words};
+use std::arch::x86_64::*;
+
+/// AVX2 (x86-64, detected at run time).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Avx2;
+
+impl Isa for Avx2 {
+    type U8 = U8x32;
+    type U16 = U16x16;
+    type U32 = U32x8;
+    #[inline(always)]
+    fn enter<R>(f: impl FnOnce() -> R) -> R {
+        /// # Safety
+        ///
+        /// The CPU must support AVX2.
+        #[inline(never)]
+        #[target_feature(enable = "avx2")]
+        unsafe fn kernel<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        // SAFETY: AVX2 values, and so this instruction set's kernels, exist only where the
+        // CPU has AVX2 (module docs).
+        unsafe { kernel(f) }
+    }
+}
+
+#[derive(Clone, Copy)]
+pub(crate) struct U8x32(__m256i);
+#[derive(Clone, Copy)]
+pub(crate) struct U16x16(__m256i);
+#[derive(Clone, Copy)]
+pub(crate) struct U32x8(__m256i);
+
+/// What the three vectors share; `$cmp_max` gives `ge` as "`max(a, b) == a`" (AVX2 has no
+/// unsigned compare).
+macro_rules! lanes {
+    ($t:ident, $e:ty, $n:literal, $set1:ident, $add:ident, $sub:ident, $min:ident,
+     $max:ident, $eq:ident, $mask:expr, $per_lane:literal) => {
+        impl Lanes for $t {
+            type E = $e;
+            const N: usize = $n;
+            #[inline(always)]
+            unsafe fn load(p: *const $e) -> Self {
+                // SAFETY: the caller's contract (AVX2, `N` readable lanes); unaligned.
+                $t(unsafe { _mm256_loadu_si256(p.cast()) })
+            }
+            #[inline(always)]
+            unsafe fn store(self, p: *mut $e) {
+                // SAFETY: the caller's contract (AVX2, `N` writable lanes); unaligned.
+                unsafe { _mm256_storeu_si256(p.cast(), self.0) }
+            }
+            #[inline(always)]
+            fn splat(v: $e) -> Self {
+                // SAFETY: AVX2 (module docs), as in every method below.
+                $t(unsafe { $set1(v as _) })
+            }
+            #[inline(always)]
+            fn iota() -> Self {
+                let lanes: [$e; $n] = std::array::from_fn(|i| i as $e);
+                // SAFETY: `lanes` holds `N` lanes.
+                unsafe { Self::load(lanes.as_ptr()) }
+            }
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                $t(unsafe { $add(self.0, o.0) })
+            }
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                $t(unsafe { $sub(self.0, o.0) })
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                $t(unsafe { $min(self.0, o.0) })
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                $t(unsafe { $max(self.0, o.0) })
+            }
+            #[inline(always)]
+            fn ge(self, o: Self) -> Self {
+                $t(unsafe { $eq($max(self.0, o.0), self.0) })
+            }
+            #[inline(always)]
+            fn select(mask: Self, yes: Self, no: Self) -> Self {
+                $t(unsafe { _mm256_blendv_epi8(no.0, yes.0, mask.0) })
+            }
+            #[inline(always)]
+            fn hmin(self) -> $e {
+                self.reduce_min()
+            }
+            #[inline(always)]
+            fn hmin_splat(self) -> Self {
+                self.splat_min()
+            }
+            #[inline(always)]
+            fn first_eq(self, m: Self) -> Option<usize> {
+                // One mask bit per byte (`u8`, `u16`) or per `u32` lane.
+                let bits = unsafe { $mask($eq(self.0, m.0)) } as u32;
+                (bits != 0).then(|| bits.trailing_zeros() as usize / $per_lane)
+            }
+        }
+    };
+}
+
+lanes!(
+    U8x32,
+    u8,
+    32,
+    _mm256_set1_epi8,
+    _mm256_add_epi8,
+    _mm256_sub_epi8,
+    _mm256_min_epu8,
+    _mm256_max_epu8,
+    _mm256_cmpeq_epi8,
+    _mm256_movemask_epi8,
+    1
+);
+lanes!(
+    U16x16,
+    u16,
+    16,
+    _mm256_set1_epi16,
+    _mm256_add_epi16,
+    _mm256_sub_epi16,
+    _mm256_min_epu16,
+    _mm256_max_epu16,
+    _mm256_cmpeq_epi16,
+    _mm256_movemask_epi8,
+    2
+);
+lanes!(
+    U32x8,
+    u32,
+    8,
+    _mm256_set1_epi32,
+    _mm256_add_epi32,
+    _mm256_sub_epi32,
+    _mm256_min_epu32,
+    _mm256_max_epu32,
+    _mm256_cmpeq_epi32,
+    movemask_u32,
+    1
+);
+
+/// The two 128-bit halves' minimum, in `u16` lanes.
+#[inline(always)]
+fn halves_u16(v: __m256i) -> __m128i {
+    // SAFETY: AVX2 (module docs).
+    unsafe { _mm_min_epu16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1)) }
+}
+
+/// The minimum of 32 bytes in the low `u16` lane of a 128-bit vector: the halves, then
+/// byte pairs folded into words, then `phminposuw`.
+#[inline(always)]
+fn min_u8(v: __m256i) -> __m128i {
+    // SAFETY: AVX2 (module docs).
+    unsafe {
+        let m = _mm_min_epu8(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+        let m = _mm_min_epu8(m, _mm_srli_epi16(m, 8));
+        _mm_minpos_epu16(_mm_and_si128(m, _mm_set1_epi16(0xff)))
+    }
+}
+
+impl U8x32 {
+    #[inline(always)]
+    fn splat_min(self) -> Self {
+        // SAFETY: AVX2 (module docs).
+        U8x32(unsafe { _mm256_broadcastb_epi8(min_u8(self.0)) })
+    }
+    #[inline(always)]
+    fn reduce_min(self) -> u8 {
+        // SAFETY: AVX2 (module docs).
+        unsafe { _mm_extract_epi16(min_u8(self.0), 0) as u8 }
+    }
+}
+
+impl U16x16 {
+    #[inline(always)]
+    fn splat_min(self) -> Self {
+        // SAFETY: AVX2 (module docs).
+        U16x16(unsafe { _mm256_broadcastw_epi16(_mm_minpos_epu16(halves_u16(self.0))) })
+    }
+    #[inline(always)]
+    fn reduce_min(self) -> u16 {
+        // SAFETY: AVX2 (module docs).
+        unsafe { _mm_extract_epi16(_mm_minpos_epu16(halves_u16(self.0)), 0) as u16 }
+    }
+}
+
+/// One mask bit per `u32` lane.
+///
+/// # Safety
+///
+/// AVX2 (module docs).
+#[inline(always)]
+unsafe fn movemask_u32(v: __m256i) -> i32 {
+    // SAFETY: the caller's contract.
+    unsafe { _mm256_movemask_ps(_mm256_castsi256_ps(v)) }
+}
+
+impl U32x8 {
+    /// The minimum in every lane: the halves swapped, then pairs, then neighbours.
+    #[inline(always)]
+    fn splat_min(self) -> Self {
+        // SAFETY: AVX2 (module docs).
+        unsafe {
+            let m = _mm256_min_epu32(self.0, _mm256_permute2x128_si256::<1>(self.0, self.0));
+            let m = _mm256_min_epu32(m, _mm256_shuffle_epi32::<0b01_00_11_10>(m));
+            U32x8(_mm256_min_epu32(
+                m,
+                _mm256_shuffle_epi32::<0b10_11_00_01>(m),
+            ))
+        }
+    }
+    #[inline(always)]
+    fn reduce_min(self) -> u32 {
+        // SAFETY: AVX2 (module docs).
+        unsafe { _mm256_cvtsi256_si32(self.splat_min().0) as u32 }
+    }
+}
+
+impl Dwords for U32x8 {
+    #[inline(always)]
+    unsafe fn load_words(p: *const u16) -> Self {
+        // SAFETY: the caller's contract (AVX2, 8 readable `u16`); unaligned.
+        U32x8(unsafe { _mm256_cvtepu16_epi32(_mm_loadu_si128(p.cast())) })
+    }
+}
+
+impl Bytes for U8x32 {
+    type Wide = U16x16;
+    #[inline(always)]
+    fn adds(self, o: Self) -> Self {
+        // SAFETY: AVX2 (module docs), as below.
+        U8x32(unsafe { _mm256_adds_epu8(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn below(self, lower: Self) -> Self {
+        // `[lower.high, self.low]`, then each byte from 15 bytes up that pair.
+        U8x32(unsafe {
+            _mm256_alignr_epi8::<15>(self.0, _mm256_permute2x128_si256::<0x03>(self.0, lower.0))
+        })
+    }
+    #[inline(always)]
+    fn above(self, upper: Self) -> Self {
+        // `[self.high, upper.low]`, then each byte from 1 byte down that pair.
+        U8x32(unsafe {
+            _mm256_alignr_epi8::<1>(_mm256_permute2x128_si256::<0x21>(self.0, upper.0), self.0)
+        })
+    }
+    #[inline(always)]
+    fn widening_add(self, o: Self) -> (U16x16, U16x16) {
+        // Bytes interleaved in each half, pairs summed, the halves put back in lane order.
+        unsafe {
+            let ones = _mm256_set1_epi8(1);
+            let lo = _mm256_maddubs_epi16(_mm256_unpacklo_epi8(self.0, o.0), ones);
+            let hi = _mm256_maddubs_epi16(_mm256_unpackhi_epi8(self.0, o.0), ones);
+            (
+                U16x16(_mm256_permute2x128_si256::<0x20>(lo, hi)),
+                U16x16(_mm256_permute2x128_si256::<0x31>(lo, hi)),
+            )
+        }
+    }
+}
+
+impl Words for U16x16 {
+    #[inline(always)]
+    unsafe fn load_bytes(p: *const u8) -> Self {
+        // SAFETY: the caller's contract (AVX2, 16 readable bytes); unaligned.
+        U16x16(unsafe { _mm256_cvtepu8_epi16(_mm_loadu_si128(p.cast())) })
+    }
+    #[inline(always)]
+    fn shl<const S: i32>(self) -> Self {
+        // SAFETY: AVX2 (module docs), as below.
+        U16x16(unsafe { _mm256_slli_epi16::<S>(self.0) })
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        U16x16(unsafe { _mm256_or_si256(self.0, o.0) })
+    }
+}

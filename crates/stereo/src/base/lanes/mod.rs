@@ -1,0 +1,121 @@
+//! Vectors of disparity lanes, one kernel source for every instruction set (the idea of
+//! OpenCV's universal intrinsics and Google Highway, cut to what the matcher uses).
+//!
+//! A kernel is written once, generic over an [`Isa`], and instantiated for the portable
+//! [`scalar::Scalar`], for AVX2 ([`avx2::Avx2`], x86-64, chosen at run time) and for NEON
+//! ([`neon::Neon`], part of the aarch64 baseline). Every instruction set offers the same
+//! logical widths, those of one AVX2 register: 32 `u8`, 16 `u16` and 8 `u32` lanes. NEON
+//! holds each as two 128-bit registers and the portable one as an array, so a kernel's
+//! chunks, padding and results do not depend on the instruction set, only its speed does.
+//!
+//! The operations are the handful the kernels need: load, store, broadcast, wrapping and
+//! saturating arithmetic, minimum and maximum, a lane compare and select, the lanes'
+//! indices, the horizontal minimum and the first lane equal to it, and for bytes the
+//! neighbour shifts across vectors and the widening sum. Four have no portable instruction and are written per instruction set
+//! here, and only here:
+//!
+//! | operation | AVX2 | NEON |
+//! |---|---|---|
+//! | horizontal minimum ([`Lanes::hmin`], [`Lanes::hmin_splat`]) | `vphminposuw` (bytes first folded to words; `u32` by shuffles) | `vminvq` |
+//! | first equal lane ([`Lanes::first_eq`]) | `vpmovmskb` / `vmovmskps` + `tzcnt` | `vmovn` / `vshrn` to a 64-bit mask + `ctz` |
+//! | neighbour shifts ([`Bytes::below`], [`Bytes::above`]) | `vpalignr` + `vperm2i128` | `vext` |
+//! | widening sum in lane order ([`Bytes::widening_add`]) | `vpunpck*bw` + `vpmaddubsw` + `vperm2i128` | `vaddl` |
+//!
+//! # Safety
+//!
+//! The AVX2 vectors execute AVX2 instructions. They are only made and used inside kernels
+//! that run on a CPU with AVX2: each kernel is `#[inline(always)]`, and its `Avx2`
+//! instantiation runs only where [`crate::base::cpu::detect_avx2`] said yes, entered through
+//! [`Isa::enter`] or a `#[target_feature(enable = "avx2")]` function (either compiles it for
+//! AVX2, which also lets the intrinsics inline).
+//! Loads and stores take raw pointers; their callers guarantee the `N` lanes are in bounds.
+
+pub(crate) mod scalar;
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2;
+#[cfg(target_arch = "aarch64")]
+pub(crate) mod neon;
+
+/// `N` lanes of `E`, with wrapping arithmetic.
+pub(crate) trait Lanes: Copy {
+    type E: Copy;
+    /// Lanes per vector.
+    const N: usize;
+    /// # Safety
+    ///
+    /// `p..p + N` readable (no alignment needed).
+    unsafe fn load(p: *const Self::E) -> Self;
+    /// # Safety
+    ///
+    /// `p..p + N` writable (no alignment needed).
+    unsafe fn store(self, p: *mut Self::E);
+    fn splat(v: Self::E) -> Self;
+    /// Lane `i` holds `i`.
+    fn iota() -> Self;
+    fn add(self, o: Self) -> Self;
+    fn sub(self, o: Self) -> Self;
+    fn min(self, o: Self) -> Self;
+    fn max(self, o: Self) -> Self;
+    /// All bits set in the lanes where `self >= o`, none elsewhere.
+    fn ge(self, o: Self) -> Self;
+    /// `yes` in the lanes set in `mask` (a compare's result), `no` elsewhere.
+    fn select(mask: Self, yes: Self, no: Self) -> Self;
+    /// The smallest lane.
+    fn hmin(self) -> Self::E;
+    /// The smallest lane in every lane (without leaving the vector unit where it can).
+    fn hmin_splat(self) -> Self;
+    /// The first lane equal to `m`'s, if any.
+    fn first_eq(self, m: Self) -> Option<usize>;
+}
+
+/// 32 `u8` lanes.
+pub(crate) trait Bytes: Lanes<E = u8> {
+    /// The 16-lane `u16` vector of the same instruction set.
+    type Wide: Words;
+    /// Saturating addition.
+    fn adds(self, o: Self) -> Self;
+    /// Each lane's lower neighbour: `[lower[N - 1], self[0], .., self[N - 2]]`.
+    fn below(self, lower: Self) -> Self;
+    /// Each lane's upper neighbour: `[self[1], .., self[N - 1], upper[0]]`.
+    fn above(self, upper: Self) -> Self;
+    /// `self + o` in `u16`: lanes `0..16` and `16..32`.
+    fn widening_add(self, o: Self) -> (Self::Wide, Self::Wide);
+}
+
+/// 16 `u16` lanes.
+pub(crate) trait Words: Lanes<E = u16> {
+    /// 16 bytes from `p`, widened.
+    ///
+    /// # Safety
+    ///
+    /// `p..p + 16` readable.
+    unsafe fn load_bytes(p: *const u8) -> Self;
+    fn shl<const S: i32>(self) -> Self;
+    fn or(self, o: Self) -> Self;
+}
+
+/// 8 `u32` lanes.
+pub(crate) trait Dwords: Lanes<E = u32> {
+    /// 8 `u16` from `p`, widened.
+    ///
+    /// # Safety
+    ///
+    /// `p..p + 8` readable.
+    unsafe fn load_words(p: *const u16) -> Self;
+}
+
+/// An instruction set: its vectors of each lane type.
+pub(crate) trait Isa: Copy {
+    type U8: Bytes<Wide = Self::U16>;
+    type U16: Words;
+    type U32: Dwords;
+    /// Runs `f`, a kernel on this instruction set's vectors, as a function of its own
+    /// compiled for the instruction set (never inlined: a kernel stays one function, as it
+    /// would be written by hand, and the compiler's inlining inside it is not starved by the
+    /// size of a caller that dispatches many kernels).
+    fn enter<R>(f: impl FnOnce() -> R) -> R;
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,256 @@
+//! The NEON vectors: each the width of one AVX2 register, held as two 128-bit registers.
+//! NEON is part of the aarch64 baseline, so they need no run-time detection.
+
+use super::{Bytes, Dwords, Isa, Lanes, Words};
+use std::arch::aarch64::*;
+
+/// NEON (aarch64).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Neon;
+
+impl Isa for Neon {
+    type U8 = U8x32;
+    type U16 = U16x16;
+    type U32 = U32x8;
+    #[inline(always)]
+    fn enter<R>(f: impl FnOnce() -> R) -> R {
+        #[inline(never)]
+        fn kernel<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        kernel(f)
+    }
+}
+
+#[derive(Clone, Copy)]
+pub(crate) struct U8x32(uint8x16_t, uint8x16_t);
+#[derive(Clone, Copy)]
+pub(crate) struct U16x16(uint16x8_t, uint16x8_t);
+#[derive(Clone, Copy)]
+pub(crate) struct U32x8(uint32x4_t, uint32x4_t);
+
+/// A byte compare's 16 lanes as a 64-bit mask, 4 bits a lane (`vshrn` by 4).
+///
+/// # Safety
+///
+/// None beyond NEON, part of the aarch64 baseline.
+#[inline(always)]
+unsafe fn bits_u8(v: uint8x16_t) -> u64 {
+    // SAFETY: NEON is part of the aarch64 baseline.
+    unsafe {
+        vget_lane_u64::<0>(vreinterpret_u64_u8(vshrn_n_u16::<4>(vreinterpretq_u16_u8(
+            v,
+        ))))
+    }
+}
+
+/// A `u16` compare's 8 lanes as a 64-bit mask, 8 bits a lane.
+///
+/// # Safety
+///
+/// None beyond NEON, part of the aarch64 baseline.
+#[inline(always)]
+unsafe fn bits_u16(v: uint16x8_t) -> u64 {
+    // SAFETY: NEON is part of the aarch64 baseline.
+    unsafe { vget_lane_u64::<0>(vreinterpret_u64_u8(vmovn_u16(v))) }
+}
+
+/// A `u32` compare's 4 lanes as a 64-bit mask, 16 bits a lane.
+///
+/// # Safety
+///
+/// None beyond NEON, part of the aarch64 baseline.
+#[inline(always)]
+unsafe fn bits_u32(v: uint32x4_t) -> u64 {
+    // SAFETY: NEON is part of the aarch64 baseline.
+    unsafe { vget_lane_u64::<0>(vreinterpret_u64_u16(vmovn_u32(v))) }
+}
+
+/// What the three vectors share, each operation on both registers.
+macro_rules! lanes {
+    ($t:ident, $e:ty, $n:literal, $half:literal, $ld:ident, $st:ident, $dup:ident,
+     $add:ident, $sub:ident, $min:ident, $max:ident, $ge:ident, $bsl:ident, $minv:ident,
+     $eq:ident, $bits:ident) => {
+        impl Lanes for $t {
+            type E = $e;
+            const N: usize = $n;
+            #[inline(always)]
+            unsafe fn load(p: *const $e) -> Self {
+                // SAFETY: the caller's contract (`N` readable lanes); unaligned.
+                unsafe { $t($ld(p), $ld(p.add($half))) }
+            }
+            #[inline(always)]
+            unsafe fn store(self, p: *mut $e) {
+                // SAFETY: the caller's contract (`N` writable lanes); unaligned.
+                unsafe {
+                    $st(p, self.0);
+                    $st(p.add($half), self.1);
+                }
+            }
+            #[inline(always)]
+            fn splat(v: $e) -> Self {
+                // SAFETY: NEON is part of the aarch64 baseline, as in every method below.
+                unsafe { $t($dup(v), $dup(v)) }
+            }
+            #[inline(always)]
+            fn iota() -> Self {
+                let lanes: [$e; $n] = std::array::from_fn(|i| i as $e);
+                // SAFETY: `lanes` holds `N` lanes.
+                unsafe { Self::load(lanes.as_ptr()) }
+            }
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                unsafe { $t($add(self.0, o.0), $add(self.1, o.1)) }
+            }
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                unsafe { $t($sub(self.0, o.0), $sub(self.1, o.1)) }
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                unsafe { $t($min(self.0, o.0), $min(self.1, o.1)) }
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                unsafe { $t($max(self.0, o.0), $max(self.1, o.1)) }
+            }
+            #[inline(always)]
+            fn ge(self, o: Self) -> Self {
+                unsafe { $t($ge(self.0, o.0), $ge(self.1, o.1)) }
+            }
+            #[inline(always)]
+            fn select(mask: Self, yes: Self, no: Self) -> Self {
+                unsafe { $t($bsl(mask.0, yes.0, no.0), $bsl(mask.1, yes.1, no.1)) }
+            }
+            #[inline(always)]
+            fn hmin(self) -> $e {
+                unsafe { $minv($min(self.0, self.1)) }
+            }
+            #[inline(always)]
+            fn hmin_splat(self) -> Self {
+                Self::splat(self.hmin())
+            }
+            #[inline(always)]
+            fn first_eq(self, m: Self) -> Option<usize> {
+                // Each register's compare as a 64-bit mask, `128 / N` bits a lane.
+                let per = 128 / $n;
+                let (a, b) = unsafe { ($bits($eq(self.0, m.0)), $bits($eq(self.1, m.1))) };
+                if a != 0 {
+                    Some(a.trailing_zeros() as usize / per)
+                } else if b != 0 {
+                    Some($n / 2 + b.trailing_zeros() as usize / per)
+                } else {
+                    None
+                }
+            }
+        }
+    };
+}
+
+lanes!(
+    U8x32, u8, 32, 16, vld1q_u8, vst1q_u8, vdupq_n_u8, vaddq_u8, vsubq_u8, vminq_u8, vmaxq_u8,
+    vcgeq_u8, vbslq_u8, vminvq_u8, vceqq_u8, bits_u8
+);
+lanes!(
+    U16x16,
+    u16,
+    16,
+    8,
+    vld1q_u16,
+    vst1q_u16,
+    vdupq_n_u16,
+    vaddq_u16,
+    vsubq_u16,
+    vminq_u16,
+    vmaxq_u16,
+    vcgeq_u16,
+    vbslq_u16,
+    vminvq_u16,
+    vceqq_u16,
+    bits_u16
+);
+lanes!(
+    U32x8,
+    u32,
+    8,
+    4,
+    vld1q_u32,
+    vst1q_u32,
+    vdupq_n_u32,
+    vaddq_u32,
+    vsubq_u32,
+    vminq_u32,
+    vmaxq_u32,
+    vcgeq_u32,
+    vbslq_u32,
+    vminvq_u32,
+    vceqq_u32,
+    bits_u32
+);
+
+impl Bytes for U8x32 {
+    type Wide = U16x16;
+    #[inline(always)]
+    fn adds(self, o: Self) -> Self {
+        // SAFETY: NEON is part of the aarch64 baseline, as below.
+        unsafe { U8x32(vqaddq_u8(self.0, o.0), vqaddq_u8(self.1, o.1)) }
+    }
+    #[inline(always)]
+    fn below(self, lower: Self) -> Self {
+        unsafe {
+            U8x32(
+                vextq_u8::<15>(lower.1, self.0),
+                vextq_u8::<15>(self.0, self.1),
+            )
+        }
+    }
+    #[inline(always)]
+    fn above(self, upper: Self) -> Self {
+        unsafe {
+            U8x32(
+                vextq_u8::<1>(self.0, self.1),
+                vextq_u8::<1>(self.1, upper.0),
+            )
+        }
+    }
+    #[inline(always)]
+    fn widening_add(self, o: Self) -> (U16x16, U16x16) {
+        unsafe {
+            let half = |a: uint8x16_t, b: uint8x16_t| {
+                U16x16(
+                    vaddl_u8(vget_low_u8(a), vget_low_u8(b)),
+                    vaddl_high_u8(a, b),
+                )
+            };
+            (half(self.0, o.0), half(self.1, o.1))
+        }
+    }
+}
+
+impl Words for U16x16 {
+    #[inline(always)]
+    unsafe fn load_bytes(p: *const u8) -> Self {
+        // SAFETY: the caller's contract (16 readable bytes); unaligned.
+        let c = unsafe { vld1q_u8(p) };
+        // SAFETY: NEON is part of the aarch64 baseline, as below.
+        unsafe { U16x16(vmovl_u8(vget_low_u8(c)), vmovl_high_u8(c)) }
+    }
+    #[inline(always)]
+    fn shl<const S: i32>(self) -> Self {
+        unsafe { U16x16(vshlq_n_u16::<S>(self.0), vshlq_n_u16::<S>(self.1)) }
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        unsafe { U16x16(vorrq_u16(self.0, o.0), vorrq_u16(self.1, o.1)) }
+    }
+}
+
+impl Dwords for U32x8 {
+    #[inline(always)]
+    unsafe fn load_words(p: *const u16) -> Self {
+        // SAFETY: the caller's contract (8 readable `u16`); unaligned.
+        let v = unsafe { vld1q_u16(p) };
+        // SAFETY: NEON is part of the aarch64 baseline.
+        unsafe { U32x8(vmovl_u16(vget_low_u16(v)), vmovl_high_u16(v)) }
+    }
+}

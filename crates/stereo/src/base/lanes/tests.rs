@@ -1,0 +1,128 @@
+//! Every instruction set's vectors against the portable ones, operation by operation.
+
+use super::scalar::{Scalar, V};
+use super::*;
+use proptest::prelude::*;
+
+/// A vector's lanes, widened.
+fn lanes_of<L: Lanes>(v: L) -> Vec<u64>
+where
+    L::E: Into<u64> + Default,
+{
+    let mut out = vec![L::E::default(); L::N];
+    // SAFETY: `out` holds `N` lanes.
+    unsafe { v.store(out.as_mut_ptr()) };
+    out.into_iter().map(Into::into).collect()
+}
+
+/// # Safety
+///
+/// `v` holds `N` lanes.
+unsafe fn load<L: Lanes>(v: &[L::E]) -> L {
+    assert!(v.len() >= L::N);
+    // SAFETY: checked just above.
+    unsafe { L::load(v.as_ptr()) }
+}
+
+/// The results of every [`Lanes`] operation on `a` and `b`.
+fn common<L: Lanes>(a: &[L::E], b: &[L::E], out: &mut Vec<Vec<u64>>)
+where
+    L::E: Into<u64> + Default,
+{
+    // SAFETY: the callers pass `N` lanes.
+    let (x, y) = unsafe { (load::<L>(a), load::<L>(b)) };
+    out.push(lanes_of(L::splat(a[3])));
+    out.push(lanes_of(L::iota()));
+    out.push(lanes_of(x.add(y)));
+    out.push(lanes_of(x.sub(y)));
+    out.push(lanes_of(x.min(y)));
+    out.push(lanes_of(x.max(y)));
+    out.push(lanes_of(x.ge(y)));
+    out.push(lanes_of(L::select(x.ge(y), x, y)));
+    out.push(lanes_of(L::select(y.ge(x), x, y)));
+    out.push(vec![x.hmin().into(), y.hmin().into()]);
+    out.push(lanes_of(x.hmin_splat()));
+    let first = |v: L, m: L| v.first_eq(m).map_or(u64::MAX, |i| i as u64);
+    out.push(vec![
+        first(x, y),
+        first(x, x.hmin_splat()),
+        first(y, L::splat(b[5])),
+    ]);
+}
+
+/// The results of every operation of `S`'s vectors.
+fn all<S: Isa>(
+    a8: &[u8],
+    b8: &[u8],
+    a16: &[u16],
+    b16: &[u16],
+    a32: &[u32],
+    b32: &[u32],
+) -> Vec<Vec<u64>> {
+    let mut out = Vec::new();
+    common::<S::U8>(a8, b8, &mut out);
+    common::<S::U16>(a16, b16, &mut out);
+    common::<S::U32>(a32, b32, &mut out);
+    // SAFETY: 32 lanes each.
+    let (x, y) = unsafe { (load::<S::U8>(a8), load::<S::U8>(b8)) };
+    out.push(lanes_of(x.adds(y)));
+    out.push(lanes_of(x.below(y)));
+    out.push(lanes_of(x.above(y)));
+    let (lo, hi) = x.widening_add(y);
+    out.push(lanes_of(lo));
+    out.push(lanes_of(hi));
+    // SAFETY: 32 bytes, 16 words.
+    let (b, w) = unsafe { (S::U16::load_bytes(a8.as_ptr().add(7)), load::<S::U16>(a16)) };
+    out.push(lanes_of(b));
+    out.push(lanes_of(w.shl::<6>()));
+    out.push(lanes_of(w.or(b)));
+    // SAFETY: 16 words.
+    out.push(lanes_of(unsafe { S::U32::load_words(a16.as_ptr().add(3)) }));
+    out
+}
+
+/// Lanes from the whole range, or from a few small values (ties, so compares and
+/// minima meet equal lanes).
+fn lane<E: Arbitrary + From<u8> + 'static>() -> impl Strategy<Value = E> {
+    prop_oneof![any::<E>(), (0u8..3).prop_map(E::from)]
+}
+
+proptest! {
+    #[test]
+    fn every_instruction_set_computes_what_the_portable_one_does(
+        a8 in prop::collection::vec(lane::<u8>(), 32),
+        b8 in prop::collection::vec(lane::<u8>(), 32),
+        a16 in prop::collection::vec(lane::<u16>(), 16),
+        b16 in prop::collection::vec(lane::<u16>(), 16),
+        a32 in prop::collection::vec(lane::<u32>(), 8),
+        b32 in prop::collection::vec(lane::<u32>(), 8),
+    ) {
+        let portable = all::<Scalar>(&a8, &b8, &a16, &b16, &a32, &b32);
+        #[cfg(target_arch = "x86_64")]
+        if crate::base::cpu::detect_avx2() {
+            let avx2 = all::<avx2::Avx2>(&a8, &b8, &a16, &b16, &a32, &b32);
+            prop_assert_eq!(&avx2, &portable);
+        }
+        #[cfg(target_arch = "aarch64")]
+        {
+            let neon = all::<neon::Neon>(&a8, &b8, &a16, &b16, &a32, &b32);
+            prop_assert_eq!(&neon, &portable);
+        }
+        let _ = portable;
+    }
+}
+
+/// The portable vectors define the others; what they define, on one example.
+#[test]
+fn the_portable_byte_operations_mean_what_their_docs_say() {
+    let a = V::<u8, 32>(std::array::from_fn(|i| 10 + i as u8));
+    let b = V::<u8, 32>(std::array::from_fn(|i| 200 + i as u8));
+    assert_eq!(a.below(b).0[..3], [231, 10, 11]);
+    assert_eq!(a.above(b).0[29..], [40, 41, 200]);
+    assert_eq!(a.adds(b).0[0], 210);
+    assert_eq!(a.adds(b).0[31], 255);
+    let (lo, hi) = a.widening_add(b);
+    assert_eq!((lo.0[0], hi.0[15]), (210, 41 + 231));
+    assert_eq!(a.hmin_splat(), V([10; 32]));
+    assert_eq!(V::<u16, 16>::iota().shl::<6>().0[3], 192);
+}
