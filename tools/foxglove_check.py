@@ -6,7 +6,8 @@
 1. `sim --mcap` (with `--record` beside it): the MCAP file is read with the `mcap` package
    (not the SDK that wrote it): its channels and schemas, its message counts (one of each
    per frame), and the images of one frame, decoded with a protobuf parser written here,
-   equal the PNGs of the recording of the same run.
+   equal the PNGs of the recording of the same run; the JSON channels' schemas keep to what
+   Foxglove-compatible viewers parse, and declare every field of a decision.
 2. `run --replay FILE.mcap --record DIR`: the replayed pairs equal the recorded ones.
 3. `sim --foxglove 127.0.0.1:0`: a `websockets` client speaking the Foxglove WebSocket
    protocol (offered as foxglove.websocket.v1 and foxglove.sdk.v1, its name in the SDK's
@@ -104,6 +105,27 @@ def read_mcap(path: Path):
     return channels, schemas, counts, meta
 
 
+def viewer_schema(schema: dict, where: str):
+    """A JSON schema in the subset Foxglove-compatible viewers (Foxglove Studio, Lichtblick)
+    turn into datatypes: an object with properties, each with one type, objects with their
+    properties and arrays with their items. They refuse a channel otherwise (a type list
+    such as ["number", "null"] is "Unsupported type") and show none of its messages."""
+    check(schema.get("type") == "object" and isinstance(schema.get("properties"), dict),
+          f"{where}: an object with properties")
+    for name, field in schema["properties"].items():
+        kind = field.get("type")
+        check(kind in ("boolean", "string", "number", "integer", "object", "array"),
+              f"{where}.{name}: one type a viewer parses, not {kind!r}")
+        if kind == "object":
+            viewer_schema(field, f"{where}.{name}")
+        elif kind == "array":
+            items = field.get("items", {})
+            check(items.get("type") in ("boolean", "string", "number", "integer", "object"),
+                  f"{where}.{name}: items of one type a viewer parses, not {items.get('type')!r}")
+            if items["type"] == "object":
+                viewer_schema(items, f"{where}.{name}[]")
+
+
 def recorded_pairs(folder: Path):
     with (folder / "frames.csv").open(newline="") as f:
         rows = list(csv.DictReader(f))
@@ -126,6 +148,9 @@ def recording(exe: str, tmp: Path) -> Path:
     for topic, name in SCHEMAS.items():
         check(topic in channels, f"channel {topic} in {sorted(channels)}")
         check(schemas[topic].name == name, f"{topic} has schema {schemas[topic].name}, not {name}")
+    for topic in ("/decision", "/motor", "/status"):
+        check(schemas[topic].encoding == "jsonschema", f"{topic}'s schema is a JSON schema")
+        viewer_schema(json.loads(schemas[topic].data), topic)
     check(channels["/left"].message_encoding == "protobuf", "images are protobuf")
     check(channels["/decision"].message_encoding == "json", "the decision is JSON")
     pairs = recorded_pairs(rec)
@@ -157,6 +182,10 @@ def recording(exe: str, tmp: Path) -> Path:
     for key in ("label", "decision", "reason", "speeds", "sent", "regions", "match_ms"):
         check(key in d, f"the decision has {key}: {sorted(d)}")
     check(len(d["regions"]) >= 3 and "near" in d["regions"][0], "per-region statistics")
+    declared = json.loads(schemas["/decision"].data)["properties"]
+    check(set(d) <= set(declared), f"every field of the decision is in its schema: {sorted(set(d) - set(declared))}")
+    region = declared["regions"]["items"]["properties"]
+    check(set(d["regions"][0]) <= set(region), f"every field of a region is in the schema: {sorted(set(d['regions'][0]) - set(region))}")
     print(f"mcap: {len(channels)} channels, {frames} frames, frame {k}'s pair equals the recording")
     return mcap_path, rec
 

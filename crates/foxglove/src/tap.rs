@@ -301,6 +301,13 @@ impl FoxgloveTap {
             }
             None => (None, None, None),
         };
+        // The schemas keep to the JSON Schema subset that Foxglove-compatible viewers parse into
+        // datatypes (one "type" a property, objects with their "properties", arrays with their
+        // "items"): Foxglove Studio and Lichtblick refuse a channel whose schema has a type list
+        // such as ["number", "null"] or an object without properties, and then show none of its
+        // messages. A value that can be missing is declared with its type and sent as null
+        // (last_skew_ms before the first pair, remembered without the memory, a region's
+        // nearest and near without a valid pixel); the viewers decode the JSON as it is.
         let speeds = json!({"type": "object", "properties": {"left": number(), "right": number()}});
         let decision = json_channel(
             &ctx,
@@ -318,8 +325,11 @@ impl FoxgloveTap {
                         "left": number(), "right": number(), "mode": {"type": "string"},
                         "guard_on": {"type": "boolean"}, "guard_cut": {"type": "boolean"},
                         "expired": {"type": "boolean"}}},
-                    "regions": {"type": "array", "items": {"type": "object"}},
-                    "remembered": {"type": ["array", "null"]},
+                    "regions": {"type": "array", "items": {"type": "object", "properties": {
+                        "columns": {"type": "object", "properties": {"start": number(), "end": number()}},
+                        "pixels": number(), "valid_share": number(), "close_share": number(),
+                        "nearest": number(), "near": number(), "close": {"type": "boolean"}}}},
+                    "remembered": {"type": "array", "items": number()},
                     "match_ms": number(),
                     "latency_ms": number(),
                 }
@@ -337,7 +347,7 @@ impl FoxgloveTap {
             "stereopilot.Status",
             json!({"type": "object", "properties": {
                 "health": {"type": "string"}, "pairs": number(), "dropped_frames": number(),
-                "corrupt_frames": number(), "last_skew_ms": {"type": ["number", "null"]},
+                "corrupt_frames": number(), "last_skew_ms": number(),
                 "max_skew_ms": number(), "reopens": number()}}),
         )?;
         let publisher = Publisher {
