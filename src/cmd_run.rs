@@ -342,8 +342,9 @@ pub fn run(a: Args) -> Result<()> {
         // The phone's command input when it is on too: one input, whoever sends.
         let command = opts.command.get_or_insert_with(Default::default).clone();
         a.ros2.start(&ros_robot, &command, &note)?.map(|s| {
-            opts.taps.push(Box::new(s.tap));
-            s.meter
+            let meter = s.meter();
+            opts.taps.push(s.tap());
+            meter
         })
     } else {
         None
@@ -385,7 +386,7 @@ pub fn run(a: Args) -> Result<()> {
         log(&format!("recorded to {}", p.display()));
     }
     if let Some(m) = &ros_meter {
-        log(&crate::ros::cost_line(m));
+        log(&m.line());
     }
     shutdown?;
     let how = match (end, caught.name()) {

@@ -433,8 +433,9 @@ pub fn run(a: Args) -> Result<()> {
             taps: Vec::new(),
         });
         let meter = a.ros2.start(&ros_robot, &live.command, &note)?.map(|s| {
-            live.taps.push(Box::new(s.tap));
-            s.meter
+            let meter = s.meter();
+            live.taps.push(s.tap());
+            meter
         });
         (Some(live), meter)
     } else {
@@ -488,7 +489,7 @@ pub fn run(a: Args) -> Result<()> {
         note(&m.line());
     }
     if let Some(m) = &ros_meter {
-        note(&crate::ros::cost_line(m));
+        note(&m.line());
     }
     if let Some(sig) = caught.name() {
         note(&format!(

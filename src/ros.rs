@@ -43,11 +43,11 @@ mod on {
     use super::*;
     use stereopilot_ros2::{Cost, Pinhole, RobotModel, Ros2Tap, Settings};
 
-    /// A started node: its tap and its cost meter.
-    pub struct Started {
-        pub tap: Ros2Tap,
-        pub meter: Arc<Mutex<Cost>>,
-    }
+    /// A started node.
+    pub struct Started(Ros2Tap);
+
+    /// What the node costs, read at the end.
+    pub struct Meter(Arc<Mutex<Cost>>);
 
     impl Ros2Args {
         fn settings(&self, robot: &Robot) -> Settings {
@@ -97,48 +97,53 @@ mod on {
                 s.topic("status"),
                 s.topic("cmd_vel_in"),
             ));
-            let meter = tap.meter();
-            Ok(Some(Started { tap, meter }))
+            Ok(Some(Started(tap)))
         }
     }
 
-    /// The closing line on what the node cost.
-    pub fn cost_line(meter: &Mutex<Cost>) -> String {
-        let c = *meter
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        format!(
-            "ros2: {} frames ({} dropped), {:.3} ms per frame on the loop's thread (slowest {:.3} ms), {:.2} ms publishing each on its own; {} twists in",
-            c.frames,
-            c.dropped,
-            c.loop_ms(),
-            c.loop_max_s * 1e3,
-            c.publish_ms(),
-            c.twists_in
-        )
+    impl Started {
+        pub fn meter(&self) -> Meter {
+            Meter(self.0.meter())
+        }
+
+        pub fn tap(self) -> Box<dyn pilot::Tap> {
+            Box::new(self.0)
+        }
+    }
+
+    impl Meter {
+        /// The closing line on what the node cost.
+        pub fn line(&self) -> String {
+            let c = *self
+                .0
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            format!(
+                "ros2: {} frames ({} dropped), {:.3} ms per frame on the loop's thread (slowest {:.3} ms), {:.2} ms publishing each on its own; {} twists in",
+                c.frames,
+                c.dropped,
+                c.loop_ms(),
+                c.loop_max_s * 1e3,
+                c.publish_ms(),
+                c.twists_in
+            )
+        }
     }
 }
 
 #[cfg(not(feature = "ros2"))]
 mod on {
+    use std::convert::Infallible;
+
     use super::*;
 
-    /// Never made: this build has no node.
-    pub struct Started {
-        pub tap: Never,
-        pub meter: std::sync::Arc<std::sync::Mutex<()>>,
-    }
-
-    /// A tap that cannot exist.
-    pub enum Never {}
-
-    impl pilot::Tap for Never {
-        fn frame(&mut self, _: &pilot::FrameReport<'_>) -> Result<()> {
-            match *self {}
-        }
-    }
-
     const OFF: &str = "this stereopilot was built without ROS 2 (cargo feature ros2)";
+
+    /// Never made: this build has no node.
+    pub struct Started(Infallible);
+
+    /// Never made either.
+    pub struct Meter(Infallible);
 
     impl Ros2Args {
         pub fn check(&self, _robot: &Robot) -> Result<()> {
@@ -159,9 +164,19 @@ mod on {
         }
     }
 
-    pub fn cost_line(_meter: &std::sync::Mutex<()>) -> String {
-        String::new()
+    impl Started {
+        pub fn meter(&self) -> Meter {
+            match self.0 {}
+        }
+
+        pub fn tap(self) -> Box<dyn pilot::Tap> {
+            match self.0 {}
+        }
+    }
+
+    impl Meter {
+        pub fn line(&self) -> String {
+            match self.0 {}
+        }
     }
 }
-
-pub use on::cost_line;

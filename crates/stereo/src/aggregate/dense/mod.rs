@@ -27,6 +27,11 @@
 
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx2;
+// Where no vector instruction set runs them (armv7), only the tests call the register kernels.
+#[cfg_attr(
+    not(any(target_arch = "x86_64", target_arch = "aarch64")),
+    allow(dead_code)
+)]
 pub(crate) mod kernels;
 #[cfg(target_arch = "aarch64")]
 pub(crate) mod neon;
@@ -450,6 +455,7 @@ pub(crate) fn select_row<H: Lane>(
 ) where
     DenseScratch: CurLane<H>,
 {
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
     let (narrow, shape) = (size_of::<H>() == 2, (s.width, s.nd));
     #[cfg(target_arch = "aarch64")]
     if s.neon {

@@ -66,6 +66,10 @@ pub(crate) trait Lanes: Copy {
     /// The smallest lane in every lane (without leaving the vector unit where it can).
     fn hmin_splat(self) -> Self;
     /// The first lane equal to `m`'s, if any.
+    #[cfg_attr(
+        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
     fn first_eq(self, m: Self) -> Option<usize>;
 }
 
@@ -102,6 +106,10 @@ pub(crate) trait Dwords: Lanes<E = u32> {
     /// # Safety
     ///
     /// `p..p + 8` readable.
+    #[cfg_attr(
+        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
     unsafe fn load_words(p: *const u16) -> Self;
 }
 
