@@ -31,6 +31,7 @@ pub(crate) fn store(p: &mut [u16], v: __m256i) {
 /// # Safety
 /// The CPU must support AVX2.
 #[target_feature(enable = "avx2")]
+#[inline]
 pub(crate) unsafe fn slide_u16<C: PixelCost>(
     colsum: &mut [u16],
     nd: usize,

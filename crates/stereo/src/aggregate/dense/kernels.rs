@@ -19,10 +19,12 @@ pub(crate) const MAX_CHUNKS: usize = 8;
 #[inline(always)]
 fn first_min<V: Lanes>(cur: &[V]) -> usize {
     let m = cur[1..].iter().fold(cur[0], |m, &c| m.min(c)).hmin_splat();
-    cur.iter()
-        .enumerate()
-        .find_map(|(j, c)| c.first_eq(m).map(|i| V::N * j + i))
-        .expect("the minimum is a lane")
+    for (j, c) in cur.iter().enumerate() {
+        if let Some(i) = c.first_eq(m) {
+            return V::N * j + i;
+        }
+    }
+    unreachable!("the minimum is a lane")
 }
 
 /// `V::N` lanes of `p` (at least that long: a panic otherwise).

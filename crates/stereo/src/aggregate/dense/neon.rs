@@ -29,6 +29,7 @@ fn store(p: &mut [u16], v: uint16x8_t) {
 /// either row optional; with `SET` (and no `sub`), `colsum[x][k] = cost(la[x], ra[..])`.
 /// For `nd` a multiple of 16 and a cost with [`PixelCost::HAS_COST16_NEON`] (asserted).
 #[target_feature(enable = "neon")]
+#[inline]
 pub(crate) fn slide_u16<C: PixelCost, const SET: bool>(
     colsum: &mut [u16],
     nd: usize,
