@@ -1,0 +1,242 @@
+//! The GPU map equals the CPU map bit for bit: on the bundled Tsukuba scene and on random
+//! sizes, disparity ranges, strides and settings (proptest).
+//!
+//! Without any wgpu adapter these tests skip with a message, unless
+//! `STEREOPILOT_GPU_REQUIRED=1` (scripts/test.sh, where Mesa's lavapipe is installed) makes
+//! that a failure.
+
+use std::path::Path;
+
+use proptest::prelude::*;
+use stereo::sgm::{Paths, SgmParams};
+use stereo::{
+    CensusWindow, Cost, DisparityMap, DisparityRange, ImageView, MatchParams, Matcher, Mode,
+    PostParams, Subpixel, Window,
+};
+use stereopilot_gpu::{GpuError, GpuMatcher, adapter_required};
+
+/// The GPU matcher, or `None` (with a message) where no adapter exists and none is required.
+fn gpu(params: MatchParams, w: usize, h: usize) -> Option<GpuMatcher> {
+    match GpuMatcher::new(params, w, h) {
+        Ok(m) => Some(m),
+        Err(GpuError::NoAdapter(e)) if !adapter_required() => {
+            eprintln!("skipped: no GPU adapter ({e}); install mesa-vulkan-drivers for lavapipe");
+            None
+        }
+        Err(e) => panic!("GPU matcher: {e}"),
+    }
+}
+
+/// Both maps for one pair; `None` when skipped.
+fn both(
+    params: MatchParams,
+    left: &ImageView,
+    right: &ImageView,
+) -> Option<(DisparityMap, DisparityMap)> {
+    let (w, h) = (left.width(), left.height());
+    let mut g = gpu(params, w, h)?;
+    eprintln!("adapter: {:?}", g.adapter());
+    let mut cpu = Matcher::new(params, w, h).expect("CPU matcher");
+    let (mut a, mut b) = (DisparityMap::new(w, h), DisparityMap::new(w, h));
+    cpu.compute(left, right, &mut a).expect("CPU match");
+    g.compute(left, right, &mut b).expect("GPU match");
+    Some((a, b))
+}
+
+/// The first differing pixel, with both values, or `None` when equal bit for bit.
+fn first_difference(cpu: &DisparityMap, gpu: &DisparityMap) -> Option<String> {
+    let w = cpu.width();
+    cpu.as_slice()
+        .iter()
+        .zip(gpu.as_slice())
+        .position(|(a, b)| a.to_bits() != b.to_bits())
+        .map(|i| {
+            let n = cpu
+                .as_slice()
+                .iter()
+                .zip(gpu.as_slice())
+                .filter(|(a, b)| a.to_bits() != b.to_bits())
+                .count();
+            format!(
+                "{n} pixels differ; first at ({}, {}): cpu {} gpu {}",
+                i % w,
+                i / w,
+                cpu.as_slice()[i],
+                gpu.as_slice()[i]
+            )
+        })
+}
+
+fn sgm(census: (u32, u32), window: u32, range: (u32, u32), sgm: SgmParams) -> MatchParams {
+    MatchParams {
+        mode: Mode::Sgm,
+        cost: Cost::Census,
+        census: CensusWindow::new(census.0, census.1).unwrap(),
+        window: Window::new(window).unwrap(),
+        range: DisparityRange::new(range.0, range.1).unwrap(),
+        sgm,
+        ..MatchParams::default()
+    }
+}
+
+fn tsukuba() -> (stereo::GrayImage, stereo::GrayImage) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/tsukuba");
+    let read = |f: &str| stereopilot_io::read_gray(&dir.join(f)).expect("bundled Tsukuba");
+    (read("im0.png"), read("im1.png"))
+}
+
+#[test]
+fn tsukuba_quality_without_map_filters_is_bit_identical() {
+    // The quality preset's matching (census 5x5, window 1, P1 6, P2 60, 8 paths, LR check 1,
+    // parabola), less its speckle filter and hole filling, which run on the CPU only.
+    let (l, r) = tsukuba();
+    let mut p = sgm(
+        (5, 5),
+        1,
+        (0, 16),
+        SgmParams {
+            p1: 6,
+            p2: 60,
+            paths: Paths::Eight,
+        },
+    );
+    p.post.lr_check = Some(1);
+    p.post.subpixel = Subpixel::Parabola;
+    let Some((cpu, gpu)) = both(p, &l.view(), &r.view()) else {
+        return;
+    };
+    assert!(cpu.density() > 0.5, "a real map: density {}", cpu.density());
+    if let Some(d) = first_difference(&cpu, &gpu) {
+        panic!("Tsukuba quality: {d}");
+    }
+}
+
+#[test]
+fn tsukuba_sgm_defaults_four_paths_every_rule_is_bit_identical() {
+    // The SGM defaults' census 9x7 and window 9, 4 paths, a range not from 0, and every rule
+    // the select stage has: texture, uniqueness, equiangular fit, a strict LR check.
+    let (l, r) = tsukuba();
+    let mut p = sgm(
+        (9, 7),
+        9,
+        (2, 18),
+        SgmParams {
+            paths: Paths::Four,
+            ..SgmParams::default()
+        },
+    );
+    p.post = PostParams {
+        texture_threshold: 2.5,
+        uniqueness: 5,
+        subpixel: Subpixel::Equiangular,
+        lr_check: Some(0),
+        ..PostParams::default()
+    };
+    let Some((cpu, gpu)) = both(p, &l.view(), &r.view()) else {
+        return;
+    };
+    assert!(cpu.density() > 0.2, "a real map: density {}", cpu.density());
+    if let Some(d) = first_difference(&cpu, &gpu) {
+        panic!("Tsukuba defaults: {d}");
+    }
+}
+
+#[test]
+fn unsupported_settings_are_refused_by_name() {
+    let mut p = sgm((5, 5), 1, (0, 8), SgmParams::default());
+    p.post.fill_holes = true;
+    match GpuMatcher::new(p, 32, 16) {
+        Err(GpuError::Unsupported { what }) => assert!(what.contains("hole"), "{what}"),
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+    let p = MatchParams {
+        range: DisparityRange::new(0, 8).unwrap(),
+        ..MatchParams::default() // dense SAD
+    };
+    assert!(matches!(
+        GpuMatcher::new(p, 32, 16),
+        Err(GpuError::Unsupported { .. })
+    ));
+}
+
+/// An image with few grey levels (ties everywhere) or full range, in a padded buffer.
+fn image(w: usize, h: usize, pad: usize, levels: u32, seed: u64) -> Vec<u8> {
+    let mut s = seed | 1;
+    (0..h * (w + pad))
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s % levels as u64) as u8
+        })
+        .collect()
+}
+
+proptest! {
+    // Few cases: lavapipe compiles every pipeline per matcher.
+    #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_sizes_and_settings_are_bit_identical(
+        w in 8usize..72,
+        h in 4usize..40,
+        nd in 1u32..40,
+        dmin in 0u32..6,
+        census in (0u32..4, 0u32..3),
+        window in 0u32..4,
+        eight in any::<bool>(),
+        p1 in 1u16..20,
+        p2_extra in 0u16..120,
+        uniqueness in prop_oneof![Just(0u32), 1u32..30],
+        subpixel in 0u8..3,
+        lr in prop_oneof![Just(None), (0u32..3).prop_map(Some)],
+        texture in prop_oneof![Just(0.0f32), 0.5f32..6.0],
+        levels in prop_oneof![Just(4u32), Just(256u32)],
+        pad in 0usize..5,
+        shift in 0usize..8,
+        seed in any::<u64>(),
+    ) {
+        let window = 2 * window + 1;
+        let nd = nd.min(w as u32 - 1).max(1);
+        let dmin = dmin.min((w - 1 - window as usize / 2).saturating_sub(1) as u32);
+        prop_assume!(window as usize <= w && window as usize <= h);
+        let mut p = sgm(
+            (2 * census.0 + 1, 2 * census.1 + 1),
+            window,
+            (dmin, dmin + nd),
+            SgmParams {
+                p1,
+                p2: p1 + p2_extra,
+                paths: if eight { Paths::Eight } else { Paths::Four },
+            },
+        );
+        p.post = PostParams {
+            texture_threshold: texture,
+            uniqueness,
+            subpixel: [Subpixel::None, Subpixel::Parabola, Subpixel::Equiangular][subpixel as usize],
+            lr_check: lr,
+            ..PostParams::default()
+        };
+        prop_assume!(p.validate_for(w, h).is_ok());
+        let stride = w + pad;
+        let lbuf = image(w, h, pad, levels, seed);
+        // The right image: the left shifted by `shift` with some noise, so matches exist.
+        let noise = image(w, h, pad, 3, seed ^ 0x5555);
+        let rbuf: Vec<u8> = (0..h * stride)
+            .map(|i| {
+                let (x, y) = (i % stride, i / stride);
+                let src = y * stride + (x + shift).min(w - 1);
+                lbuf[src].saturating_add(noise[i] / 2)
+            })
+            .collect();
+        let l = ImageView::new(&lbuf, w, h, stride).unwrap();
+        let r = ImageView::new(&rbuf, w, h, stride).unwrap();
+        if let Some((cpu, gpu)) = both(p, &l, &r) {
+            prop_assert!(
+                first_difference(&cpu, &gpu).is_none(),
+                "{w}x{h} pad {pad} {p:?}: {}",
+                first_difference(&cpu, &gpu).unwrap_or_default()
+            );
+        }
+    }
+}
