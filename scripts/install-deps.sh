@@ -22,6 +22,9 @@ packages=(
   qemu-user
   # the phone remote's page in a headless browser (web-tests/, driven by playwright-core)
   chromium
+  # crates/gpu's tests: Mesa's software Vulkan driver (lavapipe) and the Vulkan loader
+  mesa-vulkan-drivers
+  libvulkan1
   # the Debian package: its postinst (adduser), systemd-analyze verify for the unit, and
   # dpkg-shlibdeps for its dependencies (dpkg-dev)
   adduser

@@ -20,7 +20,14 @@ stereo_imports() {
   python3 scripts/stereo-imports.py
 }
 step "stereo imports" stereo_imports
-step "Rust suites" cargo test --workspace
+# The GPU crate's tests run in their own step below, where a missing adapter fails them.
+step "Rust suites" cargo test --workspace --exclude stereopilot-gpu
+# The GPU path (crates/gpu: wgpu, WGSL) on Mesa's software Vulkan driver, lavapipe
+# (mesa-vulkan-drivers, from the system packages step): its maps equal the CPU matcher's bit
+# for bit on the bundled and shared scenes and on random sizes. Lavapipe is there, so no
+# adapter is a failure here, not the skip it is on a machine without one. Times on lavapipe
+# say nothing of a GPU's.
+step "GPU on lavapipe" env STEREOPILOT_GPU_REQUIRED=1 cargo test -p stereopilot-gpu
 # The parsers under cargo-fuzz (nightly, for the fuzzer only), 20 s a target; the regression
 # inputs replay first. The long run is `bash scripts/fuzz.sh 300` (fuzz/README.md).
 step "fuzzing" bash scripts/fuzz.sh

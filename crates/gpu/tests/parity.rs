@@ -141,6 +141,48 @@ fn tsukuba_sgm_defaults_four_paths_every_rule_is_bit_identical() {
     }
 }
 
+/// The shared Middlebury scenes (`STEREOPILOT_SCENES`, default `../shared/data/middlebury`
+/// beside the repository), each at its own `ndisp`.
+#[test]
+fn shared_scenes_are_bit_identical() {
+    let root = std::env::var_os("STEREOPILOT_SCENES")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/middlebury")
+        });
+    let Ok(dirs) = std::fs::read_dir(&root) else {
+        eprintln!("skipped: no shared scenes at {}", root.display());
+        return;
+    };
+    let mut dirs: Vec<_> = dirs.flatten().map(|d| d.path()).collect();
+    dirs.retain(|d| d.join("calib.txt").is_file());
+    dirs.sort();
+    assert!(!dirs.is_empty(), "no scene in {}", root.display());
+    for dir in dirs {
+        let calib = std::fs::read_to_string(dir.join("calib.txt")).unwrap();
+        let ndisp: u32 = calib
+            .lines()
+            .find_map(|l| l.strip_prefix("ndisp="))
+            .and_then(|v| v.trim().parse().ok())
+            .expect("ndisp in calib.txt");
+        let read = |f: &str| stereopilot_io::read_gray(&dir.join(f)).expect("scene image");
+        let (l, r) = (read("im0.png"), read("im1.png"));
+        let mut p = sgm((5, 5), 1, (0, ndisp), SgmParams::default());
+        p.post = PostParams {
+            uniqueness: 10,
+            subpixel: Subpixel::Parabola,
+            lr_check: Some(1),
+            ..PostParams::default()
+        };
+        let Some((cpu, gpu)) = both(p, &l.view(), &r.view()) else {
+            return;
+        };
+        if let Some(d) = first_difference(&cpu, &gpu) {
+            panic!("{}: {d}", dir.display());
+        }
+    }
+}
+
 #[test]
 fn unsupported_settings_are_refused_by_name() {
     let mut p = sgm((5, 5), 1, (0, 8), SgmParams::default());
@@ -174,7 +216,7 @@ fn image(w: usize, h: usize, pad: usize, levels: u32, seed: u64) -> Vec<u8> {
 
 proptest! {
     // Few cases: lavapipe compiles every pipeline per matcher.
-    #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
 
     #[test]
     fn random_sizes_and_settings_are_bit_identical(

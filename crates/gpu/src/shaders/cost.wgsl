@@ -37,12 +37,9 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             }
         }
         let area = (x1 - x0) * (y1 - y0);
-        // A census window of one pixel has no bits: stereo then divides by its ZNCC scale
-        // (2 * 1024), and every cost is 0.
-        var full = P.bits * area;
-        if (P.bits == 0u) {
-            full = 2048u;
-        }
+        // A census window of one pixel has no bits and every cost is 0, whatever the
+        // divisor (stereo's is then its ZNCC scale): any non-zero one will do.
+        let full = max(P.bits * area, 1u);
         cost[at + k] = min(SGM_MAX_COST, c * SGM_MAX_COST / full);
     }
 }

@@ -93,15 +93,17 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         }
     }
     if (P.lr_on != 0u) {
-        // The right pixel's own winner over the left pixels that see it.
+        // The right pixel's own winner over the left pixels that see it. Each of them has
+        // searched its `kk` (stereo skips unsearched costs): `xl >= dmin + r + kk` is
+        // `xr >= r`, which holds as `k1 <= x - dmin - r`.
         let xr = x - P.dmin - k1;
         var found = false;
         var best_c = 0u;
         var best_k = 0u;
         for (var kk = 0u; kk < nd; kk++) {
             let xl = xr + P.dmin + kk;
-            if (xl >= P.width || xl < P.dmin + r + kk) {
-                continue;
+            if (xl >= P.width) {
+                break;
             }
             let c = total[(y * P.width + xl) * nd + kk];
             if (!found || c < best_c) {
