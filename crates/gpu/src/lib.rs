@@ -83,6 +83,9 @@ pub enum GpuError {
     Readback(String),
 }
 
+/// `path.wgsl`'s `MAX_ND`: the disparities one scan line keeps in workgroup memory.
+const MAX_PATH_DISPARITIES: usize = 2048;
+
 /// The winner flag in the select stage's output (`select.wgsl`'s `VALID`).
 const VALID: u32 = 0x8000_0000;
 
@@ -241,9 +244,19 @@ impl GpuMatcher {
         let limit = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
+        if nd > MAX_PATH_DISPARITIES {
+            return Err(GpuError::Unsupported {
+                what: "more than 2048 disparities (a path's line holds them in workgroup memory)",
+            });
+        }
+        // One workgroup per scan line: a diagonal path has `w + h - 1`.
+        if (w + h - 1) as u64 > limits.max_compute_workgroups_per_dimension as u64 {
+            return Err(GpuError::Unsupported {
+                what: "images whose width plus height exceeds the adapter's workgroup count",
+            });
+        }
         for (what, bytes) in [
             ("SGM cost volume", volume),
-            ("SGM path state", words((w + h) * nd)),
             ("census codes", words(4 * w * h)),
         ] {
             if bytes > limit {
@@ -272,7 +285,6 @@ impl GpuMatcher {
             volume,
             storage | wgpu::BufferUsages::COPY_DST,
         );
-        let lines = buffer("path state", words((w + h) * nd), storage);
         let out_bytes = words(3 * w * h);
         let out = buffer("winners", out_bytes, storage | wgpu::BufferUsages::COPY_SRC);
         let readback = buffer(
@@ -358,7 +370,7 @@ impl GpuMatcher {
                     _ => w + h - 1,
                 } as u32;
                 let r = uniform("path", &[dx as u32, dy as u32, n, 0]);
-                (bind(&path, &[&p, &r, &cost, &total, &lines]), n)
+                (bind(&path, &[&p, &r, &cost, &total]), n)
             })
             .collect();
         let select = pipeline("select", include_str!("shaders/select.wgsl"));
@@ -460,7 +472,7 @@ impl GpuMatcher {
             let mut pass = enc.begin_compute_pass(&Default::default());
             pass.set_pipeline(&pl.path);
             pass.set_bind_group(0, bg, &[]);
-            pass.dispatch_workgroups(lines.div_ceil(64), 1, 1);
+            pass.dispatch_workgroups(*lines, 1, 1);
         }
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
