@@ -7,8 +7,9 @@ use anyhow::Result;
 use stereopilot_io as sio;
 
 use crate::budget::BudgetArgs;
+use crate::device::{Device, DeviceArgs};
 use crate::method::{MethodArgs, describe};
-use crate::output::{check_output, match_files, write_picture};
+use crate::output::{check_output, match_files_on, write_picture};
 
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("outputs").required(true).multiple(true)))]
@@ -35,15 +36,19 @@ pub struct Args {
     pub method: MethodArgs,
     #[command(flatten)]
     pub budget: BudgetArgs,
+    #[command(flatten)]
+    pub device: DeviceArgs,
 }
 
 pub fn run(a: Args) -> Result<()> {
+    a.device.check()?;
     let params = a.method.params(64)?;
     // Every destination is checked before matching, so a bad one leaves nothing written.
     for p in [&a.output, &a.pfm].into_iter().flatten() {
         check_output(p)?;
     }
-    let (map, ms) = match_files(
+    let (map, ms) = match_files_on(
+        a.device.device,
         &a.left,
         &a.right,
         params,
@@ -57,8 +62,13 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(p) = &a.pfm {
         sio::write_pfm(p, &map)?;
     }
+    let on = if a.device.device == Device::Gpu {
+        " on the GPU"
+    } else {
+        ""
+    };
     let line = format!(
-        "{w}x{h}, disparities {}..{}, {}: {ms:.2} ms matching",
+        "{w}x{h}, disparities {}..{}, {}{on}: {ms:.2} ms matching",
         params.range.min(),
         params.range.max(),
         describe(&params)

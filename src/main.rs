@@ -15,6 +15,7 @@ mod cmd_motor;
 mod cmd_run;
 mod cmd_sim;
 mod config;
+mod device;
 mod fox;
 mod method;
 mod output;

@@ -8,6 +8,7 @@ use stereo::{DisparityMap, GrayImage, MatchParams, Matcher};
 use stereopilot_io as sio;
 
 use crate::budget::{self, Budget};
+use crate::device::Device;
 
 /// Reads an image file as grey, refusing one whose decoding would exceed the budget.
 pub fn read_image(path: &Path, budget: Budget) -> Result<GrayImage> {
@@ -18,6 +19,19 @@ pub fn read_image(path: &Path, budget: Budget) -> Result<GrayImage> {
 /// them fits the memory budget, and matches them. Returns the map and the milliseconds spent
 /// matching (not reading).
 pub fn match_files(
+    left: &Path,
+    right: &Path,
+    params: MatchParams,
+    threads: u32,
+    budget: Budget,
+) -> Result<(DisparityMap, f64)> {
+    match_files_on(Device::Cpu, left, right, params, threads, budget)
+}
+
+/// [`match_files`] on the CPU or the GPU (the same checks first; on the GPU, the memory
+/// budget is checked as for the CPU, which needs more of this machine's memory).
+pub fn match_files_on(
+    device: Device,
     left: &Path,
     right: &Path,
     params: MatchParams,
@@ -38,6 +52,9 @@ pub fn match_files(
     }
     params.validate_for(w, h)?;
     budget::check_matching(budget, &params, w, h, threads as usize, 0)?;
+    if device == Device::Gpu {
+        return crate::device::match_gpu(params, &l, &r);
+    }
     let mut matcher = Matcher::new(params, w, h)?.with_threads(threads as usize);
     let mut map = DisparityMap::new(w, h);
     let t = Instant::now();

@@ -457,3 +457,30 @@ fn bad_method_flags_are_refused() {
         assert_bad_input(&run(args, dir.path()), want);
     }
 }
+
+#[cfg(not(feature = "gpu"))]
+#[test]
+fn disparity_on_the_gpu_is_refused_in_one_line_without_the_feature() {
+    let dir = tempfile::tempdir().unwrap();
+    let (l, r) = pair(dir.path());
+    let before = files_in(dir.path());
+    let o = run(
+        &[
+            "disparity",
+            l.to_str().unwrap(),
+            r.to_str().unwrap(),
+            "--pfm",
+            "d.pfm",
+            "--mode",
+            "sgm",
+            "--max-disp",
+            "16",
+            "--device",
+            "gpu",
+        ],
+        dir.path(),
+    );
+    assert_bad_input(&o, "built without the GPU path (cargo feature gpu)");
+    assert_eq!(String::from_utf8_lossy(&o.stderr).lines().count(), 1);
+    assert_eq!(files_in(dir.path()), before, "nothing written");
+}

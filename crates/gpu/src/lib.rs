@@ -41,7 +41,7 @@ pub enum GpuError {
     #[error(transparent)]
     Config(#[from] stereo::ConfigError),
     /// A setting the GPU path does not implement yet.
-    #[error("the GPU matcher does not support {what} yet (use --device cpu)")]
+    #[error("the GPU matcher does not support {what} (yet); use --device cpu")]
     Unsupported {
         /// The setting.
         what: &'static str,
@@ -195,10 +195,10 @@ impl std::fmt::Debug for GpuMatcher {
 fn check_supported(p: &MatchParams) -> Result<(), GpuError> {
     let no = |what| Err(GpuError::Unsupported { what });
     if p.mode != Mode::Sgm {
-        return no("the dense and grid modes (only --mode sgm)");
+        return no("the dense and grid modes, only SGM");
     }
     if p.cost != Cost::Census {
-        return no("costs other than census in SGM mode");
+        return no("costs other than census");
     }
     if p.post.speckle.is_some() {
         return no("the speckle filter");

@@ -1,0 +1,62 @@
+//! `--device cpu|gpu`: where the matching runs. Without the cargo feature `gpu` the flag
+//! stays (so a script means the same on every build) and `--device gpu` is refused in one
+//! line; with it, `gpu` runs crates/gpu's shaders, whose maps equal the CPU's bit for bit.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use stereo::{DisparityMap, GrayImage, MatchParams};
+
+/// Where to match.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Device {
+    /// This machine's CPU (the default).
+    #[default]
+    Cpu,
+    /// The GPU through wgpu (Vulkan, Metal or DX12): SGM on census only, so far.
+    Gpu,
+}
+
+/// The `--device` flag.
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct DeviceArgs {
+    /// Where to match: cpu, or gpu (wgpu compute shaders, bit-identical to cpu; --mode sgm
+    /// with --cost census, without --speckle-size, --segments or --fill; needs the cargo
+    /// feature gpu).
+    #[arg(long, value_enum, value_name = "DEVICE", default_value_t = Device::Cpu)]
+    pub device: Device,
+}
+
+#[cfg(not(feature = "gpu"))]
+const OFF: &str = "this stereopilot was built without the GPU path (cargo feature gpu)";
+
+impl DeviceArgs {
+    /// Refuses `--device gpu` in a build without the feature.
+    pub fn check(&self) -> Result<()> {
+        #[cfg(not(feature = "gpu"))]
+        if self.device == Device::Gpu {
+            anyhow::bail!(OFF);
+        }
+        Ok(())
+    }
+}
+
+/// Matches one pair on the GPU: the map and the milliseconds of the frame (upload, every
+/// stage, download), not the adapter's start-up or the shaders' compilation.
+#[cfg(feature = "gpu")]
+pub fn match_gpu(params: MatchParams, l: &GrayImage, r: &GrayImage) -> Result<(DisparityMap, f64)> {
+    let (w, h) = (l.width(), l.height());
+    let mut gpu = stereopilot_gpu::GpuMatcher::new(params, w, h)?;
+    let mut map = DisparityMap::new(w, h);
+    let t = Instant::now();
+    gpu.compute(&l.view(), &r.view(), &mut map)
+        .map_err(|e| crate::Internal(e.to_string()))?;
+    Ok((map, t.elapsed().as_secs_f64() * 1e3))
+}
+
+/// Never reached: [`DeviceArgs::check`] refuses `--device gpu` first.
+#[cfg(not(feature = "gpu"))]
+pub fn match_gpu(_: MatchParams, _: &GrayImage, _: &GrayImage) -> Result<(DisparityMap, f64)> {
+    let _ = Instant::now;
+    anyhow::bail!(OFF)
+}
