@@ -64,7 +64,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut results = Vec::new();
     let mut decision = None;
     for (stem, params) in methods {
-        let (result, map) = score(&scene, params, 1)?;
+        let (result, map) = score(&scene, params, 1, crate::device::Device::Cpu)?;
         if decision.is_none() {
             decision = Some(decide_map(&map, range.max() as f32, &steer)?);
         }

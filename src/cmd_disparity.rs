@@ -43,6 +43,7 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     a.device.check()?;
     let params = a.method.params(64)?;
+    a.device.check_params(&params)?;
     // Every destination is checked before matching, so a bad one leaves nothing written.
     for p in [&a.output, &a.pfm].into_iter().flatten() {
         check_output(p)?;

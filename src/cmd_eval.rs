@@ -12,6 +12,7 @@ use stereo::{DisparityMap, MatchParams, Matcher};
 use stereopilot_io::{self as sio, Metrics, Scene};
 
 use crate::budget::{BudgetArgs, check_matching};
+use crate::device::{Device, DeviceArgs};
 use crate::method::{MethodArgs, describe};
 use crate::output::check_output;
 
@@ -36,6 +37,8 @@ pub struct Args {
     pub method: MethodArgs,
     #[command(flatten)]
     pub budget: BudgetArgs,
+    #[command(flatten)]
+    pub device: DeviceArgs,
 }
 
 /// One scene's result.
@@ -57,17 +60,23 @@ pub fn score(
     scene: &Scene,
     params: MatchParams,
     threads: u32,
+    device: Device,
 ) -> Result<(SceneResult, DisparityMap)> {
     let (w, h) = (scene.left.width(), scene.left.height());
-    let mut matcher = Matcher::new(params, w, h)
-        .with_context(|| format!("scene {} ({w}x{h})", scene.name))?
-        .with_threads(threads as usize);
-    let mut map = DisparityMap::new(w, h);
-    let t = Instant::now();
-    matcher
-        .compute(&scene.left.view(), &scene.right.view(), &mut map)
-        .map_err(|e| crate::Internal(e.to_string()))?;
-    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let (map, ms) = if device == Device::Gpu {
+        crate::device::match_gpu(params, &scene.left, &scene.right)
+            .with_context(|| format!("scene {} ({w}x{h})", scene.name))?
+    } else {
+        let mut matcher = Matcher::new(params, w, h)
+            .with_context(|| format!("scene {} ({w}x{h})", scene.name))?
+            .with_threads(threads as usize);
+        let mut map = DisparityMap::new(w, h);
+        let t = Instant::now();
+        matcher
+            .compute(&scene.left.view(), &scene.right.view(), &mut map)
+            .map_err(|e| crate::Internal(e.to_string()))?;
+        (map, t.elapsed().as_secs_f64() * 1e3)
+    };
     let metrics = sio::evaluate(&map, &scene.truth, &scene.mask);
     let result = SceneResult {
         name: scene.name.clone(),
@@ -133,7 +142,8 @@ pub fn table(first: &str, rows: &[(&str, &SceneResult)], mean: bool) -> String {
 
 pub fn run(a: Args) -> Result<()> {
     // Load and validate everything before the first match, so bad input fails fast.
-    a.method.params(64)?;
+    a.device.check()?;
+    a.device.check_params(&a.method.params(64)?)?;
     if let Some(p) = &a.json {
         check_output(p)?;
     }
@@ -158,6 +168,9 @@ pub fn run(a: Args) -> Result<()> {
         params
             .validate_for(w, h)
             .with_context(|| format!("scene {}", dir.display()))?;
+        a.device
+            .check_params(&params)
+            .with_context(|| format!("scene {}", dir.display()))?;
         check_matching(budget, &params, w, h, a.method.threads() as usize, loaded).with_context(
             || {
                 format!(
@@ -175,7 +188,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut results = Vec::with_capacity(scenes.len());
     for (scene, params) in &scenes {
         bar.set_message(scene.name.clone());
-        results.push(score(scene, *params, a.method.threads())?.0);
+        results.push(score(scene, *params, a.method.threads(), a.device.device)?.0);
         bar.inc(1);
     }
     bar.finish_and_clear();

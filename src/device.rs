@@ -39,6 +39,16 @@ impl DeviceArgs {
         }
         Ok(())
     }
+
+    /// Refuses, before anything is matched, parameters that this device cannot match.
+    pub fn check_params(&self, params: &MatchParams) -> Result<()> {
+        #[cfg(feature = "gpu")]
+        if self.device == Device::Gpu {
+            stereopilot_gpu::check_supported(params)?;
+        }
+        let _ = params;
+        Ok(())
+    }
 }
 
 /// Matches one pair on the GPU: the map and the milliseconds of the frame (upload, every

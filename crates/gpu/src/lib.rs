@@ -191,8 +191,9 @@ impl std::fmt::Debug for GpuMatcher {
     }
 }
 
-/// Refuses what the shaders do not implement.
-fn check_supported(p: &MatchParams) -> Result<(), GpuError> {
+/// Refuses what the shaders do not implement, with no adapter needed (so a command can check
+/// every input before the first frame).
+pub fn check_supported(p: &MatchParams) -> Result<(), GpuError> {
     let no = |what| Err(GpuError::Unsupported { what });
     if p.mode != Mode::Sgm {
         return no("the dense and grid modes, only SGM");
@@ -211,6 +212,9 @@ fn check_supported(p: &MatchParams) -> Result<(), GpuError> {
     }
     if p.post.widen > 1 {
         return no("x-widening");
+    }
+    if p.range.count() > MAX_PATH_DISPARITIES {
+        return no("more than 2048 disparities (a path's line holds them in workgroup memory)");
     }
     Ok(())
 }
@@ -244,11 +248,6 @@ impl GpuMatcher {
         let limit = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
-        if nd > MAX_PATH_DISPARITIES {
-            return Err(GpuError::Unsupported {
-                what: "more than 2048 disparities (a path's line holds them in workgroup memory)",
-            });
-        }
         // One workgroup per scan line: a diagonal path has `w + h - 1`.
         if (w + h - 1) as u64 > limits.max_compute_workgroups_per_dimension as u64 {
             return Err(GpuError::Unsupported {

@@ -222,7 +222,7 @@ proptest! {
     fn random_sizes_and_settings_are_bit_identical(
         w in 8usize..72,
         h in 4usize..40,
-        nd in 1u32..40,
+        nd in 1u32..80,
         dmin in 0u32..6,
         census in (0u32..4, 0u32..3),
         window in 0u32..4,
