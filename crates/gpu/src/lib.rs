@@ -538,3 +538,23 @@ fn offset(kind: Subpixel, num: i32, den: i32) -> f32 {
 pub fn adapter_required() -> bool {
     std::env::var_os(REQUIRE_ADAPTER_ENV).is_some_and(|v| !v.is_empty() && v != "0")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn offset_divides_as_the_cpu_fit() {
+        // Parabola through 25, 1, 9 (minimum at +0.25): num = 16, den = 32.
+        assert_eq!(offset(Subpixel::Parabola, 16, 32), 0.25);
+        // Equiangular through 6, 2, 10 (minimum at -0.25): num = -4, den = 8.
+        assert_eq!(offset(Subpixel::Equiangular, -4, 8), -0.25);
+        // Clamped to +-0.5; no fit where the denominator is not positive or there is none.
+        assert_eq!(offset(Subpixel::Parabola, 90, 10), 0.5);
+        assert_eq!(offset(Subpixel::Parabola, -90, 10), -0.5);
+        assert_eq!(offset(Subpixel::Parabola, 3, 0), 0.0);
+        assert_eq!(offset(Subpixel::None, 16, 32), 0.0);
+        // Rounded as f64 then f32, as stereo: 1/3 in f64, then to f32.
+        assert_eq!(offset(Subpixel::Parabola, 2, 3), (2.0f64 / 6.0) as f32);
+    }
+}
