@@ -4,10 +4,11 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Result, bail};
-use stereo::{DisparityMap, Matcher};
+use stereo::DisparityMap;
 use stereopilot_io as sio;
 
 use crate::budget::{BudgetArgs, check_matching};
+use crate::device::{AnyMatcher, DeviceArgs};
 use crate::method::{MethodArgs, describe};
 use crate::output::{check_output, read_image};
 
@@ -27,10 +28,14 @@ pub struct Args {
     pub method: MethodArgs,
     #[command(flatten)]
     pub budget: BudgetArgs,
+    #[command(flatten)]
+    pub device: DeviceArgs,
 }
 
 pub fn run(a: Args) -> Result<()> {
+    a.device.check()?;
     let params = a.method.params(64)?;
+    a.device.check_params(&params)?;
     if let Some(p) = &a.json {
         check_output(p)?;
     }
@@ -47,14 +52,12 @@ pub fn run(a: Args) -> Result<()> {
     }
     params.validate_for(w, h)?;
     check_matching(budget, &params, w, h, a.method.threads() as usize, 0)?;
-    let mut matcher = Matcher::new(params, w, h)?.with_threads(a.method.threads() as usize);
+    let mut matcher = AnyMatcher::new(a.device.device, params, w, h, a.method.threads())?;
     let mut map = DisparityMap::new(w, h);
     let (l, r) = (left.view(), right.view());
     let mut frame = || -> Result<f64> {
         let t = Instant::now();
-        matcher
-            .compute(&l, &r, &mut map)
-            .map_err(|e| crate::Internal(e.to_string()))?;
+        matcher.compute(&l, &r, &mut map)?;
         Ok(t.elapsed().as_secs_f64() * 1e3)
     };
     frame()?;
@@ -65,10 +68,10 @@ pub fn run(a: Args) -> Result<()> {
     let (median, min) = (times[times.len() / 2], times[0]);
     let method = describe(&params);
     crate::outln!(
-        "{w}x{h}, disparities {}..{}, {method}, {} thread(s): median {median:.3} ms, min {min:.3} ms over {} frames",
+        "{w}x{h}, disparities {}..{}, {method}, {}: median {median:.3} ms, min {min:.3} ms over {} frames",
         params.range.min(),
         params.range.max(),
-        matcher.threads(),
+        matcher.runs_on(),
         a.repeat
     )?;
     if let Some(path) = &a.json {
@@ -76,6 +79,7 @@ pub fn run(a: Args) -> Result<()> {
             "width": w, "height": h, "method": method,
             "min_disp": params.range.min(), "max_disp": params.range.max(),
             "median_ms": median, "min_ms": min, "frames": a.repeat, "threads": matcher.threads(),
+            "device": matcher.runs_on(),
         });
         sio::write_atomic(path, json.to_string().as_bytes())?;
     }

@@ -70,3 +70,79 @@ pub fn match_gpu(_: MatchParams, _: &GrayImage, _: &GrayImage) -> Result<(Dispar
     let _ = Instant::now;
     anyhow::bail!(OFF)
 }
+
+/// A matcher on either device, built once and run per frame (`bench`).
+pub enum AnyMatcher {
+    /// The CPU matcher.
+    Cpu(Box<stereo::Matcher>),
+    /// The GPU matcher.
+    #[cfg(feature = "gpu")]
+    Gpu(Box<stereopilot_gpu::GpuMatcher>),
+}
+
+impl AnyMatcher {
+    /// Builds the matcher for `device` (the CPU one with `threads` threads).
+    pub fn new(
+        device: Device,
+        params: MatchParams,
+        width: usize,
+        height: usize,
+        threads: u32,
+    ) -> Result<Self> {
+        if device == Device::Gpu {
+            #[cfg(feature = "gpu")]
+            return Ok(Self::Gpu(Box::new(stereopilot_gpu::GpuMatcher::new(
+                params, width, height,
+            )?)));
+            #[cfg(not(feature = "gpu"))]
+            anyhow::bail!(OFF);
+        }
+        Ok(Self::Cpu(Box::new(
+            stereo::Matcher::new(params, width, height)?.with_threads(threads as usize),
+        )))
+    }
+
+    /// Matches one frame.
+    pub fn compute(
+        &mut self,
+        left: &stereo::ImageView,
+        right: &stereo::ImageView,
+        out: &mut DisparityMap,
+    ) -> Result<()> {
+        match self {
+            Self::Cpu(m) => m
+                .compute(left, right, out)
+                .map_err(|e| crate::Internal(e.to_string()))?,
+            #[cfg(feature = "gpu")]
+            Self::Gpu(m) => m
+                .compute(left, right, out)
+                .map_err(|e| crate::Internal(e.to_string()))?,
+        }
+        Ok(())
+    }
+
+    /// The CPU matcher's threads; `None` on the GPU.
+    pub fn threads(&self) -> Option<usize> {
+        match self {
+            Self::Cpu(m) => Some(m.threads()),
+            #[cfg(feature = "gpu")]
+            Self::Gpu(_) => None,
+        }
+    }
+
+    /// Where it runs, for a report: `2 thread(s)`, or the adapter and its kind (lavapipe says
+    /// `llvmpipe ..., Cpu`: a software driver, whose times are no GPU's).
+    pub fn runs_on(&self) -> String {
+        match self {
+            Self::Cpu(m) => format!("{} thread(s)", m.threads()),
+            #[cfg(feature = "gpu")]
+            Self::Gpu(m) => {
+                let a = m.adapter();
+                format!(
+                    "GPU adapter {} ({:?}, {:?})",
+                    a.name, a.device_type, a.backend
+                )
+            }
+        }
+    }
+}
