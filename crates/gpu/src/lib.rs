@@ -13,7 +13,8 @@
 //! * **Geometry fixed at construction.** As [`stereo::Matcher`]: [`GpuMatcher::new`] checks
 //!   the parameters, picks the adapter, compiles the pipelines and creates every buffer and
 //!   bind group for one image size and disparity count; [`GpuMatcher::compute`] checks only
-//!   sizes and writes into a caller-owned map, creating no buffer.
+//!   sizes and writes into a caller-owned map, creating no buffer (wgpu itself still records
+//!   a command buffer and stages the upload per frame).
 //! * **Stages as the CPU's.** One shader per stage (`census.wgsl`, `cost.wgsl`, one
 //!   `path.wgsl` dispatch per SGM direction, `select.wgsl`), each a plain transcription of the
 //!   stage in `stereo::reference`, so a reader can hold the two side by side.
@@ -22,6 +23,11 @@
 //! any SGM window, 4 or 8 paths, any P1/P2), the texture threshold, uniqueness, parabola and
 //! equiangular sub-pixel fits and the left-right check. Not yet: the dense and grid modes, the
 //! other costs, and the map-level post stages (speckles, segment fill, hole filling).
+//!
+//! Not tuned yet, as no GPU has timed it: the cost stage sums each window from scratch per
+//! disparity (no box sums: right for the one-pixel window SGM presets use, slow for wide
+//! ones), both volumes are `u32` on the device (`8 x width x height x disparities` bytes), and
+//! a frame waits for its own readback (no overlap of upload, compute and download).
 #![deny(missing_docs)]
 
 use std::sync::{Arc, Mutex};
