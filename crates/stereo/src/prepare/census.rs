@@ -96,9 +96,8 @@ unsafe fn census_avx2<T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T]
         }
         // The centre pixels of an edge copy (a plain copy: a closure per pixel is not always
         // inlined into this AVX2 function, and costs a call per pixel when it is not).
-        let centre = |e: &[u8; 32 + 2 * MAXW]| -> [u8; 32] {
-            e[rx..rx + 32].try_into().expect("32 pixels")
-        };
+        let centre =
+            |e: &[u8; 32 + 2 * MAXW]| -> [u8; 32] { e[rx..rx + 32].try_into().expect("32 pixels") };
         let (cl, cr) = (centre(&edges[0][ry]), centre(&edges[1][ry]));
         // SAFETY (all three): AVX2 is enabled here; every neighbour slice starts at its
         // column offset `dx` of a row of at least `32 + 2 rx` (edge copies) or `w` pixels,
