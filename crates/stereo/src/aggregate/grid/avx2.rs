@@ -45,10 +45,13 @@ pub(crate) unsafe fn grid_accumulate<C: PixelCost, const NC: usize>(
 }
 
 /// Runs [`grid_accumulate`] for `nd = 16 * NC`; `false` where no register kernel fits.
+/// Kept out of line: inlined into its caller, the same instructions ran about 7% slower
+/// (medians of 0.247 against 0.230 ms per QVGA grid frame, `stereopilot bench`).
 ///
 /// # Safety
 /// The CPU must support AVX2.
 #[target_feature(enable = "avx2")]
+#[inline(never)]
 pub(crate) unsafe fn grid_row<C: PixelCost>(
     acc: &mut [u16],
     (n, nd, dmin, w): (usize, usize, usize, usize),
