@@ -2,15 +2,15 @@
 //! the lane vectors of [`crate::base::lanes`] and instantiated for AVX2 and NEON (and, in the
 //! tests, the portable vectors), for disparity counts that are whole chunks of 16
 //! (`nd = 16 * NC`, `NC <= MAX_CHUNKS`): each pixel's running window sums slide along the row
-//! over the `u16` column sums in registers, `u16` where the window's bound fits
-//! ([`select_row_u16`]) and `u32` where it does not ([`select_row_u32`]), and the pixel
-//! selects from them at once. Other shapes run the portable [`super::select_row`] kernel,
+//! over the `u16` column sums in registers, `u16` where the window's bound fits and `u32`
+//! where it does not (one kernel, [`select_row_in`], for both), and the pixel selects from
+//! them at once. Other shapes run the portable [`super::select_row`] kernel,
 //! which gives the same bits.
 
 use crate::base::disparity::INVALID;
 use crate::base::lanes::{Dwords, Isa, Lanes};
 use crate::base::params::{PostParams, Subpixel};
-use crate::select::{argmin, select_with};
+use crate::select::{Lane, argmin, select_with};
 
 /// Largest whole-chunk count with a register kernel (128 disparities).
 pub(crate) const MAX_CHUNKS: usize = 8;
@@ -35,41 +35,54 @@ fn load<V: Lanes>(p: &[V::E]) -> V {
     unsafe { V::load(p.as_ptr()) }
 }
 
-/// The row pass with `u16` window sums in `NC` vectors.
+/// `V::N` `u16` column sums of `p`, widened to `V`'s `u32` lanes.
 #[inline(always)]
-fn select_row_u16<S: Isa, const NC: usize>(
+fn load_words<V: Dwords>(p: &[u16]) -> V {
+    assert!(p.len() >= V::N);
+    // SAFETY: `p` holds at least `N` `u16`s.
+    unsafe { V::load_words(p.as_ptr()) }
+}
+
+/// The row pass with each pixel's window sums in `NV` vectors of `V`, `nd = V::N * NV`:
+/// `u16` lanes where the window's bound fits, else `u32` lanes over the `u16` column sums.
+/// `load` reads `V::N` column sums into a vector.
+#[inline(always)]
+fn select_row_in<V: Lanes, const NV: usize>(
     cs: &[u16],
     w: usize,
     (rad, dmin): (usize, usize),
     post: &PostParams,
     row: &mut [f32],
-) {
-    type V<S> = <S as Isa>::U16;
-    let nd = 16 * NC;
+    load: impl Fn(&[u16]) -> V,
+) where
+    V::E: Lane,
+{
+    let n = V::N;
+    let nd = n * NV;
     let first = (dmin + rad).min(w);
     row[..first].fill(INVALID);
     if rad >= w {
         return;
     }
-    let mut cur = [V::<S>::splat(0); NC];
+    let mut cur = [V::splat(V::E::default()); NV];
     for x in 0..=(2 * rad).min(w - 1) {
         for (j, c) in cur.iter_mut().enumerate() {
-            *c = c.add(load(&cs[x * nd + 16 * j..]));
+            *c = c.add(load(&cs[x * nd + n * j..]));
         }
     }
-    let mut buf = [0u16; 16 * MAX_CHUNKS];
+    let mut buf = [V::E::default(); 16 * MAX_CHUNKS];
     let plain = post.uniqueness == 0 && post.subpixel == Subpixel::None;
     for x in rad..w {
         if x > rad {
             let g = &cs[(x - rad - 1) * nd..(x - rad) * nd];
             if x + rad < w {
-                let n = &cs[(x + rad) * nd..(x + rad + 1) * nd];
+                let a = &cs[(x + rad) * nd..(x + rad + 1) * nd];
                 for (j, c) in cur.iter_mut().enumerate() {
-                    *c = c.add(load(&n[16 * j..])).sub(load(&g[16 * j..]));
+                    *c = c.add(load(&a[n * j..])).sub(load(&g[n * j..]));
                 }
             } else {
                 for (j, c) in cur.iter_mut().enumerate() {
-                    *c = c.sub(load(&g[16 * j..]));
+                    *c = c.sub(load(&g[n * j..]));
                 }
             }
         }
@@ -84,8 +97,8 @@ fn select_row_u16<S: Isa, const NC: usize>(
             continue;
         }
         for (j, &c) in cur.iter().enumerate() {
-            let b = &mut buf[16 * j..16 * j + 16];
-            // SAFETY: `b` holds 16 lanes.
+            let b = &mut buf[n * j..n * j + n];
+            // SAFETY: `b` holds `N` lanes.
             unsafe { c.store(b.as_mut_ptr()) };
         }
         let curve = &buf[..searched];
@@ -99,76 +112,8 @@ fn select_row_u16<S: Isa, const NC: usize>(
     }
 }
 
-/// [`select_row_u16`] with `u32` window sums (over `u16` column sums) in `NV = 2 * NC`
-/// vectors, for windows whose bound does not fit `u16`.
-#[inline(always)]
-fn select_row_u32<S: Isa, const NV: usize>(
-    cs: &[u16],
-    w: usize,
-    (rad, dmin): (usize, usize),
-    post: &PostParams,
-    row: &mut [f32],
-) {
-    type V<S> = <S as Isa>::U32;
-    let nd = 8 * NV;
-    let first = (dmin + rad).min(w);
-    row[..first].fill(INVALID);
-    if rad >= w {
-        return;
-    }
-    let wide = |p: &[u16]| {
-        assert!(p.len() >= 8);
-        // SAFETY: `p` holds at least 8 `u16`s.
-        unsafe { V::<S>::load_words(p.as_ptr()) }
-    };
-    let mut cur = [V::<S>::splat(0); NV];
-    for x in 0..=(2 * rad).min(w - 1) {
-        for (j, c) in cur.iter_mut().enumerate() {
-            *c = c.add(wide(&cs[x * nd + 8 * j..]));
-        }
-    }
-    let mut buf = [0u32; 16 * MAX_CHUNKS];
-    let plain = post.uniqueness == 0 && post.subpixel == Subpixel::None;
-    for x in rad..w {
-        if x > rad {
-            let g = &cs[(x - rad - 1) * nd..(x - rad) * nd];
-            if x + rad < w {
-                let n = &cs[(x + rad) * nd..(x + rad + 1) * nd];
-                for (j, c) in cur.iter_mut().enumerate() {
-                    *c = c.add(wide(&n[8 * j..])).sub(wide(&g[8 * j..]));
-                }
-            } else {
-                for (j, c) in cur.iter_mut().enumerate() {
-                    *c = c.sub(wide(&g[8 * j..]));
-                }
-            }
-        }
-        if x < first {
-            continue;
-        }
-        let searched = (x + 1 - rad - dmin).min(nd);
-        if plain && searched == nd {
-            row[x] = (dmin + first_min(&cur)) as f32;
-            continue;
-        }
-        for (j, &c) in cur.iter().enumerate() {
-            let b = &mut buf[8 * j..8 * j + 8];
-            // SAFETY: `b` holds 8 lanes.
-            unsafe { c.store(b.as_mut_ptr()) };
-        }
-        let curve = &buf[..searched];
-        let m = if searched == nd {
-            let k = first_min(&cur);
-            Some((buf[k], k))
-        } else {
-            argmin(curve)
-        };
-        row[x] = select_with(curve, post, m).map_or(INVALID, |(_, pos)| dmin as f32 + pos);
-    }
-}
-
-/// Runs [`select_row_u16`] (`narrow`) or [`select_row_u32`] on `S`'s vectors for
-/// `nd = 16 * NC`; `false` where no register kernel fits `nd`.
+/// Runs [`select_row_in`] on `S`'s vectors for `nd = 16 * NC`, in `u16` lanes (`narrow`)
+/// or `u32`; `false` where no register kernel fits `nd`.
 #[inline(always)]
 pub(crate) fn select_row<S: Isa>(
     cs: &[u16],
@@ -181,8 +126,12 @@ pub(crate) fn select_row<S: Isa>(
     macro_rules! go {
         ($($nc:literal)*) => {
             match nd / 16 {
-                $($nc if narrow => S::enter(|| select_row_u16::<S, $nc>(cs, w, rd, post, row)),
-                  $nc => S::enter(|| select_row_u32::<S, { 2 * $nc }>(cs, w, rd, post, row)),)*
+                $($nc if narrow => S::enter(|| {
+                    select_row_in::<S::U16, $nc>(cs, w, rd, post, row, load::<S::U16>)
+                }),
+                  $nc => S::enter(|| {
+                    select_row_in::<S::U32, { 2 * $nc }>(cs, w, rd, post, row, load_words::<S::U32>)
+                }),)*
                 _ => return false,
             }
         };
