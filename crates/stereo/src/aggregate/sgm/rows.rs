@@ -266,58 +266,12 @@ impl RowSgm {
             let r = std::array::from_fn(|_| states.next().expect("three row paths"));
             let k = (&tail[..], &zeros[..], pen, first, &mut best[..]);
             let fwd = if pass == Pass::Forward { &[][..] } else { fwd };
-            {
-                use kernels::row_u8;
-                match (pass == Pass::Forward, np / (2 * LANES), diagonals) {
-                    (true, 1, false) => {
-                        S::enter(|| row_u8::<S, true, 1, false>(k, r, cost, fwd, out))
-                    }
-                    (true, 2, false) => {
-                        S::enter(|| row_u8::<S, true, 2, false>(k, r, cost, fwd, out))
-                    }
-                    (true, 3, false) => {
-                        S::enter(|| row_u8::<S, true, 3, false>(k, r, cost, fwd, out))
-                    }
-                    (true, _, false) => {
-                        S::enter(|| row_u8::<S, true, 4, false>(k, r, cost, fwd, out))
-                    }
-                    (false, 1, false) => {
-                        S::enter(|| row_u8::<S, false, 1, false>(k, r, cost, fwd, out))
-                    }
-                    (false, 2, false) => {
-                        S::enter(|| row_u8::<S, false, 2, false>(k, r, cost, fwd, out))
-                    }
-                    (false, 3, false) => {
-                        S::enter(|| row_u8::<S, false, 3, false>(k, r, cost, fwd, out))
-                    }
-                    (false, _, false) => {
-                        S::enter(|| row_u8::<S, false, 4, false>(k, r, cost, fwd, out))
-                    }
-                    (true, 1, true) => {
-                        S::enter(|| row_u8::<S, true, 1, true>(k, r, cost, fwd, out))
-                    }
-                    (true, 2, true) => {
-                        S::enter(|| row_u8::<S, true, 2, true>(k, r, cost, fwd, out))
-                    }
-                    (true, 3, true) => {
-                        S::enter(|| row_u8::<S, true, 3, true>(k, r, cost, fwd, out))
-                    }
-                    (true, _, true) => {
-                        S::enter(|| row_u8::<S, true, 4, true>(k, r, cost, fwd, out))
-                    }
-                    (false, 1, true) => {
-                        S::enter(|| row_u8::<S, false, 1, true>(k, r, cost, fwd, out))
-                    }
-                    (false, 2, true) => {
-                        S::enter(|| row_u8::<S, false, 2, true>(k, r, cost, fwd, out))
-                    }
-                    (false, 3, true) => {
-                        S::enter(|| row_u8::<S, false, 3, true>(k, r, cost, fwd, out))
-                    }
-                    (false, _, true) => {
-                        S::enter(|| row_u8::<S, false, 4, true>(k, r, cost, fwd, out))
-                    }
-                }
+            let vectors = np / (2 * LANES);
+            match (pass == Pass::Forward, diagonals) {
+                (true, false) => narrow::<S, true, false>(vectors, k, r, cost, fwd, out),
+                (false, false) => narrow::<S, false, false>(vectors, k, r, cost, fwd, out),
+                (true, true) => narrow::<S, true, true>(vectors, k, r, cost, fwd, out),
+                (false, true) => narrow::<S, false, true>(vectors, k, r, cost, fwd, out),
             }
             return;
         }
@@ -397,6 +351,24 @@ impl RowSgm {
                 }
             }
         }
+    }
+}
+
+/// The narrow kernel for `vectors` (1 to 4) 32-lane vectors a pixel, each its own function.
+fn narrow<S: Isa, const FORWARD: bool, const DIAG: bool>(
+    vectors: usize,
+    k: (&[u8], &[u8], Pen, bool, &mut [u16]),
+    r: [Vert8; 3],
+    cost: &[u8],
+    fwd: &[u16],
+    out: &mut [u16],
+) {
+    use kernels::row_u8;
+    match vectors {
+        1 => S::enter(|| row_u8::<S, FORWARD, 1, DIAG>(k, r, cost, fwd, out)),
+        2 => S::enter(|| row_u8::<S, FORWARD, 2, DIAG>(k, r, cost, fwd, out)),
+        3 => S::enter(|| row_u8::<S, FORWARD, 3, DIAG>(k, r, cost, fwd, out)),
+        _ => S::enter(|| row_u8::<S, FORWARD, 4, DIAG>(k, r, cost, fwd, out)),
     }
 }
 
