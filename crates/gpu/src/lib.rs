@@ -15,24 +15,33 @@
 //!   bind group for one image size and disparity count; [`GpuMatcher::compute`] checks only
 //!   sizes and writes into a caller-owned map, creating no buffer (wgpu itself still records
 //!   a command buffer and stages the upload per frame).
-//! * **Stages as the CPU's.** One shader per stage (`census.wgsl`, `cost.wgsl`, one
-//!   `path.wgsl` dispatch per SGM direction, `select.wgsl`), each a plain transcription of the
-//!   stage in `stereo::reference`, so a reader can hold the two side by side.
+//! * **Stages as the CPU's.** One shader per stage (`census.wgsl`; for SGM `cost.wgsl` and
+//!   one `path.wgsl` dispatch per direction; for dense `dense_cols.wgsl` then
+//!   `dense_rows.wgsl`; then `select.wgsl` for both), each a plain transcription of the
+//!   stage in `stereo::reference`, so a reader can hold the two side by side. The select
+//!   stage reads one `u32` volume either way: SGM's path totals, or dense's raw window sums
+//!   (which, as the CPU's, are not normalised), searched up to the same left-edge clamp.
 //!
 //! What runs here: [`stereo::Mode::Sgm`] with [`stereo::Cost::Census`] (any census window,
-//! any SGM window, 4 or 8 paths, any P1/P2), the texture threshold, uniqueness, parabola and
-//! equiangular sub-pixel fits and the left-right check. Not yet: the dense and grid modes, the
-//! other costs, and the map-level post stages (speckles, segment fill, hole filling).
+//! any SGM window, 4 or 8 paths, any P1/P2) and [`stereo::Mode::Dense`] with
+//! [`stereo::Cost::Census`] (any census window) or [`stereo::Cost::Sad`] (raw or x-Sobel
+//! prefiltered), any window; in both, the texture threshold, uniqueness, parabola and
+//! equiangular sub-pixel fits and the left-right check. Not yet: the grid mode, SSD and ZNCC,
+//! SGM on SAD, x-widening and the map-level post stages (speckles, segment fill, hole
+//! filling).
 //!
-//! Not tuned yet, as no GPU has timed it: the cost stage sums each window from scratch per
-//! disparity (no box sums: right for the one-pixel window SGM presets use, slow for wide
-//! ones), both volumes are `u32` on the device (`8 x width x height x disparities` bytes), and
-//! a frame waits for its own readback (no overlap of upload, compute and download).
+//! Not tuned yet, as no GPU has timed it: the SGM cost stage sums each window from scratch
+//! per disparity (no box sums: right for the one-pixel window SGM presets use, slow for wide
+//! ones; the dense passes sum columns then rows, `2 x side` reads per cost), both volumes are
+//! `u32` on the device (`8 x width x height x disparities` bytes), and a frame waits for its
+//! own readback (no overlap of upload, compute and download).
 #![deny(missing_docs)]
 
 use std::sync::{Arc, Mutex};
 
-use stereo::{Cost, DisparityMap, INVALID, ImageView, MatchParams, Mode, Subpixel, sgm::Paths};
+use stereo::{
+    Cost, DisparityMap, INVALID, ImageView, MatchParams, Mode, Prefilter, Subpixel, sgm::Paths,
+};
 use thiserror::Error;
 use wgpu::util::DeviceExt;
 
@@ -118,7 +127,11 @@ fn params_words(p: &MatchParams, w: usize, h: usize) -> [u32; 16] {
         p.post.lr_check.is_some() as u32,
         p.post.lr_check.unwrap_or(0),
         (p.post.texture_threshold > 0.0) as u32,
-        0,
+        match (p.cost, p.prefilter) {
+            (Cost::Sad, Prefilter::None) => 1,
+            (Cost::Sad, Prefilter::XSobel) => 2,
+            _ => 0,
+        },
     ]
 }
 
@@ -179,12 +192,26 @@ pub struct GpuMatcher {
 
 /// The compiled stages and their bind groups.
 struct Pipelines {
-    census: (wgpu::ComputePipeline, wgpu::BindGroup),
-    cost: (wgpu::ComputePipeline, wgpu::BindGroup),
-    path: wgpu::ComputePipeline,
-    /// One bind group and line count per direction aggregated.
-    paths: Vec<(wgpu::BindGroup, u32)>,
+    /// The census transform, where the cost is census.
+    census: Option<(wgpu::ComputePipeline, wgpu::BindGroup)>,
+    aggregate: Aggregate,
     select: (wgpu::ComputePipeline, wgpu::BindGroup),
+}
+
+/// The stages that fill the volume the select stage reads.
+enum Aggregate {
+    /// SGM: the normalised cost volume, then one path dispatch per direction.
+    Sgm {
+        cost: (wgpu::ComputePipeline, wgpu::BindGroup),
+        path: wgpu::ComputePipeline,
+        /// One bind group and line count per direction aggregated.
+        paths: Vec<(wgpu::BindGroup, u32)>,
+    },
+    /// Dense: the window's column sums, then its row sums (raw `u32` window costs).
+    Dense {
+        cols: (wgpu::ComputePipeline, wgpu::BindGroup),
+        rows: (wgpu::ComputePipeline, wgpu::BindGroup),
+    },
 }
 
 impl std::fmt::Debug for GpuMatcher {
@@ -201,11 +228,11 @@ impl std::fmt::Debug for GpuMatcher {
 /// every input before the first frame).
 pub fn check_supported(p: &MatchParams) -> Result<(), GpuError> {
     let no = |what| Err(GpuError::Unsupported { what });
-    if p.mode != Mode::Sgm {
-        return no("the dense and grid modes, only SGM");
-    }
-    if p.cost != Cost::Census {
-        return no("costs other than census");
+    match (p.mode, p.cost) {
+        (Mode::Grid, _) => return no("the grid mode, only dense and SGM"),
+        (Mode::Sgm, Cost::Census) | (Mode::Dense, Cost::Census | Cost::Sad) => {}
+        (Mode::Sgm, _) => return no("SGM on costs other than census"),
+        (Mode::Dense, _) => return no("the dense mode on costs other than census and SAD"),
     }
     if p.post.speckle.is_some() {
         return no("the speckle filter");
@@ -219,8 +246,10 @@ pub fn check_supported(p: &MatchParams) -> Result<(), GpuError> {
     if p.post.widen > 1 {
         return no("x-widening");
     }
-    if p.range.count() > MAX_PATH_DISPARITIES {
-        return no("more than 2048 disparities (a path's line holds them in workgroup memory)");
+    if p.mode == Mode::Sgm && p.range.count() > MAX_PATH_DISPARITIES {
+        return no(
+            "SGM on more than 2048 disparities (a path's line holds them in workgroup memory)",
+        );
     }
     Ok(())
 }
@@ -254,16 +283,14 @@ impl GpuMatcher {
         let limit = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
-        // One workgroup per scan line: a diagonal path has `w + h - 1`.
-        if (w + h - 1) as u64 > limits.max_compute_workgroups_per_dimension as u64 {
+        // One workgroup per scan line: a diagonal path has `w + h - 1`; the dense passes
+        // dispatch one workgroup layer per disparity.
+        if (w + h - 1).max(nd) as u64 > limits.max_compute_workgroups_per_dimension as u64 {
             return Err(GpuError::Unsupported {
                 what: "images whose width plus height exceeds the adapter's workgroup count",
             });
         }
-        for (what, bytes) in [
-            ("SGM cost volume", volume),
-            ("census codes", words(4 * w * h)),
-        ] {
+        for (what, bytes) in [("cost volume", volume), ("census codes", words(4 * w * h))] {
             if bytes > limit {
                 return Err(GpuError::TooLarge { what, bytes, limit });
             }
@@ -355,29 +382,48 @@ impl GpuMatcher {
                 entries: &entries,
             })
         };
-        let census = pipeline("census", include_str!("shaders/census.wgsl"));
-        let census_bg = bind(&census, &[&p, &pixels, &codes]);
-        let cost_p = pipeline("cost", include_str!("shaders/cost.wgsl"));
-        let cost_bg = bind(&cost_p, &[&p, &codes, &cost]);
-        let path = pipeline("path", include_str!("shaders/path.wgsl"));
-        let count = match params.sgm.paths {
-            Paths::Four => 4,
-            Paths::Eight => 8,
+        let census = (params.cost == Cost::Census).then(|| {
+            let census = pipeline("census", include_str!("shaders/census.wgsl"));
+            let census_bg = bind(&census, &[&p, &pixels, &codes]);
+            (census, census_bg)
+        });
+        let aggregate = if params.mode == Mode::Dense {
+            let cols = pipeline("dense columns", include_str!("shaders/dense_cols.wgsl"));
+            let cols_bg = bind(&cols, &[&p, &pixels, &codes, &cost]);
+            let rows = pipeline("dense rows", include_str!("shaders/dense_rows.wgsl"));
+            let rows_bg = bind(&rows, &[&p, &cost, &total]);
+            Aggregate::Dense {
+                cols: (cols, cols_bg),
+                rows: (rows, rows_bg),
+            }
+        } else {
+            let cost_p = pipeline("cost", include_str!("shaders/cost.wgsl"));
+            let cost_bg = bind(&cost_p, &[&p, &codes, &cost]);
+            let path = pipeline("path", include_str!("shaders/path.wgsl"));
+            let count = match params.sgm.paths {
+                Paths::Four => 4,
+                Paths::Eight => 8,
+            };
+            let paths = STEPS[..count]
+                .iter()
+                .map(|&(dx, dy)| {
+                    // Lines entering along the first row (a vertical step), then along the
+                    // first column, less the corner already counted.
+                    let n = match (dx, dy) {
+                        (_, 0) => h,
+                        (0, _) => w,
+                        _ => w + h - 1,
+                    } as u32;
+                    let r = uniform("path", &[dx as u32, dy as u32, n, 0]);
+                    (bind(&path, &[&p, &r, &cost, &total]), n)
+                })
+                .collect();
+            Aggregate::Sgm {
+                cost: (cost_p, cost_bg),
+                path,
+                paths,
+            }
         };
-        let paths = STEPS[..count]
-            .iter()
-            .map(|&(dx, dy)| {
-                // Lines entering along the first row (a vertical step), then along the first
-                // column, less the corner already counted.
-                let n = match (dx, dy) {
-                    (_, 0) => h,
-                    (0, _) => w,
-                    _ => w + h - 1,
-                } as u32;
-                let r = uniform("path", &[dx as u32, dy as u32, n, 0]);
-                (bind(&path, &[&p, &r, &cost, &total]), n)
-            })
-            .collect();
         let select = pipeline("select", include_str!("shaders/select.wgsl"));
         let select_bg = bind(&select, &[&p, &pixels, &total, &texture, &out]);
         Ok(Self {
@@ -388,10 +434,8 @@ impl GpuMatcher {
             device,
             queue,
             pipelines: Pipelines {
-                census: (census, census_bg),
-                cost: (cost_p, cost_bg),
-                path,
-                paths,
+                census,
+                aggregate,
                 select: (select, select_bg),
             },
             pixels,
@@ -459,25 +503,39 @@ impl GpuMatcher {
         let groups = |n: usize, size: usize| n.div_ceil(size) as u32;
         let (gx, gy) = (groups(w, 8), groups(h, 8));
         let pl = &self.pipelines;
-        {
+        let nd = self.params.range.count() as u32;
+        if let Some((pipe, bg)) = &pl.census {
             let mut pass = enc.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&pl.census.0);
-            pass.set_bind_group(0, &pl.census.1, &[]);
+            pass.set_pipeline(pipe);
+            pass.set_bind_group(0, bg, &[]);
             pass.dispatch_workgroups(gx, gy, 2);
         }
-        {
-            let mut pass = enc.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&pl.cost.0);
-            pass.set_bind_group(0, &pl.cost.1, &[]);
-            pass.dispatch_workgroups(gx, gy, 1);
-        }
-        enc.clear_buffer(&self.total, 0, None);
-        // One pass per direction: each adds into `total`, so they must not overlap.
-        for (bg, lines) in &pl.paths {
-            let mut pass = enc.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&pl.path);
-            pass.set_bind_group(0, bg, &[]);
-            pass.dispatch_workgroups(*lines, 1, 1);
+        match &pl.aggregate {
+            Aggregate::Sgm { cost, path, paths } => {
+                {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    pass.set_pipeline(&cost.0);
+                    pass.set_bind_group(0, &cost.1, &[]);
+                    pass.dispatch_workgroups(gx, gy, 1);
+                }
+                enc.clear_buffer(&self.total, 0, None);
+                // One pass per direction: each adds into `total`, so they must not overlap.
+                for (bg, lines) in paths {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    pass.set_pipeline(path);
+                    pass.set_bind_group(0, bg, &[]);
+                    pass.dispatch_workgroups(*lines, 1, 1);
+                }
+            }
+            Aggregate::Dense { cols, rows } => {
+                // Two passes: the rows read every column sum the first one wrote.
+                for (pipe, bg) in [cols, rows] {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    pass.set_pipeline(pipe);
+                    pass.set_bind_group(0, bg, &[]);
+                    pass.dispatch_workgroups(gx, gy, nd);
+                }
+            }
         }
         {
             let mut pass = enc.begin_compute_pass(&Default::default());

@@ -1,5 +1,6 @@
-//! The GPU map equals the CPU map bit for bit: on the bundled Tsukuba scene and on random
-//! sizes, disparity ranges, strides and settings (proptest).
+//! The GPU map equals the CPU map bit for bit, in the SGM and dense modes: on the bundled
+//! Tsukuba scene, on the shared scenes, and on random sizes, disparity ranges, strides and
+//! settings (proptest).
 //!
 //! Without any wgpu adapter these tests skip with a message, unless
 //! `STEREOPILOT_GPU_REQUIRED=1` (scripts/test.sh, where Mesa's lavapipe is installed) makes
@@ -11,7 +12,7 @@ use proptest::prelude::*;
 use stereo::sgm::{Paths, SgmParams};
 use stereo::{
     CensusWindow, Cost, DisparityMap, DisparityRange, ImageView, MatchParams, Matcher, Mode,
-    PostParams, Subpixel, Window,
+    PostParams, Prefilter, Subpixel, Window,
 };
 use stereopilot_gpu::{GpuError, GpuMatcher, adapter_required};
 
@@ -79,6 +80,25 @@ fn sgm(census: (u32, u32), window: u32, range: (u32, u32), sgm: SgmParams) -> Ma
     }
 }
 
+/// The dense mode with `cost` (census with its window, or SAD with a prefilter).
+fn dense(
+    cost: Cost,
+    census: (u32, u32),
+    prefilter: Prefilter,
+    window: u32,
+    range: (u32, u32),
+) -> MatchParams {
+    MatchParams {
+        mode: Mode::Dense,
+        cost,
+        prefilter,
+        census: CensusWindow::new(census.0, census.1).unwrap(),
+        window: Window::new(window).unwrap(),
+        range: DisparityRange::new(range.0, range.1).unwrap(),
+        ..MatchParams::default()
+    }
+}
+
 fn tsukuba() -> (stereo::GrayImage, stereo::GrayImage) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/tsukuba");
     let read = |f: &str| stereopilot_io::read_gray(&dir.join(f)).expect("bundled Tsukuba");
@@ -141,6 +161,61 @@ fn tsukuba_sgm_defaults_four_paths_every_rule_is_bit_identical() {
     }
 }
 
+#[test]
+fn tsukuba_dense_census_every_rule_is_bit_identical() {
+    // Dense census 9x7 over a 7x7 window, from disparity 1, with every rule of the select
+    // stage: texture, uniqueness, parabola, the LR check.
+    let (l, r) = tsukuba();
+    let mut p = dense(Cost::Census, (9, 7), Prefilter::None, 7, (1, 17));
+    p.post = PostParams {
+        texture_threshold: 2.0,
+        uniqueness: 8,
+        subpixel: Subpixel::Parabola,
+        lr_check: Some(1),
+        ..PostParams::default()
+    };
+    let Some((cpu, gpu)) = both(p, &l.view(), &r.view()) else {
+        return;
+    };
+    assert!(cpu.density() > 0.3, "a real map: density {}", cpu.density());
+    if let Some(d) = first_difference(&cpu, &gpu) {
+        panic!("Tsukuba dense census: {d}");
+    }
+}
+
+#[test]
+fn tsukuba_dense_sad_raw_and_x_sobel_are_bit_identical() {
+    // SAD on grey values (a wide window, equiangular, strict LR) and on the x-Sobel prefilter
+    // (OpenCV BM's 9x9 window, parabola, uniqueness), both sub-pixel.
+    let (l, r) = tsukuba();
+    let mut raw = dense(Cost::Sad, (9, 7), Prefilter::None, 15, (0, 16));
+    raw.post = PostParams {
+        subpixel: Subpixel::Equiangular,
+        lr_check: Some(0),
+        ..PostParams::default()
+    };
+    let mut sobel = dense(Cost::Sad, (9, 7), Prefilter::XSobel, 9, (0, 16));
+    sobel.post = PostParams {
+        uniqueness: 15,
+        subpixel: Subpixel::Parabola,
+        texture_threshold: 1.0,
+        ..PostParams::default()
+    };
+    for (name, p) in [("raw", raw), ("x-Sobel", sobel)] {
+        let Some((cpu, gpu)) = both(p, &l.view(), &r.view()) else {
+            return;
+        };
+        assert!(
+            cpu.density() > 0.3,
+            "{name}: a real map: density {}",
+            cpu.density()
+        );
+        if let Some(d) = first_difference(&cpu, &gpu) {
+            panic!("Tsukuba dense SAD {name}: {d}");
+        }
+    }
+}
+
 /// The shared Middlebury scenes (`STEREOPILOT_SCENES`, default `../shared/data/middlebury`
 /// beside the repository), each at its own `ndisp`.
 #[test]
@@ -158,7 +233,7 @@ fn shared_scenes_are_bit_identical() {
     dirs.retain(|d| d.join("calib.txt").is_file());
     dirs.sort();
     assert!(!dirs.is_empty(), "no scene in {}", root.display());
-    for dir in dirs {
+    for (i, dir) in dirs.into_iter().enumerate() {
         let calib = std::fs::read_to_string(dir.join("calib.txt")).unwrap();
         let ndisp: u32 = calib
             .lines()
@@ -180,6 +255,28 @@ fn shared_scenes_are_bit_identical() {
         if let Some(d) = first_difference(&cpu, &gpu) {
             panic!("{}: {d}", dir.display());
         }
+        // The dense mode on every third scene (lavapipe is slow), alternating census over a
+        // 5x5 window and x-Sobel SAD over 9x9.
+        if i % 3 != 0 {
+            continue;
+        }
+        let mut p = if i % 2 == 0 {
+            dense(Cost::Census, (7, 5), Prefilter::None, 5, (0, ndisp))
+        } else {
+            dense(Cost::Sad, (9, 7), Prefilter::XSobel, 9, (0, ndisp))
+        };
+        p.post = PostParams {
+            uniqueness: 10,
+            subpixel: Subpixel::Parabola,
+            lr_check: Some(1),
+            ..PostParams::default()
+        };
+        let Some((cpu, gpu)) = both(p, &l.view(), &r.view()) else {
+            return;
+        };
+        if let Some(d) = first_difference(&cpu, &gpu) {
+            panic!("{} dense {:?}: {d}", dir.display(), p.cost);
+        }
     }
 }
 
@@ -191,14 +288,23 @@ fn unsupported_settings_are_refused_by_name() {
         Err(GpuError::Unsupported { what }) => assert!(what.contains("hole"), "{what}"),
         other => panic!("expected a refusal, got {other:?}"),
     }
-    let p = MatchParams {
-        range: DisparityRange::new(0, 8).unwrap(),
-        ..MatchParams::default() // dense SAD
-    };
-    assert!(matches!(
-        GpuMatcher::new(p, 32, 16),
-        Err(GpuError::Unsupported { .. })
-    ));
+    for (mode, cost, what) in [
+        (Mode::Grid, Cost::Sad, "grid"),
+        (Mode::Dense, Cost::Ssd, "dense"),
+        (Mode::Dense, Cost::Zncc, "dense"),
+        (Mode::Sgm, Cost::Sad, "SGM"),
+    ] {
+        let p = MatchParams {
+            mode,
+            cost,
+            range: DisparityRange::new(0, 8).unwrap(),
+            ..MatchParams::default()
+        };
+        match GpuMatcher::new(p, 32, 16) {
+            Err(GpuError::Unsupported { what: said }) => assert!(said.contains(what), "{said}"),
+            other => panic!("{mode:?} {cost:?}: expected a refusal, got {other:?}"),
+        }
+    }
 }
 
 /// An image with few grey levels (ties everywhere) or full range, in a padded buffer.
@@ -225,7 +331,9 @@ proptest! {
         nd in 1u32..80,
         dmin in 0u32..6,
         census in (0u32..4, 0u32..3),
-        window in 0u32..4,
+        // SGM on census, or dense on census, raw SAD or x-Sobel SAD.
+        kind in prop_oneof![Just(0u8), 1u8..4],
+        window in 0u32..6,
         eight in any::<bool>(),
         p1 in 1u16..20,
         p2_extra in 0u16..120,
@@ -238,7 +346,8 @@ proptest! {
         shift in 0usize..8,
         seed in any::<u64>(),
     ) {
-        let window = 2 * window + 1;
+        // SGM keeps its narrower windows (its cost sums each window from scratch).
+        let window = 2 * if kind == 0 { window % 4 } else { window } + 1;
         let nd = nd.min(w as u32 - 1).max(1);
         let dmin = dmin.min((w - 1 - window as usize / 2).saturating_sub(1) as u32);
         prop_assume!(window as usize <= w && window as usize <= h);
@@ -252,6 +361,11 @@ proptest! {
                 paths: if eight { Paths::Eight } else { Paths::Four },
             },
         );
+        if kind > 0 {
+            p.mode = Mode::Dense;
+            p.cost = if kind == 1 { Cost::Census } else { Cost::Sad };
+            p.prefilter = if kind == 3 { Prefilter::XSobel } else { Prefilter::None };
+        }
         p.post = PostParams {
             texture_threshold: texture,
             uniqueness,

@@ -25,7 +25,9 @@ struct Params {
     lr_tol: u32,
     // 1 when the texture threshold is on (see `texture_min`).
     texture_on: u32,
-    _pad: u32,
+    // The dense mode's per-pixel cost: 0 census, 1 SAD on grey values, 2 SAD on the x-Sobel
+    // prefilter (unused by SGM, whose cost is census).
+    dense_cost: u32,
 }
 
 // Costs in the SGM volume are normalised to 0..=SGM_MAX_COST (stereo's `SGM_MAX_COST`).
