@@ -104,6 +104,7 @@ fn simulation(out: &std::path::Path, budget: Budget) -> Result<()> {
         seed: 0,
         method: Preset::Steer.params(),
         threads: 1,
+        device: crate::device::Device::Cpu,
         budget,
     };
     let preview = out.join("sim-preview.png");

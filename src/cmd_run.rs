@@ -108,6 +108,8 @@ pub struct Args {
     #[command(flatten)]
     pub method: MethodArgs,
     #[command(flatten)]
+    pub device: crate::device::DeviceArgs,
+    #[command(flatten)]
     pub budget: BudgetArgs,
 }
 
@@ -229,6 +231,8 @@ pub fn run(a: Args) -> Result<()> {
     // Everything that can be refused is refused before a port opens, a camera starts or a
     // file is written: a run that exits 2 leaves nothing behind.
     let params = a.method.params(64)?;
+    a.device.check()?;
+    a.device.check_params(&params)?;
     let decision_params = a.decision.params();
     let mut decider = decision_params.build()?;
     let calib = if a.calib.is_empty() {
@@ -252,7 +256,8 @@ pub fn run(a: Args) -> Result<()> {
         a.method.threads_or_all_cores() as usize,
         calib,
         a.budget.budget(),
-    );
+    )
+    .on(a.device.device);
     perception
         .prepare(info.width, info.height)
         .with_context(|| format!("frames of {}x{}", info.width, info.height))?;

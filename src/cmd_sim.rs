@@ -110,6 +110,8 @@ pub struct Args {
     #[command(flatten)]
     pub method: MethodArgs,
     #[command(flatten)]
+    pub device: crate::device::DeviceArgs,
+    #[command(flatten)]
     pub budget: BudgetArgs,
 }
 
@@ -149,6 +151,8 @@ pub struct Setup {
     pub method: stereo::MatchParams,
     /// Matching threads of each simulation.
     pub threads: usize,
+    /// Where each simulation matches (checked against `method` before any is planned).
+    pub device: crate::device::Device,
     pub budget: Budget,
 }
 
@@ -200,7 +204,8 @@ pub fn plan(world: &World, policy: SimPolicy, setup: &Setup) -> Result<Planned> 
         setup.config(),
         setup.method.range.max() as f32,
         |width, height| {
-            let mut m = Matching::new(setup.method, setup.threads, None, setup.budget);
+            let mut m =
+                Matching::new(setup.method, setup.threads, None, setup.budget).on(setup.device);
             m.prepare(width, height)?;
             Ok(crate::perception::with_test_faults(Box::new(m)))
         },
@@ -382,8 +387,11 @@ pub fn run(a: Args) -> Result<()> {
         seed: a.seed,
         method: method.params(64)?,
         threads: a.method.threads_or_all_cores() as usize,
+        device: a.device.device,
         budget: a.budget.budget(),
     };
+    a.device.check()?;
+    a.device.check_params(&setup.method)?;
     for p in [&a.json, &a.preview].into_iter().flatten() {
         crate::output::check_output(p)?;
     }

@@ -157,6 +157,7 @@ pub const KEYS: &[Key] = &[
     key("matching", "p2", "p2", Integer, C("120")),
     key("matching", "paths", "paths", Integer, C("8")),
     key("matching", "threads", "threads", Integer, C("4")),
+    key("matching", "device", "device", Text, D),
     key("matching", "max_memory", "max_memory", Text, C("\"512M\"")),
     key("decision", "policy", "policy", Text, D),
     key("decision", "close", "close", Number, D),
@@ -675,7 +676,9 @@ pub fn load_run(
     let crate::Command::Run(a) = cli.command else {
         unreachable!("the expanded arguments are a run")
     };
-    a.method.params(64).map_err(refused)?;
+    let params = a.method.params(64).map_err(refused)?;
+    a.device.check().map_err(refused)?;
+    a.device.check_params(&params).map_err(refused)?;
     a.decision.params().build().map_err(|e| refused(e.into()))?;
     Ok((a, settings(run, &expanded)))
 }
@@ -844,7 +847,7 @@ mod tests {
         let cmd = crate::command();
         let argv = |v: &[&str]| v.iter().map(OsString::from).collect::<Vec<_>>();
         let e = expand(&cmd, argv(&["sp", "run", "--config", p])).unwrap_err();
-        assert!(e.0.ends_with(":10: unknown key `calib_typo_free` in [matching]; expected one of preset, cost, census, prefilter, window, min_disp, max_disp, mode, texture, widen, uniqueness, subpixel, lr_check, speckle_size, speckle_range, fill, segments, seg_k, seg_min_size, seg_reach, seg_max_measured, seg_min_inliers, seg_share, seg_tolerance, p1, p2, paths, threads, max_memory"), "{e}");
+        assert!(e.0.ends_with(":10: unknown key `calib_typo_free` in [matching]; expected one of preset, cost, census, prefilter, window, min_disp, max_disp, mode, texture, widen, uniqueness, subpixel, lr_check, speckle_size, speckle_range, fill, segments, seg_k, seg_min_size, seg_reach, seg_max_measured, seg_min_inliers, seg_share, seg_tolerance, p1, p2, paths, threads, device, max_memory"), "{e}");
         std::fs::write(
             &path,
             "[camera]\nleft = \"/dev/video4\"\nright = \"/dev/video6\"\ncontrol = [\"left:gain=3\"]\n\

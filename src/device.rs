@@ -13,16 +13,17 @@ pub enum Device {
     /// This machine's CPU (the default).
     #[default]
     Cpu,
-    /// The GPU through wgpu (Vulkan, Metal or DX12): SGM on census only, so far.
+    /// The GPU through wgpu (Vulkan, Metal or DX12): SGM on census, dense on census or SAD.
     Gpu,
 }
 
 /// The `--device` flag.
 #[derive(Debug, Clone, Copy, Default, clap::Args)]
 pub struct DeviceArgs {
-    /// Where to match: cpu, or gpu (wgpu compute shaders, bit-identical to cpu; --mode sgm
-    /// with --cost census, without --speckle-size, --segments or --fill; needs the cargo
-    /// feature gpu).
+    /// Where to match: cpu, or gpu (wgpu compute shaders, bit-identical to cpu: --mode sgm
+    /// with --cost census, or --mode dense with --cost census or sad; no speckle filter,
+    /// segment fill, hole filling or widening, so --speckle-size 0 with the steer preset;
+    /// needs the cargo feature gpu).
     #[arg(long, value_enum, value_name = "DEVICE", default_value_t = Device::Cpu)]
     pub device: Device,
 }

@@ -7,12 +7,16 @@ use anyhow::Result;
 use camera::calib::{Rectifier, StereoCalibration};
 use camera::{GrayFrame, StereoPair};
 use pilot::Perception;
-use stereo::{DisparityMap, ImageView, MatchParams, Matcher};
+use stereo::{DisparityMap, ImageView, MatchParams};
 
-/// Perception by stereo matching, with optional rectification. The matcher and the
-/// rectification maps are built for the first pair's size and reused.
+use crate::device::{AnyMatcher, Device};
+
+/// Perception by stereo matching, with optional rectification. The matcher (on the CPU, or
+/// on the GPU with [`on`](Self::on)) and the rectification maps are built for the first
+/// pair's size and reused.
 pub struct Matching {
     params: MatchParams,
+    device: Device,
     threads: usize,
     budget: crate::budget::Budget,
     calib: Option<StereoCalibration>,
@@ -22,7 +26,7 @@ pub struct Matching {
 
 struct Built {
     size: (usize, usize),
-    matcher: Matcher,
+    matcher: AnyMatcher,
     rectify: Option<(Rectifier, GrayFrame, GrayFrame)>,
 }
 
@@ -37,12 +41,21 @@ impl Matching {
     ) -> Self {
         Self {
             params,
+            device: Device::Cpu,
             threads,
             budget,
             calib,
             built: None,
             map: DisparityMap::new(0, 0),
         }
+    }
+
+    /// Matching on `device` (the CPU by default). The caller has checked the device and the
+    /// parameters ([`crate::device::DeviceArgs`]); the GPU matcher is built in
+    /// [`prepare`](Self::prepare).
+    pub fn on(mut self, device: Device) -> Self {
+        self.device = device;
+        self
     }
 
     /// The rectification in use (after [`prepare`](Self::prepare)), for the camera model.
@@ -80,7 +93,8 @@ impl Matching {
             self.threads,
             rectify_bytes,
         )?;
-        let matcher = Matcher::new(self.params, width, height)?.with_threads(self.threads);
+        let matcher =
+            AnyMatcher::new(self.device, self.params, width, height, self.threads as u32)?;
         let rectify = match &self.calib {
             Some(c) => {
                 let scaled = c.scaled_to(width, height)?;
@@ -130,9 +144,7 @@ impl Perception for Matching {
             }
             None => (pair.left(), pair.right()),
         };
-        b.matcher
-            .compute(&view(l), &view(r), &mut self.map)
-            .map_err(|e| crate::Internal(e.to_string()))?;
+        b.matcher.compute(&view(l), &view(r), &mut self.map)?;
         Ok(t.elapsed().as_secs_f64() * 1e3)
     }
 

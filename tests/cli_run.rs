@@ -347,3 +347,46 @@ fn the_status_line_says_why_the_robot_does_what_it_does() {
         assert!(line.contains("(blind: turning to look)"), "{line}");
     }
 }
+
+/// `--device gpu` on `run` and `sim`: refused in one line (exit 2) before anything runs,
+/// without the cargo feature, and with it for settings the GPU does not match (the steer
+/// preset's speckle filter, the grid mode).
+#[test]
+fn run_and_sim_refuse_the_gpu_in_one_line_where_it_cannot_match() {
+    let dir = tempfile::tempdir().unwrap();
+    sequence(&dir.path().join("seq"), 2);
+    let run_args = |extra: &[&'static str]| {
+        let mut v = vec![
+            "run", "--replay", "seq", "--motor", "dry-run", "--device", "gpu",
+        ];
+        v.extend(extra);
+        v
+    };
+    let sim_args = |extra: &[&'static str]| {
+        let mut v = vec!["sim", "--seconds", "1", "--device", "gpu"];
+        v.extend(extra);
+        v
+    };
+    let cases: Vec<(Vec<&str>, &str)> = if cfg!(feature = "gpu") {
+        vec![
+            (run_args(&["--preset", "fast"]), "the grid mode"),
+            (run_args(&["--preset", "steer"]), "the speckle filter"),
+            (sim_args(&[]), "the speckle filter"),
+            (
+                sim_args(&["--preset", "quality", "--speckle-size", "0"]),
+                "hole filling",
+            ),
+        ]
+    } else {
+        let off = "built without the GPU path (cargo feature gpu)";
+        vec![(run_args(&[]), off), (sim_args(&[]), off)]
+    };
+    for (args, needle) in cases {
+        let o = run(&args, dir.path());
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {o:?}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(text(&o.stdout).is_empty(), "nothing sent: {args:?}: {o:?}");
+    }
+}

@@ -203,3 +203,45 @@ fn bad_worlds_and_settings_are_refused_in_one_line() {
     }
     assert!(!dir.path().join("no").exists());
 }
+
+/// With the cargo feature `gpu` and an adapter (Mesa's lavapipe will do): the steer preset
+/// without its speckle filter drives the same path on the GPU as on the CPU, as the maps are
+/// bit-identical. `cargo test --features gpu --test cli_sim`; skipped without an adapter
+/// unless `STEREOPILOT_GPU_REQUIRED=1`.
+#[cfg(feature = "gpu")]
+#[test]
+fn a_simulation_on_the_gpu_drives_the_cpus_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut runs = Vec::new();
+    for device in ["cpu", "gpu"] {
+        let out = format!("{device}.json");
+        let o = run(
+            &[
+                "sim",
+                "--world",
+                "kitchen",
+                "--seconds",
+                "2",
+                "--preset",
+                "steer",
+                "--speckle-size",
+                "0",
+                "--device",
+                device,
+                "--json",
+                &out,
+            ],
+            dir.path(),
+        );
+        let err = text(&o.stderr);
+        let required = std::env::var_os("STEREOPILOT_GPU_REQUIRED").is_some_and(|v| v != "0");
+        if device == "gpu" && err.contains("no GPU adapter found") && !required {
+            eprintln!("skipped: {err}");
+            return;
+        }
+        assert!(o.status.success(), "{device}: {o:?}");
+        runs.push(json(&dir.path().join(&out)));
+    }
+    assert_eq!(runs[0], runs[1], "the GPU drove another path");
+    assert!(runs[0]["distance_m"].as_f64().unwrap() > 0.0, "it drives");
+}

@@ -229,7 +229,7 @@ impl std::fmt::Debug for GpuMatcher {
 pub fn check_supported(p: &MatchParams) -> Result<(), GpuError> {
     let no = |what| Err(GpuError::Unsupported { what });
     match (p.mode, p.cost) {
-        (Mode::Grid, _) => return no("the grid mode, only dense and SGM"),
+        (Mode::Grid, _) => return no("the grid mode"),
         (Mode::Sgm, Cost::Census) | (Mode::Dense, Cost::Census | Cost::Sad) => {}
         (Mode::Sgm, _) => return no("SGM on costs other than census"),
         (Mode::Dense, _) => return no("the dense mode on costs other than census and SAD"),
