@@ -7,7 +7,7 @@ use anyhow::Result;
 use stereopilot_io as sio;
 
 use crate::budget::BudgetArgs;
-use crate::device::{Device, DeviceArgs};
+use crate::device::DeviceArgs;
 use crate::method::{MethodArgs, describe};
 use crate::output::{check_output, match_files_on, write_picture};
 
@@ -48,7 +48,7 @@ pub fn run(a: Args) -> Result<()> {
     for p in [&a.output, &a.pfm].into_iter().flatten() {
         check_output(p)?;
     }
-    let (map, ms) = match_files_on(
+    let (map, ms, adapter) = match_files_on(
         a.device.device,
         &a.left,
         &a.right,
@@ -63,11 +63,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(p) = &a.pfm {
         sio::write_pfm(p, &map)?;
     }
-    let on = if a.device.device == Device::Gpu {
-        " on the GPU"
-    } else {
-        ""
-    };
+    let on = adapter.map_or(String::new(), |a| format!(" on {a}"));
     let line = format!(
         "{w}x{h}, disparities {}..{}, {}{on}: {ms:.2} ms matching",
         params.range.min(),

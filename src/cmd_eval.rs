@@ -64,8 +64,9 @@ pub fn score(
 ) -> Result<(SceneResult, DisparityMap)> {
     let (w, h) = (scene.left.width(), scene.left.height());
     let (map, ms) = if device == Device::Gpu {
-        crate::device::match_gpu(params, &scene.left, &scene.right)
-            .with_context(|| format!("scene {} ({w}x{h})", scene.name))?
+        let (map, ms, _) = crate::device::match_gpu(params, &scene.left, &scene.right)
+            .with_context(|| format!("scene {} ({w}x{h})", scene.name))?;
+        (map, ms)
     } else {
         let mut matcher = Matcher::new(params, w, h)
             .with_context(|| format!("scene {} ({w}x{h})", scene.name))?

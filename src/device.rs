@@ -52,22 +52,32 @@ impl DeviceArgs {
     }
 }
 
-/// Matches one pair on the GPU: the map and the milliseconds of the frame (upload, every
-/// stage, download), not the adapter's start-up or the shaders' compilation.
+/// Matches one pair on the GPU: the map, the milliseconds of the frame (upload, every
+/// stage, download; not the adapter's start-up or the shaders' compilation) and the adapter
+/// it ran on, named as [`AnyMatcher::runs_on`] does (a software adapter's time is no GPU's).
 #[cfg(feature = "gpu")]
-pub fn match_gpu(params: MatchParams, l: &GrayImage, r: &GrayImage) -> Result<(DisparityMap, f64)> {
+pub fn match_gpu(
+    params: MatchParams,
+    l: &GrayImage,
+    r: &GrayImage,
+) -> Result<(DisparityMap, f64, String)> {
     let (w, h) = (l.width(), l.height());
     let mut gpu = stereopilot_gpu::GpuMatcher::new(params, w, h)?;
     let mut map = DisparityMap::new(w, h);
     let t = Instant::now();
     gpu.compute(&l.view(), &r.view(), &mut map)
         .map_err(|e| crate::Internal(e.to_string()))?;
-    Ok((map, t.elapsed().as_secs_f64() * 1e3))
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    Ok((map, ms, AnyMatcher::Gpu(Box::new(gpu)).runs_on()))
 }
 
 /// Never reached: [`DeviceArgs::check`] refuses `--device gpu` first.
 #[cfg(not(feature = "gpu"))]
-pub fn match_gpu(_: MatchParams, _: &GrayImage, _: &GrayImage) -> Result<(DisparityMap, f64)> {
+pub fn match_gpu(
+    _: MatchParams,
+    _: &GrayImage,
+    _: &GrayImage,
+) -> Result<(DisparityMap, f64, String)> {
     let _ = Instant::now;
     anyhow::bail!(OFF)
 }

@@ -25,11 +25,13 @@ pub fn match_files(
     threads: u32,
     budget: Budget,
 ) -> Result<(DisparityMap, f64)> {
-    match_files_on(Device::Cpu, left, right, params, threads, budget)
+    let (map, ms, _) = match_files_on(Device::Cpu, left, right, params, threads, budget)?;
+    Ok((map, ms))
 }
 
 /// [`match_files`] on the CPU or the GPU (the same checks first; on the GPU, the memory
-/// budget is checked as for the CPU, which needs more of this machine's memory).
+/// budget is checked as for the CPU, which needs more of this machine's memory), and on the
+/// GPU the adapter it ran on.
 pub fn match_files_on(
     device: Device,
     left: &Path,
@@ -37,7 +39,7 @@ pub fn match_files_on(
     params: MatchParams,
     threads: u32,
     budget: Budget,
-) -> Result<(DisparityMap, f64)> {
+) -> Result<(DisparityMap, f64, Option<String>)> {
     let l = read_image(left, budget)?;
     let r = read_image(right, budget)?;
     let (w, h) = (l.width(), l.height());
@@ -53,7 +55,8 @@ pub fn match_files_on(
     params.validate_for(w, h)?;
     budget::check_matching(budget, &params, w, h, threads as usize, 0)?;
     if device == Device::Gpu {
-        return crate::device::match_gpu(params, &l, &r);
+        let (map, ms, on) = crate::device::match_gpu(params, &l, &r)?;
+        return Ok((map, ms, Some(on)));
     }
     let mut matcher = Matcher::new(params, w, h)?.with_threads(threads as usize);
     let mut map = DisparityMap::new(w, h);
@@ -61,7 +64,7 @@ pub fn match_files_on(
     matcher
         .compute(&l.view(), &r.view(), &mut map)
         .map_err(|e| crate::Internal(e.to_string()))?;
-    Ok((map, t.elapsed().as_secs_f64() * 1e3))
+    Ok((map, t.elapsed().as_secs_f64() * 1e3, None))
 }
 
 /// Writes the grey or colour-mapped picture of a disparity map, scaled to the search range.
