@@ -8,11 +8,11 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use stereo::synthetic::Alteration;
-use stereo::{DisparityMap, MatchParams, Matcher};
+use stereo::{DisparityMap, MatchParams};
 use stereopilot_io::{self as sio, Metrics, Scene};
 
 use crate::budget::{BudgetArgs, check_matching};
-use crate::device::{Device, DeviceArgs};
+use crate::device::{AnyMatcher, Device, DeviceArgs};
 use crate::method::{MethodArgs, describe};
 use crate::output::check_output;
 
@@ -63,21 +63,12 @@ pub fn score(
     device: Device,
 ) -> Result<(SceneResult, DisparityMap)> {
     let (w, h) = (scene.left.width(), scene.left.height());
-    let (map, ms) = if device == Device::Gpu {
-        let (map, ms, _) = crate::device::match_gpu(params, &scene.left, &scene.right)
-            .with_context(|| format!("scene {} ({w}x{h})", scene.name))?;
-        (map, ms)
-    } else {
-        let mut matcher = Matcher::new(params, w, h)
-            .with_context(|| format!("scene {} ({w}x{h})", scene.name))?
-            .with_threads(threads as usize);
-        let mut map = DisparityMap::new(w, h);
-        let t = Instant::now();
-        matcher
-            .compute(&scene.left.view(), &scene.right.view(), &mut map)
-            .map_err(|e| crate::Internal(e.to_string()))?;
-        (map, t.elapsed().as_secs_f64() * 1e3)
-    };
+    let mut matcher = AnyMatcher::new(device, params, w, h, threads)
+        .with_context(|| format!("scene {} ({w}x{h})", scene.name))?;
+    let mut map = DisparityMap::new(w, h);
+    let t = Instant::now();
+    matcher.compute(&scene.left.view(), &scene.right.view(), &mut map)?;
+    let ms = t.elapsed().as_secs_f64() * 1e3;
     let metrics = sio::evaluate(&map, &scene.truth, &scene.mask);
     let result = SceneResult {
         name: scene.name.clone(),

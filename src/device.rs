@@ -2,10 +2,8 @@
 //! stays (so a script means the same on every build) and `--device gpu` is refused in one
 //! line; with it, `gpu` runs crates/gpu's shaders, whose maps equal the CPU's bit for bit.
 
-use std::time::Instant;
-
 use anyhow::Result;
-use stereo::{DisparityMap, GrayImage, MatchParams};
+use stereo::{DisparityMap, MatchParams};
 
 /// Where to match.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
@@ -52,37 +50,7 @@ impl DeviceArgs {
     }
 }
 
-/// Matches one pair on the GPU: the map, the milliseconds of the frame (upload, every
-/// stage, download; not the adapter's start-up or the shaders' compilation) and the adapter
-/// it ran on, named as [`AnyMatcher::runs_on`] does (a software adapter's time is no GPU's).
-#[cfg(feature = "gpu")]
-pub fn match_gpu(
-    params: MatchParams,
-    l: &GrayImage,
-    r: &GrayImage,
-) -> Result<(DisparityMap, f64, String)> {
-    let (w, h) = (l.width(), l.height());
-    let mut gpu = stereopilot_gpu::GpuMatcher::new(params, w, h)?;
-    let mut map = DisparityMap::new(w, h);
-    let t = Instant::now();
-    gpu.compute(&l.view(), &r.view(), &mut map)
-        .map_err(|e| crate::Internal(e.to_string()))?;
-    let ms = t.elapsed().as_secs_f64() * 1e3;
-    Ok((map, ms, AnyMatcher::Gpu(Box::new(gpu)).runs_on()))
-}
-
-/// Never reached: [`DeviceArgs::check`] refuses `--device gpu` first.
-#[cfg(not(feature = "gpu"))]
-pub fn match_gpu(
-    _: MatchParams,
-    _: &GrayImage,
-    _: &GrayImage,
-) -> Result<(DisparityMap, f64, String)> {
-    let _ = Instant::now;
-    anyhow::bail!(OFF)
-}
-
-/// A matcher on either device, built once and run per frame (`bench`).
+/// A matcher on either device, built once and run per frame.
 pub enum AnyMatcher {
     /// The CPU matcher.
     Cpu(Box<stereo::Matcher>),

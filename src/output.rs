@@ -4,11 +4,11 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Result, bail};
-use stereo::{DisparityMap, GrayImage, MatchParams, Matcher};
+use stereo::{DisparityMap, GrayImage, MatchParams};
 use stereopilot_io as sio;
 
 use crate::budget::{self, Budget};
-use crate::device::Device;
+use crate::device::{AnyMatcher, Device};
 
 /// Reads an image file as grey, refusing one whose decoding would exceed the budget.
 pub fn read_image(path: &Path, budget: Budget) -> Result<GrayImage> {
@@ -54,17 +54,12 @@ pub fn match_files_on(
     }
     params.validate_for(w, h)?;
     budget::check_matching(budget, &params, w, h, threads as usize, 0)?;
-    if device == Device::Gpu {
-        let (map, ms, on) = crate::device::match_gpu(params, &l, &r)?;
-        return Ok((map, ms, Some(on)));
-    }
-    let mut matcher = Matcher::new(params, w, h)?.with_threads(threads as usize);
+    let mut matcher = AnyMatcher::new(device, params, w, h, threads)?;
     let mut map = DisparityMap::new(w, h);
     let t = Instant::now();
-    matcher
-        .compute(&l.view(), &r.view(), &mut map)
-        .map_err(|e| crate::Internal(e.to_string()))?;
-    Ok((map, t.elapsed().as_secs_f64() * 1e3, None))
+    matcher.compute(&l.view(), &r.view(), &mut map)?;
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    Ok((map, ms, (device == Device::Gpu).then(|| matcher.runs_on())))
 }
 
 /// Writes the grey or colour-mapped picture of a disparity map, scaled to the search range.

@@ -39,9 +39,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use stereo::{
-    Cost, DisparityMap, INVALID, ImageView, MatchParams, Mode, Prefilter, Subpixel, sgm::Paths,
-};
+use stereo::{Cost, DisparityMap, INVALID, ImageView, MatchParams, Mode, Prefilter, Subpixel};
 use thiserror::Error;
 use wgpu::util::DeviceExt;
 
@@ -135,22 +133,14 @@ fn params_words(p: &MatchParams, w: usize, h: usize) -> [u32; 16] {
     ]
 }
 
-/// The SGM directions `(dx, dy)`, in the order of stereo's `Paths::steps` (the order does
-/// not change the sum).
-const STEPS: [(i32, i32); 8] = [
-    (1, 0),
-    (-1, 0),
-    (0, 1),
-    (0, -1),
-    (1, 1),
-    (-1, 1),
-    (1, -1),
-    (-1, -1),
-];
-
 /// Bytes of `n` `u32`s.
 fn words(n: usize) -> u64 {
     4 * n as u64
+}
+
+/// `data` as the little-endian bytes a buffer holds.
+fn le_bytes(data: &[u32]) -> Vec<u8> {
+    data.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
 /// Semi-global matching on the GPU for one image size and parameter set.
@@ -327,10 +317,7 @@ impl GpuMatcher {
         let uniform = |label, data: &[u32]| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
-                contents: &data
-                    .iter()
-                    .flat_map(|v| v.to_le_bytes())
-                    .collect::<Vec<u8>>(),
+                contents: &le_bytes(data),
                 usage: wgpu::BufferUsages::UNIFORM,
             })
         };
@@ -345,10 +332,7 @@ impl GpuMatcher {
             .collect();
         let texture = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("texture thresholds"),
-            contents: &texture
-                .iter()
-                .flat_map(|v| v.to_le_bytes())
-                .collect::<Vec<u8>>(),
+            contents: &le_bytes(&texture),
             usage: storage,
         });
         let pipeline = |label, src: &str| {
@@ -400,11 +384,10 @@ impl GpuMatcher {
             let cost_p = pipeline("cost", include_str!("shaders/cost.wgsl"));
             let cost_bg = bind(&cost_p, &[&p, &codes, &cost]);
             let path = pipeline("path", include_str!("shaders/path.wgsl"));
-            let count = match params.sgm.paths {
-                Paths::Four => 4,
-                Paths::Eight => 8,
-            };
-            let paths = STEPS[..count]
+            let paths = params
+                .sgm
+                .paths
+                .steps()
                 .iter()
                 .map(|&(dx, dy)| {
                     // Lines entering along the first row (a vertical step), then along the

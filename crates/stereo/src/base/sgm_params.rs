@@ -85,7 +85,7 @@ impl Paths {
     }
 
     /// Each path's step `(dx, dy)` from `p - r` to `p`; `dy > 0` goes down the image.
-    pub(crate) fn steps(self) -> &'static [(isize, isize)] {
+    pub fn steps(self) -> &'static [(isize, isize)] {
         const STEPS: [(isize, isize); 8] = [
             (1, 0),
             (-1, 0),

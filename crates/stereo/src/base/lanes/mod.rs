@@ -121,8 +121,17 @@ pub(crate) trait Isa: Copy {
     /// Runs `f`, a kernel on this instruction set's vectors, as a function of its own
     /// compiled for the instruction set (never inlined: a kernel stays one function, as it
     /// would be written by hand, and the compiler's inlining inside it is not starved by the
-    /// size of a caller that dispatches many kernels).
-    fn enter<R>(f: impl FnOnce() -> R) -> R;
+    /// size of a caller that dispatches many kernels). Instruction sets the whole build
+    /// targets (the portable one, NEON) need no more than the function; AVX2 adds its target
+    /// feature.
+    #[inline(always)]
+    fn enter<R>(f: impl FnOnce() -> R) -> R {
+        #[inline(never)]
+        fn kernel<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        kernel(f)
+    }
 }
 
 #[cfg(test)]

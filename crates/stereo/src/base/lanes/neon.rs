@@ -12,14 +12,6 @@ impl Isa for Neon {
     type U8 = U8x32;
     type U16 = U16x16;
     type U32 = U32x8;
-    #[inline(always)]
-    fn enter<R>(f: impl FnOnce() -> R) -> R {
-        #[inline(never)]
-        fn kernel<R>(f: impl FnOnce() -> R) -> R {
-            f()
-        }
-        kernel(f)
-    }
 }
 
 #[derive(Clone, Copy)]

@@ -12,14 +12,6 @@ impl Isa for Scalar {
     type U8 = V<u8, 32>;
     type U16 = V<u16, 16>;
     type U32 = V<u32, 8>;
-    #[inline(always)]
-    fn enter<R>(f: impl FnOnce() -> R) -> R {
-        #[inline(never)]
-        fn kernel<R>(f: impl FnOnce() -> R) -> R {
-            f()
-        }
-        kernel(f)
-    }
 }
 
 /// `N` lanes of `E`.
