@@ -5,14 +5,19 @@
 # from other work on the machine hits both; each run is the median of REPEAT frames after a
 # warm-up. Prints a Markdown table of the medians of those medians (and the ratio of the
 # fastest frames, less sensitive to a busy machine), the CPU and the load average.
-#   bash scripts/threads-bench.sh [SCENE_DIR] [ROUNDS] [REPEAT]   (THREADS=4 for 4 threads)
+#   bash scripts/threads-bench.sh [SCENE_DIR] [ROUNDS] [REPEAT]   (THREADS=4 for 4 threads;
+#   STEREOPILOT=path/to/stereopilot to time that binary instead of a fresh release build)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scene=${1:-../shared/data/middlebury/Teddy}
 rounds=${2:-5}
 repeat=${3:-20}
 n=${THREADS:-2}
-cargo build --release --quiet -p stereopilot
+bin=${STEREOPILOT:-}
+if [ -z "$bin" ]; then
+  cargo build --release --quiet -p stereopilot
+  bin="${CARGO_TARGET_DIR:-target}/release/stereopilot"
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 settings=(
@@ -31,7 +36,7 @@ for r in $(seq "$rounds"); do
   for i in "${!settings[@]}"; do
     read -r -a flags <<<"${settings[$i]#*|}"
     for t in 1 "$n"; do
-      ./target/release/stereopilot bench "$scene/im0.png" "$scene/im1.png" --max-disp 64 \
+      "$bin" bench "$scene/im0.png" "$scene/im1.png" --max-disp 64 \
         --repeat "$repeat" --threads "$t" --json "$tmp/$i-$t-$r.json" "${flags[@]}" >/dev/null
     done
   done

@@ -26,7 +26,7 @@ use crate::base::lanes::avx2::Avx2;
 use crate::base::lanes::neon::Neon;
 use crate::base::lanes::scalar::Scalar;
 use crate::base::lanes::{Isa, Lanes};
-use crate::base::par::{both, each};
+use crate::base::par::{both, each, share};
 use crate::base::params::{ConfigError, Cost, MatchParams, Mode, Prefilter, Subpixel};
 use crate::cost::UNSEARCHED;
 use crate::cost::sgm as sgm_cost;
@@ -1108,10 +1108,10 @@ fn run<C: PixelCost>(
             let n = p.window.size();
             let pad = C::Px::default();
             let bw = s.blocks.width();
-            let per = s.rows_per_worker();
+            let per = s.rows_per_piece();
             let shared = rev.expect("allocated for grid mode");
             let (blocks, workers) = (s.blocks.as_mut_slice(), &mut s.workers);
-            // One worker's run of block rows: their blocks, then each block's disparity over
+            // One piece, a run of block rows: their blocks, then each block's disparity over
             // its pixels (one row per block row, then copies).
             let work = |i: usize,
                         wk: &mut grid::GridWorker,
@@ -1142,33 +1142,27 @@ fn run<C: PixelCost>(
                     }
                 }
             };
+            let pieces = blocks
+                .chunks_mut(per * bw)
+                .zip(map.chunks_mut(per * n * w))
+                .enumerate();
             match pool {
                 Some(pool) if workers.len() > 1 => {
-                    let parts = workers
-                        .iter_mut()
-                        .zip(blocks.chunks_mut(per * bw))
-                        .zip(map.chunks_mut(per * n * w))
-                        .enumerate();
-                    each(Some(pool), parts, |(i, ((wk, b), out))| {
+                    share(Some(pool), workers, pieces, |wk, (i, (b, out))| {
                         let mut own = wk.rev.take().expect("a worker's own buffers");
                         work(i, wk, C::Px::pick(&mut own).one(), b, out);
                         wk.rev = Some(own);
                     });
                 }
                 _ => {
-                    let buf = C::Px::pick(shared).one();
-                    for (i, ((wk, b), out)) in workers
-                        .iter_mut()
-                        .zip(blocks.chunks_mut(per * bw))
-                        .zip(map.chunks_mut(per * n * w))
-                        .enumerate()
-                    {
+                    let wk = &mut workers[0];
+                    for (i, (b, out)) in pieces {
                         match wk.rev.take() {
                             Some(mut own) => {
                                 work(i, wk, C::Px::pick(&mut own).one(), b, out);
                                 wk.rev = Some(own);
                             }
-                            None => work(i, wk, &mut *buf, b, out),
+                            None => work(i, wk, C::Px::pick(shared).one(), b, out),
                         }
                     }
                 }

@@ -61,8 +61,9 @@ pub(crate) fn finish_rows(
         }
     };
     let h = map.len() / w.max(1);
-    let threads = pool.map_or(1, |p| p.current_num_threads());
-    let per = h.div_ceil(threads).max(1) * w;
+    // Four runs of rows per thread, taken as the threads get to them.
+    let pieces = pool.map_or(1, |p| 4 * p.current_num_threads());
+    let per = h.div_ceil(pieces).max(1) * w;
     each(pool, map.chunks_mut(per).zip(conf.chunks_mut(per)), rows);
 }
 

@@ -64,10 +64,13 @@
 //!   if it lies inside the box of the inliers (widened by `margin`) and the value inside the
 //!   searched range, `min ..= max - 1`.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 pub use crate::base::disparity::Confidence;
 use crate::base::disparity::{DisparityMap, is_valid};
 use crate::base::error::{MatchError, try_zeroed};
 use crate::base::image::ImageView;
+use crate::base::par::each;
 use crate::base::params::{ConfigError, DisparityRange};
 pub use crate::base::params::{JUDGE_SAMPLES, SCORE_SAMPLES, SegmentParams};
 
@@ -623,10 +626,11 @@ pub struct SegmentFill {
     params: SegmentParams,
     range: DisparityRange,
     segmenter: Segmenter,
-    /// Per node: its neighbouring segments ([`NONE`] where there is none), each once, and
-    /// its sample ([`pack`]ed, or [`NONE`]).
+    /// Per node: its neighbouring segments ([`NONE`] where there is none), each once, its
+    /// sample ([`pack`]ed, or [`NONE`]) and its valid pixels.
     near: Vec<[u32; 4]>,
     node_sample: Vec<u32>,
+    node_valid: Vec<u8>,
     /// Per segment: pixels, valid pixels (then where its samples start in `samples`),
     /// samples (then the write cursor), first pixel, and its accepted fit.
     seg_size: Vec<u32>,
@@ -669,6 +673,7 @@ impl SegmentFill {
             segmenter,
             near: try_zeroed(Some(nodes), what)?,
             node_sample: try_zeroed(Some(nodes), what)?,
+            node_valid: try_zeroed(Some(nodes), what)?,
             seg_size: try_zeroed(segs, what)?,
             seg_valid: try_zeroed(segs, what)?,
             seg_count: try_zeroed(segs, what)?,
@@ -690,9 +695,9 @@ impl SegmentFill {
         let nodes = width.div_ceil(2).saturating_mul(height.div_ceil(2));
         let segs = (nodes / p.min_size.max(1) as u64).max(1) + 1;
         let per_seg = 16 + std::mem::size_of::<Option<Fit>>() as u64;
-        // Per node: neighbours 16, sample 4, five sample slots 20.
+        // Per node: neighbours 16, sample 4, valid pixels 1, five sample slots 20.
         Segmenter::bytes(width, height)
-            .saturating_add(nodes.saturating_mul(40))
+            .saturating_add(nodes.saturating_mul(41))
             .saturating_add(segs.saturating_mul(per_seg))
     }
 
@@ -793,33 +798,56 @@ impl SegmentFill {
         let size = &mut self.seg_size[..segs];
         let valid = &mut self.seg_valid[..segs];
         let first = &mut self.seg_start[..segs];
-        size.fill(0);
-        valid.fill(0);
-        // Node by node: the confidence of its pixels, its segment's counts, its sample, and
-        // each segment's first pixel (that of its first node).
-        let mut next = 0;
-        for by in 0..hh {
-            for bx in 0..hw {
-                let node = by * hw + bx;
-                let l = node_label[node] as usize;
-                let mut sample = NONE;
-                for y in 2 * by..(2 * by + 2).min(h) {
+        // Node by node, in runs of node rows on the pool's threads: the confidence of its
+        // pixels, its valid pixels and its sample (its first valid pixel).
+        let per = hh
+            .div_ceil(pool.map_or(1, |p| 4 * p.current_num_threads()))
+            .max(1);
+        let nodes = |by: usize, conf: &mut [Confidence], samples: &mut [u32], valids: &mut [u8]| {
+            let y0 = 2 * by;
+            for (bx, (sample, nv)) in samples.iter_mut().zip(valids.iter_mut()).enumerate() {
+                *sample = NONE;
+                *nv = 0;
+                for y in y0..(y0 + 2).min(h) {
                     for x in 2 * bx..(2 * bx + 2).min(w) {
-                        let q = y * w + x;
-                        let ok = is_valid(map[q]);
-                        conf[q] = if ok {
+                        let ok = is_valid(map[y * w + x]);
+                        conf[(y - y0) * w + x] = if ok {
                             Confidence::Measured
                         } else {
                             Confidence::Invalid
                         };
-                        size[l] += 1;
-                        valid[l] += ok as u32;
-                        if ok && sample == NONE {
-                            sample = pack(x, y);
+                        *nv += ok as u8;
+                        if ok && *sample == NONE {
+                            *sample = pack(x, y);
                         }
                     }
                 }
-                self.node_sample[node] = sample;
+            }
+        };
+        let runs = conf
+            .chunks_mut(2 * w * per)
+            .zip(self.node_sample.chunks_mut(hw * per))
+            .zip(self.node_valid.chunks_mut(hw * per))
+            .enumerate();
+        each(pool, runs, |(i, ((conf, samples), valids))| {
+            let rows = conf
+                .chunks_mut(2 * w)
+                .zip(samples.chunks_mut(hw).zip(valids.chunks_mut(hw)));
+            for (k, (conf, (sample, valid))) in rows.enumerate() {
+                nodes(i * per + k, conf, sample, valid);
+            }
+        });
+        // Then each segment's counts and first pixel (that of its first node).
+        size.fill(0);
+        valid.fill(0);
+        let mut next = 0;
+        for by in 0..hh {
+            let ny = (2 * by + 2).min(h) - 2 * by;
+            for bx in 0..hw {
+                let node = by * hw + bx;
+                let l = node_label[node] as usize;
+                size[l] += (ny * ((2 * bx + 2).min(w) - 2 * bx)) as u32;
+                valid[l] += self.node_valid[node] as u32;
                 if l == next {
                     first[l] = (2 * by * w + 2 * bx) as u32;
                     next += 1;
@@ -905,28 +933,24 @@ impl SegmentFill {
             }
             filled
         };
-        match pool {
-            Some(pool) => {
-                use rayon::prelude::*;
-                pool.install(|| fits.par_iter_mut().enumerate().for_each(one_fit));
-                let fits = &*fits;
-                pool.install(|| {
-                    map.par_chunks_mut(w)
-                        .zip(conf.par_chunks_mut(w))
-                        .enumerate()
-                        .with_min_len(8)
-                        .map(|r| row(r, fits))
-                        .sum()
-                })
+        // Small runs of segments (a fit's cost follows its samples, which vary widely) and
+        // of rows, taken as the threads get to them.
+        let pieces = pool.map_or(1, |p| 16 * p.current_num_threads());
+        let k = segs.div_ceil(pieces).max(1);
+        each(pool, fits.chunks_mut(k).enumerate(), |(i, fits)| {
+            for (j, f) in fits.iter_mut().enumerate() {
+                one_fit((i * k + j, f));
             }
-            None => {
-                fits.iter_mut().enumerate().for_each(one_fit);
-                map.chunks_mut(w)
-                    .zip(conf.chunks_mut(w))
-                    .enumerate()
-                    .map(|r| row(r, fits))
-                    .sum()
-            }
-        }
+        });
+        let fits = &*fits;
+        let per = h.div_ceil(pieces).max(8) * w;
+        let filled = AtomicUsize::new(0);
+        let runs = map.chunks_mut(per).zip(conf.chunks_mut(per)).enumerate();
+        each(pool, runs, |(i, (map, conf))| {
+            let rows = map.chunks_mut(w).zip(conf.chunks_mut(w)).enumerate();
+            let n: usize = rows.map(|(k, r)| row((i * per / w + k, r), fits)).sum();
+            filled.fetch_add(n, Ordering::Relaxed);
+        });
+        filled.into_inner()
     }
 }

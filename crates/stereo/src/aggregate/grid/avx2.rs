@@ -30,7 +30,7 @@ pub(crate) unsafe fn grid_accumulate<C: PixelCost, const NC: usize>(
         for (j, v) in v.iter_mut().enumerate() {
             *v = load(&a[16 * j..]);
         }
-        for (x, &lx) in l.iter().enumerate().take(x1).skip(x0) {
+        for (x, &lx) in (x0..).zip(&l[x0..x1]) {
             let base = w - 1 - x + dmin;
             let r = rev[base..base + nd].as_chunks::<16>().0;
             for (v, r) in v.iter_mut().zip(r) {

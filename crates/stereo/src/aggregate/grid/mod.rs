@@ -23,8 +23,8 @@ use crate::select::Lane;
 #[derive(Debug)]
 pub(crate) struct GridScratch {
     pub(crate) blocks: DisparityMap,
-    /// One worker per thread, each with a contiguous run of block rows
-    /// ([`crate::Matcher::with_threads`]); a single one without threads.
+    /// One worker per thread ([`crate::Matcher::with_threads`]), each running the pieces
+    /// of block rows its thread takes; a single one without threads.
     pub(crate) workers: Vec<GridWorker>,
 }
 
@@ -102,9 +102,15 @@ impl GridScratch {
         }
     }
 
-    /// Block rows per worker: worker `i` runs block rows `i * per .. (i + 1) * per`.
-    pub(crate) fn rows_per_worker(&self) -> usize {
-        self.blocks.height().div_ceil(self.workers.len()).max(1)
+    /// Block rows per piece of the work: four pieces per worker (the threads share them
+    /// out as they get to them), each piece `per` block rows from its index times `per`.
+    pub(crate) fn rows_per_piece(&self) -> usize {
+        let pieces = if self.workers.len() > 1 {
+            4 * self.workers.len()
+        } else {
+            1
+        };
+        self.blocks.height().div_ceil(pieces).max(1)
     }
 }
 
@@ -128,7 +134,7 @@ fn accumulate<C: PixelCost, H: Lane>(
         let (av, at) = a.as_chunks_mut::<L>();
         for (j, ac) in av.iter_mut().enumerate() {
             let mut v = *ac;
-            for (x, &lx) in l.iter().enumerate().take(x1).skip(x0) {
+            for (x, &lx) in (x0..).zip(&l[x0..x1]) {
                 let base = w - 1 - x + dmin + j * L;
                 let r: &[C::Px; L] = rev[base..base + L].try_into().expect("16 lanes");
                 for i in 0..L {
@@ -139,7 +145,7 @@ fn accumulate<C: PixelCost, H: Lane>(
         }
         let t0 = av.len() * L;
         for (k, c) in at.iter_mut().enumerate() {
-            for (x, &lx) in l.iter().enumerate().take(x1).skip(x0) {
+            for (x, &lx) in (x0..).zip(&l[x0..x1]) {
                 *c = c.wadd(H::of(C::cost(lx, rev[w - 1 - x + dmin + t0 + k])));
             }
         }
