@@ -1104,67 +1104,82 @@ fn run<C: PixelCost>(
                 }
             }
         }
-        Engine::Grid(s) => {
-            let n = p.window.size();
-            let pad = C::Px::default();
-            let bw = s.blocks.width();
-            let per = s.rows_per_piece();
-            let shared = rev.expect("allocated for grid mode");
-            let (blocks, workers) = (s.blocks.as_mut_slice(), &mut s.workers);
-            // One piece, a run of block rows: their blocks, then each block's disparity over
-            // its pixels (one row per block row, then copies).
-            let work = |i: usize,
-                        wk: &mut grid::GridWorker,
-                        rev: &mut [C::Px],
-                        blocks: &mut [f32],
-                        out: &mut [f32]| {
-                let rows = i * per..i * per + blocks.len() / bw;
-                grid::for_each_block::<C>(
-                    wk,
-                    n,
-                    dmin,
-                    (w, h),
-                    rows,
-                    &left,
-                    &right,
-                    pad,
-                    rev,
-                    blocks,
-                    |by, bx, c| grid_block(ctx, by, bx, c),
-                );
-                for (rows, b) in out.chunks_mut(n * w).zip(blocks.chunks(bw)) {
-                    let (first, rest) = rows.split_at_mut(w);
-                    for (o, &d) in first.chunks_mut(n).zip(b) {
-                        o.fill(d);
-                    }
-                    for r in rest.chunks_mut(w) {
-                        r.copy_from_slice(first);
-                    }
-                }
-            };
-            let pieces = blocks
-                .chunks_mut(per * bw)
-                .zip(map.chunks_mut(per * n * w))
-                .enumerate();
-            match pool {
-                Some(pool) if workers.len() > 1 => {
-                    share(Some(pool), workers, pieces, |wk, (i, (b, out))| {
-                        let mut own = wk.rev.take().expect("a worker's own buffers");
+        Engine::Grid(s) => run_grid::<C>(ctx, s, pool, rev, left, right, map),
+    }
+}
+
+/// The grid mode: its pieces of block rows shared out on the pool's threads.
+fn run_grid<C: PixelCost>(
+    ctx: &Ctx,
+    s: &mut GridScratch,
+    pool: Option<&rayon::ThreadPool>,
+    rev: Option<&mut PxBuffers>,
+    left: Plane<C::Px>,
+    right: Plane<C::Px>,
+    map: &mut [f32],
+) where
+    C::Px: StripPx,
+{
+    let (w, h, p) = (ctx.w, ctx.h, ctx.p);
+    let dmin = ctx.dmin();
+    let n = p.window.size();
+    let pad = C::Px::default();
+    let bw = s.blocks.width();
+    let per = s.rows_per_piece();
+    let shared = rev.expect("allocated for grid mode");
+    let (blocks, workers) = (s.blocks.as_mut_slice(), &mut s.workers);
+    // One piece, a run of block rows: their blocks, then each block's disparity over
+    // its pixels (one row per block row, then copies).
+    let work = |i: usize,
+                wk: &mut grid::GridWorker,
+                rev: &mut [C::Px],
+                blocks: &mut [f32],
+                out: &mut [f32]| {
+        let rows = i * per..i * per + blocks.len() / bw;
+        grid::for_each_block::<C>(
+            wk,
+            n,
+            dmin,
+            (w, h),
+            rows,
+            &left,
+            &right,
+            pad,
+            rev,
+            blocks,
+            |by, bx, c| grid_block(ctx, by, bx, c),
+        );
+        for (rows, b) in out.chunks_mut(n * w).zip(blocks.chunks(bw)) {
+            let (first, rest) = rows.split_at_mut(w);
+            for (o, &d) in first.chunks_mut(n).zip(b) {
+                o.fill(d);
+            }
+            for r in rest.chunks_mut(w) {
+                r.copy_from_slice(first);
+            }
+        }
+    };
+    let pieces = blocks
+        .chunks_mut(per * bw)
+        .zip(map.chunks_mut(per * n * w))
+        .enumerate();
+    match pool {
+        Some(pool) if workers.len() > 1 => {
+            share(Some(pool), workers, pieces, |wk, (i, (b, out))| {
+                let mut own = wk.rev.take().expect("a worker's own buffers");
+                work(i, wk, C::Px::pick(&mut own).one(), b, out);
+                wk.rev = Some(own);
+            });
+        }
+        _ => {
+            let wk = &mut workers[0];
+            for (i, (b, out)) in pieces {
+                match wk.rev.take() {
+                    Some(mut own) => {
                         work(i, wk, C::Px::pick(&mut own).one(), b, out);
                         wk.rev = Some(own);
-                    });
-                }
-                _ => {
-                    let wk = &mut workers[0];
-                    for (i, (b, out)) in pieces {
-                        match wk.rev.take() {
-                            Some(mut own) => {
-                                work(i, wk, C::Px::pick(&mut own).one(), b, out);
-                                wk.rev = Some(own);
-                            }
-                            None => work(i, wk, C::Px::pick(shared).one(), b, out),
-                        }
                     }
+                    None => work(i, wk, C::Px::pick(shared).one(), b, out),
                 }
             }
         }

@@ -102,15 +102,15 @@ impl GridScratch {
         }
     }
 
-    /// Block rows per piece of the work: four pieces per worker (the threads share them
-    /// out as they get to them), each piece `per` block rows from its index times `per`.
+    /// Block rows per piece of the work: one where several workers run (the threads take
+    /// the next as they get to them; a piece costs a lock, nothing more), each piece `per`
+    /// block rows from its index times `per`.
     pub(crate) fn rows_per_piece(&self) -> usize {
-        let pieces = if self.workers.len() > 1 {
-            4 * self.workers.len()
-        } else {
+        if self.workers.len() > 1 {
             1
-        };
-        self.blocks.height().div_ceil(pieces).max(1)
+        } else {
+            self.blocks.height().max(1)
+        }
     }
 }
 
