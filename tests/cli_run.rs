@@ -350,7 +350,7 @@ fn the_status_line_says_why_the_robot_does_what_it_does() {
 
 /// `--device gpu` on `run` and `sim`: refused in one line (exit 2) before anything runs,
 /// without the cargo feature, and with it for settings the GPU does not match (the steer
-/// preset's speckle filter, the grid mode).
+/// preset's speckle filter, ZNCC).
 #[test]
 fn run_and_sim_refuse_the_gpu_in_one_line_where_it_cannot_match() {
     let dir = tempfile::tempdir().unwrap();
@@ -369,7 +369,10 @@ fn run_and_sim_refuse_the_gpu_in_one_line_where_it_cannot_match() {
     };
     let cases: Vec<(Vec<&str>, &str)> = if cfg!(feature = "gpu") {
         vec![
-            (run_args(&["--preset", "fast"]), "the grid mode"),
+            (
+                run_args(&["--preset", "fast", "--cost", "zncc"]),
+                "the grid mode on ZNCC",
+            ),
             (run_args(&["--preset", "steer"]), "the speckle filter"),
             (sim_args(&[]), "the speckle filter"),
             (

@@ -17,17 +17,23 @@
 //!   a command buffer and stages the upload per frame).
 //! * **Stages as the CPU's.** One shader per stage (`census.wgsl`; for SGM `cost.wgsl` and
 //!   one `path.wgsl` dispatch per direction; for dense `dense_cols.wgsl` then
-//!   `dense_rows.wgsl`; then `select.wgsl` for both), each a plain transcription of the
-//!   stage in `stereo::reference`, so a reader can hold the two side by side. The select
-//!   stage reads one `u32` volume either way: SGM's path totals, or dense's raw window sums
-//!   (which, as the CPU's, are not normalised), searched up to the same left-edge clamp.
+//!   `dense_rows.wgsl`; for grid `grid_cost.wgsl`; then `select.wgsl` for all three), each a
+//!   plain transcription of the stage in `stereo::reference`, so a reader can hold the two
+//!   side by side. The dense and grid stages share `pixel.wgsl`'s per-pixel costs. The
+//!   select stage reads one `u32` volume each way: SGM's path totals, dense's raw window
+//!   sums or the grid's block sums (which, as the CPU's, are not normalised), searched up to
+//!   the same left-edge clamp, per pixel or (grid) per block; the host repeats each block's
+//!   disparity over its pixels.
 //!
 //! What runs here: [`stereo::Mode::Sgm`] with [`stereo::Cost::Census`] (any census window,
-//! any SGM window, 4 or 8 paths, any P1/P2) and [`stereo::Mode::Dense`] with
-//! [`stereo::Cost::Census`] (any census window) or [`stereo::Cost::Sad`] (raw or x-Sobel
-//! prefiltered), any window; in both, the texture threshold, uniqueness, parabola and
-//! equiangular sub-pixel fits and the left-right check. Not yet: the grid mode, SSD and ZNCC,
-//! SGM on SAD, x-widening and the map-level post stages (speckles, segment fill, hole
+//! any SGM window, 4 or 8 paths, any P1/P2), [`stereo::Mode::Dense`] and
+//! [`stereo::Mode::Grid`] with [`stereo::Cost::Census`] (any census window),
+//! [`stereo::Cost::Sad`] or [`stereo::Cost::Ssd`] (raw or x-Sobel prefiltered), any window or
+//! block; in all, the texture threshold, uniqueness, parabola and equiangular sub-pixel fits
+//! and (not in the grid, where stereo refuses it) the left-right check. SSD's window sums
+//! fit `u32` (63 x 63 x 255^2 < 2^32) but not times the uniqueness rule's 100, so that rule
+//! compares in 64 bits built from `u32` halves, as the CPU's `u64`. Not yet: ZNCC, SGM on
+//! SAD or SSD, x-widening and the map-level post stages (speckles, segment fill, hole
 //! filling).
 //!
 //! Not tuned yet, as no GPU has timed it: the SGM cost stage sums each window from scratch
@@ -42,6 +48,9 @@ use std::sync::{Arc, Mutex};
 use stereo::{Cost, DisparityMap, INVALID, ImageView, MatchParams, Mode, Prefilter, Subpixel};
 use thiserror::Error;
 use wgpu::util::DeviceExt;
+
+/// What [`GpuMatcher::adapter`] and [`probe`] describe: wgpu's adapter information.
+pub use wgpu::AdapterInfo;
 
 /// The environment variable that turns a missing adapter from a skipped test into a failed
 /// one (`scripts/test.sh` sets it, as lavapipe is installed there).
@@ -102,9 +111,14 @@ const MAX_PATH_DISPARITIES: usize = 2048;
 /// The winner flag in the select stage's output (`select.wgsl`'s `VALID`).
 const VALID: u32 = 0x8000_0000;
 
-/// The uniform every stage reads (`common.wgsl`'s `Params`): 16 `u32`.
-fn params_words(p: &MatchParams, w: usize, h: usize) -> [u32; 16] {
+/// The uniform every stage reads (`common.wgsl`'s `Params`): 20 `u32`.
+fn params_words(p: &MatchParams, w: usize, h: usize) -> [u32; 20] {
     let c = p.census;
+    let n = p.window.size();
+    let (block, bw, bh) = match p.mode {
+        Mode::Grid => (n, w.div_ceil(n), h.div_ceil(n)),
+        _ => (0, 0, 0),
+    };
     [
         w as u32,
         h as u32,
@@ -125,11 +139,16 @@ fn params_words(p: &MatchParams, w: usize, h: usize) -> [u32; 16] {
         p.post.lr_check.is_some() as u32,
         p.post.lr_check.unwrap_or(0),
         (p.post.texture_threshold > 0.0) as u32,
-        match (p.cost, p.prefilter) {
-            (Cost::Sad, Prefilter::None) => 1,
-            (Cost::Sad, Prefilter::XSobel) => 2,
+        match p.cost {
+            Cost::Sad => 1,
+            Cost::Ssd => 2,
+            // Census; ZNCC is refused by `check_supported`.
             _ => 0,
         },
+        (p.prefilter == Prefilter::XSobel) as u32,
+        block as u32,
+        bw as u32,
+        bh as u32,
     ]
 }
 
@@ -143,7 +162,7 @@ fn le_bytes(data: &[u32]) -> Vec<u8> {
     data.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
-/// Semi-global matching on the GPU for one image size and parameter set.
+/// The matcher on the GPU (SGM, dense or grid) for one image size and parameter set.
 ///
 /// ```no_run
 /// use stereo::{CensusWindow, DisparityMap, DisparityRange, MatchParams, Mode, Window};
@@ -176,6 +195,8 @@ pub struct GpuMatcher {
     readback: wgpu::Buffer,
     /// Both images' bytes, packed for the upload (sized once).
     upload: Vec<u8>,
+    /// The grid mode's block map, one disparity per block (empty in the other modes).
+    blocks: DisparityMap,
     /// The readback's outcome, set by the map callback.
     mapped: Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>>,
 }
@@ -202,6 +223,12 @@ enum Aggregate {
         cols: (wgpu::ComputePipeline, wgpu::BindGroup),
         rows: (wgpu::ComputePipeline, wgpu::BindGroup),
     },
+    /// Grid: each block's cost at each disparity (raw `u32` sums over its pixels).
+    Grid {
+        blocks: (wgpu::ComputePipeline, wgpu::BindGroup),
+        /// Blocks across and down.
+        size: (u32, u32),
+    },
 }
 
 impl std::fmt::Debug for GpuMatcher {
@@ -219,10 +246,11 @@ impl std::fmt::Debug for GpuMatcher {
 pub fn check_supported(p: &MatchParams) -> Result<(), GpuError> {
     let no = |what| Err(GpuError::Unsupported { what });
     match (p.mode, p.cost) {
-        (Mode::Grid, _) => return no("the grid mode"),
-        (Mode::Sgm, Cost::Census) | (Mode::Dense, Cost::Census | Cost::Sad) => {}
+        (Mode::Sgm, Cost::Census)
+        | (Mode::Dense | Mode::Grid, Cost::Census | Cost::Sad | Cost::Ssd) => {}
         (Mode::Sgm, _) => return no("SGM on costs other than census"),
-        (Mode::Dense, _) => return no("the dense mode on costs other than census and SAD"),
+        (Mode::Dense, _) => return no("the dense mode on ZNCC"),
+        (Mode::Grid, _) => return no("the grid mode on ZNCC"),
     }
     if p.post.speckle.is_some() {
         return no("the speckle filter");
@@ -244,6 +272,26 @@ pub fn check_supported(p: &MatchParams) -> Result<(), GpuError> {
     Ok(())
 }
 
+/// The adapter [`GpuMatcher::new`] would open (high performance preferred; `WGPU_BACKEND`
+/// and `WGPU_ADAPTER_NAME` choose as wgpu documents).
+fn request_adapter() -> Result<wgpu::Adapter, GpuError> {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::HighPerformance,
+        force_fallback_adapter: false,
+        compatible_surface: None,
+        ..Default::default()
+    }))
+    .map_err(|e| GpuError::NoAdapter(e.to_string()))
+}
+
+/// Whether an adapter exists, and which one [`GpuMatcher::new`] would open, without building
+/// a matcher: [`GpuError::NoAdapter`] where there is none.
+pub fn probe() -> Result<wgpu::AdapterInfo, GpuError> {
+    Ok(request_adapter()?.get_info())
+}
+
 impl GpuMatcher {
     /// Checks `params` for `width x height` images (as [`stereo::Matcher::new`], then what the
     /// GPU path supports), opens the first adapter wgpu offers (high performance preferred;
@@ -252,15 +300,7 @@ impl GpuMatcher {
     pub fn new(params: MatchParams, width: usize, height: usize) -> Result<Self, GpuError> {
         params.validate_for(width, height)?;
         check_supported(&params)?;
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            force_fallback_adapter: false,
-            compatible_surface: None,
-            ..Default::default()
-        }))
-        .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
+        let adapter = request_adapter()?;
         let limits = adapter.limits();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("stereopilot-gpu"),
@@ -269,15 +309,30 @@ impl GpuMatcher {
         }))
         .map_err(|e| GpuError::Device(e.to_string()))?;
         let (w, h, nd) = (width, height, params.range.count());
-        let volume = words(w * h * nd);
+        let grid = params.mode == Mode::Grid;
+        // The cells the select stage chooses for: every pixel, or (grid) every block.
+        let (cols, rows) = if grid {
+            let n = params.window.size();
+            (w.div_ceil(n), h.div_ceil(n))
+        } else {
+            (w, h)
+        };
+        let cells = cols * rows;
+        let volume = words(cells * nd);
         let limit = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
-        // One workgroup per scan line: a diagonal path has `w + h - 1`; the dense passes
-        // dispatch one workgroup layer per disparity.
-        if (w + h - 1).max(nd) as u64 > limits.max_compute_workgroups_per_dimension as u64 {
+        // SGM: one workgroup per scan line, and a diagonal path has `w + h - 1`; the dense
+        // and grid passes dispatch one workgroup layer per disparity.
+        let dispatch = match params.mode {
+            Mode::Sgm => w + h - 1,
+            _ => nd,
+        }
+        .max(w.div_ceil(8))
+        .max(h.div_ceil(8));
+        if dispatch as u64 > limits.max_compute_workgroups_per_dimension as u64 {
             return Err(GpuError::Unsupported {
-                what: "images whose width plus height exceeds the adapter's workgroup count",
+                what: "a dispatch above the adapter's workgroup count (an image too large)",
             });
         }
         for (what, bytes) in [("cost volume", volume), ("census codes", words(4 * w * h))] {
@@ -300,14 +355,26 @@ impl GpuMatcher {
             upload_len as u64,
             storage | wgpu::BufferUsages::COPY_DST,
         );
-        let codes = buffer("census codes", words(4 * w * h), storage);
-        let cost = buffer("cost volume", volume, storage);
+        let census_on = params.cost == Cost::Census;
+        let codes = buffer(
+            "census codes",
+            // (Not read without census, but bound: one code, the binding's least size.)
+            if census_on {
+                words(4 * w * h)
+            } else {
+                words(2)
+            },
+            storage,
+        );
+        // The per-pixel stage's volume: SGM's normalised costs, dense's column sums (the
+        // grid sums its blocks straight into `total`).
+        let cost = buffer("cost volume", if grid { 4 } else { volume }, storage);
         let total = buffer(
             "aggregated volume",
             volume,
             storage | wgpu::BufferUsages::COPY_DST,
         );
-        let out_bytes = words(3 * w * h);
+        let out_bytes = words(3 * cells);
         let out = buffer("winners", out_bytes, storage | wgpu::BufferUsages::COPY_SRC);
         let readback = buffer(
             "readback",
@@ -366,13 +433,27 @@ impl GpuMatcher {
                 entries: &entries,
             })
         };
-        let census = (params.cost == Cost::Census).then(|| {
+        let census = census_on.then(|| {
             let census = pipeline("census", include_str!("shaders/census.wgsl"));
             let census_bg = bind(&census, &[&p, &pixels, &codes]);
             (census, census_bg)
         });
-        let aggregate = if params.mode == Mode::Dense {
-            let cols = pipeline("dense columns", include_str!("shaders/dense_cols.wgsl"));
+        let with_pixel = |stage: &str| format!("{}\n{stage}", include_str!("shaders/pixel.wgsl"));
+        let aggregate = if grid {
+            let blocks = pipeline(
+                "grid blocks",
+                &with_pixel(include_str!("shaders/grid_cost.wgsl")),
+            );
+            let blocks_bg = bind(&blocks, &[&p, &pixels, &codes, &total]);
+            Aggregate::Grid {
+                blocks: (blocks, blocks_bg),
+                size: (cols as u32, rows as u32),
+            }
+        } else if params.mode == Mode::Dense {
+            let cols = pipeline(
+                "dense columns",
+                &with_pixel(include_str!("shaders/dense_cols.wgsl")),
+            );
             let cols_bg = bind(&cols, &[&p, &pixels, &codes, &cost]);
             let rows = pipeline("dense rows", include_str!("shaders/dense_rows.wgsl"));
             let rows_bg = bind(&rows, &[&p, &cost, &total]);
@@ -426,6 +507,11 @@ impl GpuMatcher {
             out,
             readback,
             upload: vec![0; upload_len],
+            blocks: if grid {
+                DisparityMap::new(cols, rows)
+            } else {
+                DisparityMap::new(0, 0)
+            },
             mapped: Arc::new(Mutex::new(None)),
         })
     }
@@ -510,6 +596,12 @@ impl GpuMatcher {
                     pass.dispatch_workgroups(*lines, 1, 1);
                 }
             }
+            Aggregate::Grid { blocks, size } => {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&blocks.0);
+                pass.set_bind_group(0, &blocks.1, &[]);
+                pass.dispatch_workgroups(size.0.div_ceil(8), size.1.div_ceil(8), nd);
+            }
             Aggregate::Dense { cols, rows } => {
                 // Two passes: the rows read every column sum the first one wrote.
                 for (pipe, bg) in [cols, rows] {
@@ -521,10 +613,14 @@ impl GpuMatcher {
             }
         }
         {
+            let (sx, sy) = match &pl.aggregate {
+                Aggregate::Grid { size, .. } => (size.0.div_ceil(8), size.1.div_ceil(8)),
+                _ => (gx, gy),
+            };
             let mut pass = enc.begin_compute_pass(&Default::default());
             pass.set_pipeline(&pl.select.0);
             pass.set_bind_group(0, &pl.select.1, &[]);
-            pass.dispatch_workgroups(gx, gy, 1);
+            pass.dispatch_workgroups(sx, sy, 1);
         }
         enc.copy_buffer_to_buffer(&self.out, 0, &self.readback, 0, None);
         self.queue.submit([enc.finish()]);
@@ -551,7 +647,13 @@ impl GpuMatcher {
                 .map_err(|e| GpuError::Readback(e.to_string()))?;
             let dmin = self.params.range.min() as f32;
             let subpixel = self.params.post.subpixel;
-            for (d, px) in out.as_mut_slice().iter_mut().zip(view.chunks_exact(12)) {
+            // A pixel's map, or (grid) the block map, expanded below.
+            let cells = if self.params.mode == Mode::Grid {
+                self.blocks.as_mut_slice()
+            } else {
+                out.as_mut_slice()
+            };
+            for (d, px) in cells.iter_mut().zip(view.chunks_exact(12)) {
                 let word = |i: usize| {
                     u32::from_le_bytes(px[4 * i..4 * i + 4].try_into().expect("4 bytes"))
                 };
@@ -566,7 +668,25 @@ impl GpuMatcher {
             }
         }
         self.readback.unmap();
+        if self.params.mode == Mode::Grid {
+            // Every pixel of a block gets its block's disparity, as stereo's grid.
+            let n = self.params.window.size();
+            let bw = self.blocks.width();
+            let blocks = self.blocks.as_slice();
+            for (y, row) in out.as_mut_slice().chunks_exact_mut(w).enumerate() {
+                let b = &blocks[(y / n) * bw..(y / n + 1) * bw];
+                for (o, &d) in row.chunks_mut(n).zip(b) {
+                    o.fill(d);
+                }
+            }
+        }
         Ok(())
+    }
+
+    /// In the grid mode, the block map of the last [`compute`](Self::compute): one disparity
+    /// per block, as [`stereo::Matcher::block_map`]; `None` in the other modes.
+    pub fn block_map(&self) -> Option<&DisparityMap> {
+        (self.params.mode == Mode::Grid).then_some(&self.blocks)
     }
 }
 

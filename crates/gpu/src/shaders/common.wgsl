@@ -25,9 +25,14 @@ struct Params {
     lr_tol: u32,
     // 1 when the texture threshold is on (see `texture_min`).
     texture_on: u32,
-    // The dense mode's per-pixel cost: 0 census, 1 SAD on grey values, 2 SAD on the x-Sobel
-    // prefilter (unused by SGM, whose cost is census).
-    dense_cost: u32,
+    // The per-pixel cost of the dense and grid modes (`pixel.wgsl`): 0 census, 1 SAD, 2 SSD
+    // (unused by SGM, whose cost is census), on the x-Sobel prefilter where `sobel` is 1.
+    cost: u32,
+    sobel: u32,
+    // The grid mode's block side (0 in the other modes) and its blocks across and down.
+    block: u32,
+    blocks_w: u32,
+    blocks_h: u32,
 }
 
 // Costs in the SGM volume are normalised to 0..=SGM_MAX_COST (stereo's `SGM_MAX_COST`).
