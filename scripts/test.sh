@@ -26,8 +26,9 @@ step "Rust suites" cargo test --workspace --exclude stereopilot-gpu
 # (mesa-vulkan-drivers, from the system packages step): its maps equal the CPU matcher's bit
 # for bit on the bundled and shared scenes and on random sizes. Lavapipe is there, so no
 # adapter is a failure here, not the skip it is on a machine without one. Times on lavapipe
-# say nothing of a GPU's.
-step "GPU on lavapipe" env STEREOPILOT_GPU_REQUIRED=1 cargo test -p stereopilot-gpu
+# say nothing of a GPU's. The device crate's GPU test (AnyMatcher on the GPU) runs here too.
+step "GPU on lavapipe" env STEREOPILOT_GPU_REQUIRED=1 cargo test -p stereopilot-gpu \
+  -p stereopilot-device --features stereopilot-device/gpu
 # The parsers under cargo-fuzz (nightly, for the fuzzer only), 20 s a target; the regression
 # inputs replay first. The long run is `bash scripts/fuzz.sh 300` (fuzz/README.md).
 step "fuzzing" bash scripts/fuzz.sh
@@ -51,13 +52,16 @@ step "simulator suite" bash scripts/sim-suite.sh
 # The Python package (crates/py: pyo3 + numpy, built by maturin): the abi3 wheel in release,
 # installed into the venv, its tests against the release binary the suite built (every
 # preset bit for bit against `disparity --pfm`, the OpenCV-shaped wrappers, arrays, threads,
-# decide, eval and sim). It has its own workspace and target dir (crates/py/target).
+# decide, eval and sim). It has its own workspace and target dir (crates/py/target). Built
+# with the gpu feature, so Matcher(device="gpu") runs on lavapipe and must equal the CPU's
+# map (STEREOPILOT_GPU_REQUIRED: no adapter fails the test here instead of skipping it).
 python_package() {
   rm -rf crates/py/target/wheels
-  .venv/bin/maturin build -m crates/py/Cargo.toml --release --locked --quiet \
+  .venv/bin/maturin build -m crates/py/Cargo.toml --release --locked --quiet --features gpu \
     -o crates/py/target/wheels
   .venv/bin/pip install -q --force-reinstall --no-deps crates/py/target/wheels/stereopilot-*.whl
-  STEREOPILOT_BIN=target/release/stereopilot .venv/bin/python -m pytest crates/py/tests -q
+  STEREOPILOT_BIN=target/release/stereopilot STEREOPILOT_GPU_REQUIRED=1 \
+    .venv/bin/python -m pytest crates/py/tests -q
 }
 step "Python package" python_package
 # The phone remote's page in headless Chromium at a phone's viewport, against sim --remote

@@ -27,6 +27,35 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use stereo::method::{Choice, Overrides, Preset, describe};
 use stereo::{Cost, DisparityMap, ImageView, MatchParams, Mode, Prefilter, Subpixel, is_valid};
+use stereopilot_device::{AnyMatcher, Device, DeviceError};
+
+pyo3::create_exception!(
+    _native,
+    DeviceUnavailable,
+    PyRuntimeError,
+    "The device asked for cannot match here: the GPU in a build without the gpu feature, or no GPU adapter at all."
+);
+
+/// A device refusal as Python sees it, its message after `what`: [`DeviceUnavailable`]
+/// where the device is missing (not compiled in, no adapter), ValueError for settings or
+/// sizes it cannot match, RuntimeError for a device lost while matching.
+fn device_error(what: &str, e: DeviceError) -> PyErr {
+    // (The GPU's refusals name the command line's flag.)
+    let msg = format!("{what}{e}").replace("--device cpu", "device=\"cpu\"");
+    if matches!(e, DeviceError::NotBuilt) {
+        return DeviceUnavailable::new_err(format!(
+            "{msg}: device=\"gpu\" needs the package built with `maturin build --features gpu`"
+        ));
+    }
+    if e.is_no_adapter() {
+        return DeviceUnavailable::new_err(msg);
+    }
+    if e.is_bad_input() {
+        value_error(msg)
+    } else {
+        PyRuntimeError::new_err(msg)
+    }
+}
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -59,7 +88,7 @@ enum Color {
 /// The scratch that goes with one image size: the matcher, its map, and the two copies for
 /// inputs that cannot be matched in place.
 struct Sized_ {
-    matcher: stereo::Matcher,
+    matcher: AnyMatcher,
     map: DisparityMap,
     left: Vec<u8>,
     right: Vec<u8>,
@@ -79,6 +108,7 @@ struct Sized_ {
 struct PyMatcher {
     params: MatchParams,
     threads: usize,
+    device: Device,
     preset: Option<Preset>,
     state: Mutex<Option<Sized_>>,
 }
@@ -213,7 +243,8 @@ fn parse_color(color: Option<&str>) -> PyResult<Color> {
 enum Done {
     Ok,
     Busy,
-    Failed(String),
+    /// Building the matcher for this size, or matching, failed.
+    Failed(String, DeviceError),
 }
 
 /// `compute`'s arguments, checked: the size, the borrowed images and the output array.
@@ -280,7 +311,7 @@ impl PyMatcher {
         uniqueness = None, subpixel = None, lr_check = None, speckle_size = None,
         speckle_range = None, fill = None, segments = None, seg_k = None, seg_min_size = None,
         seg_reach = None, seg_max_measured = None, seg_min_inliers = None, seg_share = None,
-        seg_tolerance = None, p1 = None, p2 = None, paths = None, threads = 1
+        seg_tolerance = None, p1 = None, p2 = None, paths = None, threads = 1, device = "cpu"
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -312,7 +343,9 @@ impl PyMatcher {
         p2: Option<i64>,
         paths: Option<i64>,
         threads: i64,
+        device: &str,
     ) -> PyResult<Self> {
+        let device: Device = device.parse().map_err(value_error)?;
         if !(1..=256).contains(&threads) {
             return Err(value_error(format!(
                 "--threads {threads}: expected 1 to 256"
@@ -356,9 +389,13 @@ impl PyMatcher {
         params
             .validate_for(params.range.max() as usize + n, n)
             .map_err(value_error)?;
+        // The device: compiled in, able to match these settings, and (the GPU) an adapter.
+        stereopilot_device::check_params(device, &params).map_err(|e| device_error("", e))?;
+        stereopilot_device::probe(device).map_err(|e| device_error("", e))?;
         Ok(Self {
             params,
             threads: threads as usize,
+            device,
             preset,
             state: Mutex::new(None),
         })
@@ -387,7 +424,7 @@ impl PyMatcher {
             .map_err(|e| value_error(format!("out: {e}")))?;
         let dst = o.as_slice_mut().expect("checked: contiguous");
         let (li, ri) = (input(&l, color), input(&r, color));
-        let (params, threads) = (self.params, self.threads);
+        let (params, threads, device) = (self.params, self.threads, self.device);
         let state = &self.state;
         let done = py.detach(|| {
             let Ok(mut guard) = state.try_lock() else {
@@ -396,17 +433,17 @@ impl PyMatcher {
             if guard.as_ref().is_none_or(|s| s.matcher.size() != (w, h)) {
                 // Dropped first, so two sizes' buffers are never held at once.
                 *guard = None;
-                match stereo::Matcher::new(params, w, h) {
+                match AnyMatcher::new(device, params, w, h, threads) {
                     Ok(m) => {
                         let copy = |on: bool| if on { vec![0; w * h] } else { Vec::new() };
                         *guard = Some(Sized_ {
-                            matcher: m.with_threads(threads),
+                            matcher: m,
                             map: DisparityMap::new(w, h),
                             left: copy(true),
                             right: copy(true),
                         });
                     }
-                    Err(e) => return Done::Failed(format!("{w}x{h} images: {e}")),
+                    Err(e) => return Done::Failed(format!("{w}x{h} images: "), e),
                 }
             }
             let s = guard.as_mut().expect("built above");
@@ -418,7 +455,7 @@ impl PyMatcher {
             }
             let (lv, rv) = (li.view(&s.left, w, h), ri.view(&s.right, w, h));
             if let Err(e) = s.matcher.compute(&lv, &rv, &mut s.map) {
-                return Done::Failed(e.to_string());
+                return Done::Failed(String::new(), e);
             }
             for (o, d) in dst.iter_mut().zip(s.map.as_slice()) {
                 *o = if is_valid(*d) { *d } else { f32::NAN };
@@ -431,7 +468,7 @@ impl PyMatcher {
             Done::Busy => Err(PyRuntimeError::new_err(
                 "this Matcher is computing in another thread: use one Matcher per thread",
             )),
-            Done::Failed(e) => Err(value_error(e)),
+            Done::Failed(what, e) => Err(device_error(&what, e)),
         }
     }
 
@@ -486,19 +523,41 @@ impl PyMatcher {
         self.preset.map(Preset::name)
     }
 
-    /// Matching threads (the matcher's own pool; 1: none).
+    /// Matching threads (the matcher's own pool; 1: none; unused on the GPU).
     #[getter]
     fn threads(&self) -> usize {
         self.threads
     }
 
+    /// Where it matches: "cpu" or "gpu".
+    #[getter]
+    fn device(&self) -> &'static str {
+        self.device.name()
+    }
+
+    /// Where the last image size's matcher runs: "N thread(s)", or the GPU adapter and its
+    /// kind (lavapipe says `llvmpipe ... Cpu`: a software driver, whose times are no GPU's);
+    /// None before the first compute.
+    #[getter]
+    fn runs_on(&self) -> PyResult<Option<String>> {
+        let guard = self.state.try_lock().map_err(|_| {
+            PyRuntimeError::new_err(
+                "this Matcher is computing in another thread: use one Matcher per thread",
+            )
+        })?;
+        Ok(guard.as_ref().map(|s| s.matcher.runs_on()))
+    }
+
     fn __repr__(&self) -> String {
         format!(
-            "stereopilot.Matcher({}, disparities {}..{}, {} thread(s))",
+            "stereopilot.Matcher({}, disparities {}..{}, {})",
             describe(&self.params),
             self.params.range.min(),
             self.params.range.max(),
-            self.threads
+            match self.device {
+                Device::Cpu => format!("{} thread(s)", self.threads),
+                Device::Gpu => "on the GPU".to_string(),
+            }
         )
     }
 }
@@ -835,6 +894,13 @@ fn sim_run<'py>(
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMatcher>()?;
+    m.add("DeviceUnavailable", m.py().get_type::<DeviceUnavailable>())?;
+    let devices: Vec<&str> = Device::ALL
+        .into_iter()
+        .filter(|d| d.built())
+        .map(Device::name)
+        .collect();
+    m.add("DEVICES", devices)?;
     m.add_function(wrap_pyfunction!(encode, m)?)?;
     m.add_function(wrap_pyfunction!(decide, m)?)?;
     m.add_function(wrap_pyfunction!(load_scene, m)?)?;

@@ -22,10 +22,12 @@ from typing import Optional, Tuple
 import numpy as np
 
 from . import _native, cv, middlebury, sim
-from ._native import PRESETS, VECTOR_UNIT, Matcher
+from ._native import DEVICES, PRESETS, VECTOR_UNIT, DeviceUnavailable, Matcher
 
 __all__ = [
     "Matcher",
+    "DeviceUnavailable",
+    "DEVICES",
     "Decision",
     "Region",
     "decide",

@@ -9,6 +9,12 @@ PRESETS: List[str]
 """The preset names: fast, balanced, quality, steer, planes."""
 VECTOR_UNIT: str
 """Which vector kernels run on this CPU (AVX2, NEON or portable)."""
+DEVICES: List[str]
+"""The devices this build can match on: ["cpu"], or ["cpu", "gpu"] with the gpu feature."""
+
+class DeviceUnavailable(RuntimeError):
+    """The device asked for cannot match here: the GPU in a build without the gpu feature,
+    or no GPU adapter at all."""
 
 class Matcher:
     """A stereo matcher with the command line's settings.
@@ -21,6 +27,12 @@ class Matcher:
     Matcher reused across frames allocates nothing but its result (none with ``out=``).
     ``compute`` releases the GIL; use one Matcher per thread (a second thread computing on
     the same Matcher at once gets a RuntimeError).
+
+    ``device="gpu"`` matches with wgpu compute shaders, the map equal to the CPU's bit for
+    bit, in a package built with the ``gpu`` feature (``maturin build --features gpu``;
+    :data:`DEVICES` lists what this build has). Asking for it without the feature, or where
+    no GPU adapter exists, raises :class:`DeviceUnavailable`; settings the GPU does not
+    match (the speckle filter, the segment fill, ...) raise ValueError.
     """
 
     def __init__(
@@ -54,6 +66,7 @@ class Matcher:
         p2: Optional[int] = None,
         paths: Optional[int] = None,
         threads: int = 1,
+        device: str = "cpu",
     ) -> None: ...
     def compute(
         self,
@@ -87,6 +100,15 @@ class Matcher:
     def preset(self) -> Optional[str]: ...
     @property
     def threads(self) -> int: ...
+    @property
+    def device(self) -> str:
+        """Where it matches: "cpu" or "gpu"."""
+        ...
+    @property
+    def runs_on(self) -> Optional[str]:
+        """Where the last image size's matcher runs ("1 thread(s)", or the GPU adapter and
+        its kind; lavapipe's says Cpu); None before the first compute."""
+        ...
 
 def encode(left_speed: int, right_speed: int, order: str = "left-right") -> int: ...
 def decide(
