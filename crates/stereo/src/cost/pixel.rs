@@ -1,6 +1,8 @@
 //! Per-pixel matching costs, as a trait so each kernel is compiled once per cost with the
 //! cost inlined (no branch on the cost in the inner loops). Window costs are sums of these.
 
+use crate::base::params::{Cost, MatchParams, Prefilter};
+
 /// A cost-curve entry that was not searched (the right window would leave the image).
 pub(crate) const UNSEARCHED: u32 = u32::MAX;
 
@@ -327,4 +329,19 @@ impl PixelCost for Hamming32 {
 /// Whether window sums of `area` pixels, each costing at most `pixel_max`, fit a `u16` lane.
 pub(crate) fn fits_u16(pixel_max: u64, area: u64) -> bool {
     pixel_max * area <= u16::MAX as u64
+}
+
+/// The largest per-pixel cost for these parameters: the bound that picks `u16` or `u32`
+/// lanes.
+pub(crate) fn pixel_max(p: &MatchParams) -> u64 {
+    let v: u64 = if p.prefilter == Prefilter::XSobel {
+        62
+    } else {
+        255
+    };
+    match p.cost {
+        Cost::Sad => v,
+        Cost::Ssd | Cost::Zncc => v * v,
+        Cost::Census => p.census.bits() as u64,
+    }
 }

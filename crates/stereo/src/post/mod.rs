@@ -1,8 +1,9 @@
 //! Map-level post-processing: the speckle filter ([`speckle`]), the segmentation-guided
-//! plane fill ([`segment`]), scanline hole filling and the confidence they leave ([`holes`]).
-//! The left-right check runs with the selection, in [`crate::matcher`].
+//! plane fill ([`segment`]), scanline hole filling and the confidence they leave ([`holes`]),
+//! and the left-right check ([`lr`]), which runs on each row's costs as they are selected.
 
 pub(crate) mod holes;
+pub(crate) mod lr;
 pub mod segment;
 pub(crate) mod speckle;
 

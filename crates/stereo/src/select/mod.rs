@@ -1,15 +1,15 @@
 //! Choosing a disparity from a pixel's cost curve: the winner ([`winner`]: the first
-//! minimum), the uniqueness test (here) and the sub-pixel fit ([`subpixel`]).
+//! minimum), the uniqueness test (here) and the sub-pixel fit ([`subpixel`]); [`row`] holds
+//! a row's selection scratch.
 
+pub(crate) mod row;
 mod subpixel;
 mod winner;
 
 use crate::base::params::{PostParams, Subpixel};
 use crate::cost::UNSEARCHED;
 pub(crate) use subpixel::subpixel_offset;
-#[cfg(target_arch = "x86_64")]
-pub(crate) use winner::argmin_u16_avx2;
-pub(crate) use winner::{Lane, argmin};
+pub(crate) use winner::{Lane, argmin, argmin_u16};
 
 /// Selects from a cost curve ([`UNSEARCHED`] where not searched): the winner `k` (ties to
 /// the smallest) and its refined position, or `None` when nothing was searched or the

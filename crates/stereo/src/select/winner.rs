@@ -158,3 +158,15 @@ pub(crate) fn argmin_u16_avx2(curve: &[u16]) -> Option<(u16, usize)> {
     }
     Some((m, chunks.len() * 16 + tail.iter().position(|&v| v == m)?))
 }
+
+/// The first minimum of a `u16` curve, by the AVX2 kernel with `AVX` (only inside AVX2
+/// code).
+#[inline(always)]
+pub(crate) fn argmin_u16<const AVX: bool>(curve: &[u16]) -> Option<(u16, usize)> {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: `AVX` is set only in AVX2 code, run only on AVX2 CPUs.
+        return unsafe { argmin_u16_avx2(curve) };
+    }
+    argmin(curve)
+}

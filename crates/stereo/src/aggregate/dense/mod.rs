@@ -13,8 +13,8 @@
 //!   baseline and for AVX2, and chosen at run time; on aarch64 the fused path has NEON
 //!   kernels ([`crate::aggregate::dense::neon`]) and the rest of the baseline vectorises.
 //!
-//! The dense and SGM modes both start here; [`crate::matcher`] turns each row's costs into
-//! disparities (or into the SGM volume).
+//! The dense and SGM modes both start here; [`frame`] turns each row's costs into
+//! disparities, [`crate::aggregate::sgm`]'s frame into the SGM volume.
 //!
 //! Borders (documented behaviour, shared with the reference in [`crate::reference`]):
 //!
@@ -27,6 +27,7 @@
 
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx2;
+pub(crate) mod frame;
 // Where no vector instruction set runs them (armv7), only the tests call the register kernels.
 #[cfg_attr(
     not(any(target_arch = "x86_64", target_arch = "aarch64")),
@@ -38,11 +39,25 @@ pub(crate) mod neon;
 
 use crate::base::disparity::INVALID;
 use crate::base::image::Plane;
-use crate::base::params::PostParams;
-use crate::cost::PixelCost;
-use crate::cost::UNSEARCHED;
-use crate::prepare::rows::{RowPair, reversed};
+use crate::base::params::{Cost, MatchParams, Mode, PostParams};
+use crate::cost::{PixelCost, UNSEARCHED, fits_u16, pixel_max};
+use crate::prepare::rows::{PxBuffers, PxKind, RowBuffers, RowPair, reversed};
 use crate::select::Lane;
+
+/// The dense lanes of the fused kernel ([`select_row`]), where it applies: SAD or
+/// census with no stage that needs a whole cost row (texture threshold and widening, ZNCC,
+/// the left-right check). Its column sums are `u16`, which needs `pixel_max * window <=
+/// 65535` (at most `255 * 63`); its row sums are `u16` where the whole window's bound fits
+/// too (`Some(true)`), else `u32` (`Some(false)`).
+pub(crate) fn fused_lanes(p: &MatchParams) -> Option<bool> {
+    let n = p.window.size() as u64;
+    let usable = p.mode == Mode::Dense
+        && matches!(p.cost, Cost::Sad | Cost::Census)
+        && p.post.lr_check.is_none()
+        && p.post.texture_threshold == 0.0
+        && fits_u16(pixel_max(p), n);
+    usable.then(|| fits_u16(pixel_max(p), n * n))
+}
 
 /// Scratch for one image size, allocated once when the matcher is built.
 #[derive(Debug)]
@@ -231,63 +246,6 @@ unsafe fn horizontal_avx2(s: &mut DenseScratch, rad: usize, dmin: usize) {
     horizontal(s, rad, dmin)
 }
 
-/// Row buffers for the kernel: the reversed right rows entering and leaving the window.
-#[derive(Debug)]
-pub(crate) struct RowBuffers<T> {
-    add: Vec<T>,
-    sub: Vec<T>,
-}
-
-/// Which pixels the kernels read: grey values, census codes of up to 32 or of 64 bits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum PxKind {
-    Bytes,
-    Codes32,
-    Codes,
-}
-
-/// Row buffers for each pixel type; only the one in use has its full size.
-#[derive(Debug)]
-pub(crate) struct PxBuffers {
-    bytes: RowBuffers<u8>,
-    codes32: RowBuffers<u32>,
-    codes: RowBuffers<u64>,
-}
-
-impl PxBuffers {
-    pub(crate) fn new(kind: PxKind, width: usize, nd: usize, dmin: usize) -> Self {
-        let w = |k: PxKind| if k == kind { width } else { 0 };
-        Self {
-            bytes: RowBuffers::new(w(PxKind::Bytes), nd, dmin, 0),
-            codes32: RowBuffers::new(w(PxKind::Codes32), nd, dmin, 0),
-            codes: RowBuffers::new(w(PxKind::Codes), nd, dmin, 0),
-        }
-    }
-}
-
-/// The pixel types the kernels read, and where [`PxBuffers`] keeps their row buffers.
-pub(crate) trait StripPx: Copy + Default + Send + Sync {
-    fn pick(b: &mut PxBuffers) -> &mut RowBuffers<Self>;
-}
-
-impl StripPx for u8 {
-    fn pick(b: &mut PxBuffers) -> &mut RowBuffers<u8> {
-        &mut b.bytes
-    }
-}
-
-impl StripPx for u32 {
-    fn pick(b: &mut PxBuffers) -> &mut RowBuffers<u32> {
-        &mut b.codes32
-    }
-}
-
-impl StripPx for u64 {
-    fn pick(b: &mut PxBuffers) -> &mut RowBuffers<u64> {
-        &mut b.codes
-    }
-}
-
 /// One horizontal strip of the image and the scratch its thread owns.
 #[derive(Debug)]
 pub(crate) struct Strip {
@@ -318,20 +276,6 @@ impl Strip {
             })
             .filter(|s| !s.rows.is_empty())
             .collect()
-    }
-}
-
-impl<T: Copy> RowBuffers<T> {
-    pub(crate) fn new(width: usize, nd: usize, dmin: usize, pad: T) -> Self {
-        Self {
-            add: vec![pad; width + nd + dmin],
-            sub: vec![pad; width + nd + dmin],
-        }
-    }
-
-    /// The first buffer, for kernels that need one reversed row at a time.
-    pub(crate) fn one(&mut self) -> &mut [T] {
-        &mut self.add
     }
 }
 

@@ -10,13 +10,13 @@
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+pub(crate) mod frame;
 
-use crate::aggregate::dense::{PxBuffers, PxKind};
 use crate::base::disparity::DisparityMap;
 use crate::base::image::Plane;
 use crate::cost::PixelCost;
 use crate::cost::UNSEARCHED;
-use crate::prepare::rows::reversed;
+use crate::prepare::rows::{PxBuffers, PxKind, StripPx, reversed};
 use crate::select::Lane;
 
 /// Scratch and the block map, allocated once.
@@ -37,9 +37,8 @@ pub(crate) struct GridWorker {
     acc32: Vec<u32>,
     /// One block's cost curve, [`UNSEARCHED`] where not searched, for selection.
     pub(crate) curve: Vec<u32>,
-    /// Its own reversed-row buffers where several workers run at once (the single worker
-    /// borrows the matcher's).
-    pub(crate) rev: Option<PxBuffers>,
+    /// Its reversed-row buffers.
+    rev: PxBuffers,
     avx2: bool,
 }
 
@@ -49,31 +48,38 @@ pub(crate) fn blocks_along(len: usize, block: usize) -> usize {
 }
 
 impl GridWorker {
-    fn new(n: usize, nd: usize, width: usize, narrow: bool, rev: Option<PxBuffers>) -> Self {
+    fn new((n, nd, dmin): (usize, usize, usize), width: usize, narrow: bool, kind: PxKind) -> Self {
         let bw = blocks_along(width, n);
         let (a16, a32) = if narrow { (nd * bw, 0) } else { (0, nd * bw) };
         Self {
             acc16: vec![0; a16],
             acc32: vec![0; a32],
             curve: vec![0; nd],
-            rev,
+            rev: PxBuffers::new(kind, width, nd, dmin),
             avx2: crate::base::cpu::detect_avx2(),
         }
     }
 }
 
 impl GridScratch {
-    /// Scratch for `n x n` blocks, with `u16` sums where `narrow`, and one worker.
-    pub(crate) fn new(n: usize, nd: usize, width: usize, height: usize, narrow: bool) -> Self {
+    /// Scratch for `n x n` blocks searching `nd` disparities from `dmin`, with `u16` sums
+    /// where `narrow`, reading `kind` pixels, and one worker.
+    pub(crate) fn new(
+        shape: (usize, usize, usize),
+        (width, height): (usize, usize),
+        narrow: bool,
+        kind: PxKind,
+    ) -> Self {
+        let n = shape.0;
         let (bw, bh) = (blocks_along(width, n), blocks_along(height, n));
         Self {
             blocks: DisparityMap::new(bw, bh),
-            workers: vec![GridWorker::new(n, nd, width, narrow, None)],
+            workers: vec![GridWorker::new(shape, width, narrow, kind)],
         }
     }
 
     /// One worker per thread (at most one per block row), each with its own reversed-row
-    /// buffers of `kind` pixels; a single worker borrowing the matcher's for one thread.
+    /// buffers of `kind` pixels.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn set_threads(
         &mut self,
@@ -87,8 +93,7 @@ impl GridScratch {
         let count = threads.clamp(1, self.blocks.height().max(1));
         self.workers = (0..count)
             .map(|_| {
-                let rev = (count > 1).then(|| PxBuffers::new(kind, width, nd, dmin));
-                let mut w = GridWorker::new(n, nd, width, narrow, rev);
+                let mut w = GridWorker::new((n, nd, dmin), width, narrow, kind);
                 w.avx2 &= avx2;
                 w
             })
@@ -201,7 +206,7 @@ fn block_row<C: PixelCost, H: Lane>(
 
 /// Computes the cost curve of every block in the block rows `rows` in turn and stores
 /// `block_done(by, bx, curve)`, its disparity, in `blocks` (those block rows of the block
-/// map, `bw` blocks each). `rev` is a reversed-row buffer of `width + nd + min` pixels.
+/// map, `bw` blocks each).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn for_each_block<C: PixelCost>(
     s: &mut GridWorker,
@@ -212,10 +217,12 @@ pub(crate) fn for_each_block<C: PixelCost>(
     left: &Plane<C::Px>,
     right: &Plane<C::Px>,
     pad: C::Px,
-    rev: &mut [C::Px],
     blocks: &mut [f32],
     block_done: impl Fn(usize, usize, &mut [u32]) -> f32,
-) {
+) where
+    C::Px: StripPx,
+{
+    let rev = C::Px::pick(&mut s.rev).one();
     let nd = s.curve.len();
     let bw = blocks.len() / rows.len().max(1);
     let shape = (n, nd, dmin, w);

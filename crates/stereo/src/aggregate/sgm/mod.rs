@@ -33,6 +33,7 @@
 //!   volume explicitly in `u32`; property tests require the fast version to equal it bit for bit.
 
 pub(crate) mod chunks;
+pub(crate) mod frame;
 pub(crate) mod kernels;
 pub(crate) mod rows;
 
