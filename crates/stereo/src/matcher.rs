@@ -18,15 +18,14 @@
 //!    ([`crate::post::holes`]), and each pixel's [`Confidence`]: measured, plane-filled,
 //!    hole-filled or invalid.
 
-use crate::aggregate::dense::{self, Strip, fused_lanes};
+use crate::aggregate::dense::{self, Strip};
 use crate::aggregate::grid::{self, GridScratch};
 use crate::aggregate::sgm::frame::{self as sgm_frame, SgmScratch};
-use crate::aggregate::sgm::rows as sgm_rows;
 use crate::base::disparity::DisparityMap;
-use crate::base::error::{MatchError, try_zeroed};
+use crate::base::error::{MatchError, bytes_of, try_zeroed};
 use crate::base::image::{ImageView, Plane};
 use crate::base::par::both;
-use crate::base::params::{ConfigError, Cost, MatchParams, Mode, Prefilter};
+use crate::base::params::{ConfigError, Cost, MatchParams, Mode};
 use crate::cost::window::Ctx;
 use crate::cost::{Hamming, Hamming32, PixelCost, Product, Sad, Ssd, fits_u16, pixel_max};
 use crate::post::segment::{Confidence, SegmentFill};
@@ -124,11 +123,6 @@ impl MemoryEstimate {
     }
 }
 
-/// `n` elements of `T`, saturating.
-fn bytes_of<T>(n: u64) -> u64 {
-    n.saturating_mul(std::mem::size_of::<T>() as u64)
-}
-
 impl Matcher {
     /// An upper bound of the memory [`Matcher::new`] followed by
     /// [`with_threads(threads)`](Matcher::with_threads) allocates for these parameters and
@@ -144,142 +138,17 @@ impl Matcher {
     ) -> MemoryEstimate {
         let (w, h) = (width as u64, height as u64);
         let pixels = w.saturating_mul(h);
-        let nd = params.range.count() as u64;
-        let dmin = params.range.min() as u64;
-        let np = nd.div_ceil(sgm_rows::LANES as u64) * sgm_rows::LANES as u64;
-        let px = match PxKind::of(params) {
-            PxKind::Bytes => 1,
-            PxKind::Codes32 => 4,
-            PxKind::Codes => 8,
-        };
-        // The reversed right rows of one strip: `2 x (width + nd + dmin)` pixels.
-        let rev = w
-            .saturating_add(nd)
-            .saturating_add(dmin)
-            .saturating_mul(2 * px);
-        let lr = params.post.lr_check.is_some();
-        let rows = |lr_bytes: u64| -> u64 {
-            let n = w.saturating_add(nd).saturating_add(dmin);
-            let base = bytes_of::<u32>(w.saturating_mul(2))
-                .saturating_add(w)
-                .saturating_add(bytes_of::<usize>(w));
-            if lr {
-                base.saturating_add(n.saturating_mul(2 * lr_bytes))
-            } else {
-                base
-            }
-        };
-        let dense_scratch = |fused: bool| -> u64 {
-            let small = bytes_of::<u16>(nd).saturating_add(bytes_of::<u32>(nd));
-            if fused {
-                bytes_of::<u16>(nd.saturating_mul(w)).saturating_add(small)
-            } else {
-                bytes_of::<u32>(nd.saturating_mul(w).saturating_mul(2))
-                    .saturating_add(bytes_of::<u32>(nd.saturating_mul(w.saturating_add(1))))
-                    .saturating_add(small)
-            }
-        };
         let mut parts: Vec<(&'static str, u64)> = Vec::new();
         match params.mode {
-            Mode::Dense => {
-                // One strip from `new`, then `threads` more from `with_threads`.
-                let strips = 1 + (threads.clamp(1, height.max(1)) as u64);
-                let per = dense_scratch(fused_lanes(params).is_some())
-                    .saturating_add(rev)
-                    .saturating_add(rows(4));
-                parts.push((
-                    "dense cost rows (width x disparities, per thread)",
-                    per.saturating_mul(strips),
-                ));
-            }
-            Mode::Grid => {
-                let n = params.window.size() as u64;
-                let (bw, bh) = (w.div_ceil(n), h.div_ceil(n));
-                let narrow = fits_u16(pixel_max(params), n * n);
-                let acc = nd
-                    .saturating_mul(bw)
-                    .saturating_mul(if narrow { 2 } else { 4 });
-                let worker = acc.saturating_add(bytes_of::<u32>(nd));
-                parts.push((
-                    "grid block costs",
-                    worker
-                        .saturating_add(bytes_of::<f32>(bw.saturating_mul(bh)))
-                        .saturating_add(rev),
-                ));
-                if threads > 1 {
-                    // One worker per thread with its own reversed rows, made beside the first.
-                    let workers = threads.clamp(1, bh.max(1) as usize) as u64;
-                    parts.push((
-                        "grid block costs per thread",
-                        worker.saturating_add(rev).saturating_mul(workers),
-                    ));
-                }
-            }
-            Mode::Sgm => {
-                let volume = pixels.saturating_mul(np);
-                parts.push((
-                    "SGM cost volume and aggregate (width x height x disparities x 3 bytes)",
-                    volume.saturating_add(bytes_of::<u16>(volume)),
-                ));
-                let state = np.saturating_add(2);
-                let paths = bytes_of::<u16>(w.saturating_mul(state).saturating_mul(6))
-                    .saturating_add(bytes_of::<u16>(w.saturating_mul(6)))
-                    .saturating_add(w.saturating_mul(state).saturating_mul(6))
-                    .saturating_add(bytes_of::<u16>(w));
-                let nibbles =
-                    bytes_of::<u64>(w.saturating_add(nd).saturating_add(dmin).saturating_mul(2));
-                let strip = nibbles
-                    .saturating_add(dense_scratch(false))
-                    .saturating_add(rev);
-                parts.push((
-                    "SGM path state (width x disparities)",
-                    paths
-                        .saturating_add(bytes_of::<u16>(w.saturating_mul(np)))
-                        .saturating_add(strip),
-                ));
-                if threads > 1 {
-                    // A strip's scratch per thread for the cost volume; the backward pass's
-                    // path state, three rows of sums and its selection rows.
-                    let strips = threads.clamp(1, height.max(1)) as u64;
-                    parts.push((
-                        "SGM scratch per thread",
-                        strip
-                            .saturating_mul(strips)
-                            .saturating_add(paths)
-                            .saturating_add(bytes_of::<u16>(w.saturating_mul(np).saturating_mul(3)))
-                            .saturating_add(rows(2)),
-                    ));
-                }
-            }
+            Mode::Dense => parts.push((
+                "dense cost rows (width x disparities, per thread)",
+                dense::frame::bytes(params, (w, h), threads),
+            )),
+            Mode::Grid => grid::frame::bytes(params, (w, h), threads, &mut parts),
+            Mode::Sgm => SgmScratch::bytes(params, (w, h), threads, &mut parts),
         }
-        let prepared = if params.prefilter == Prefilter::XSobel {
-            pixels.saturating_mul(2)
-        } else if params.cost == Cost::Census {
-            pixels.saturating_mul(2 * px)
-        } else {
-            0
-        };
-        if prepared > 0 {
-            parts.push(("transformed images (prefilter or census codes)", prepared));
-        }
-        let integral = bytes_of::<u64>(w.saturating_add(1).saturating_mul(h.saturating_add(1)));
-        let integrals = match (
-            params.cost == Cost::Zncc,
-            params.post.texture_threshold > 0.0,
-        ) {
-            (true, true) => 5,
-            (true, false) => 4,
-            (false, true) => 1,
-            (false, false) => 0,
-        };
-        if integrals > 0 {
-            parts.push((
-                "integral images (ZNCC, texture threshold)",
-                integral.saturating_mul(integrals),
-            ));
-        }
-        let lr_bytes = if params.mode == Mode::Sgm { 2 } else { 4 };
-        parts.push(("selection rows", rows(lr_bytes)));
+        Prepared::bytes(params, (w, h), &mut parts);
+        parts.push(("selection rows", RowScratch::bytes(w, params)));
         if params.post.speckle.is_some() {
             parts.push((
                 "speckle filter",

@@ -45,3 +45,8 @@ pub(crate) fn try_zeroed<T: Clone + Default>(
     v.resize(n, T::default());
     Ok(v)
 }
+
+/// The bytes of `n` elements of `T`, saturating: what a memory estimate counts.
+pub(crate) fn bytes_of<T>(n: u64) -> u64 {
+    n.saturating_mul(std::mem::size_of::<T>() as u64)
+}

@@ -3,6 +3,7 @@
 //! SGM totals), in one pass, with its scratch owned from construction.
 
 use crate::base::disparity::{INVALID, is_valid};
+use crate::base::error::bytes_of;
 #[cfg(target_arch = "x86_64")]
 use crate::base::lanes::avx2::Avx2;
 #[cfg(target_arch = "aarch64")]
@@ -25,6 +26,19 @@ pub(crate) struct LrScratch {
 }
 
 impl LrScratch {
+    /// The bytes [`LrScratch::new`] allocates.
+    pub(crate) fn bytes(width: u64, params: &MatchParams) -> u64 {
+        let right_k = bytes_of::<u32>(width);
+        if params.post.lr_check.is_none() {
+            return right_k;
+        }
+        let n = width
+            .saturating_add(params.range.count() as u64)
+            .saturating_add(params.range.min() as u64);
+        let lane = if params.mode == Mode::Sgm { 2 } else { 4 };
+        right_k.saturating_add(n.saturating_mul(2 * lane))
+    }
+
     /// The scratch of `params`' check for rows of `width` (none without the check).
     pub(crate) fn new(width: usize, params: &MatchParams) -> Self {
         let mut s = Self {

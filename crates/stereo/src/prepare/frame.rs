@@ -2,7 +2,7 @@
 //! ZNCC statistics and the texture measure, in buffers owned from construction so that a frame
 //! allocates nothing.
 
-use crate::base::error::try_zeroed;
+use crate::base::error::{bytes_of, try_zeroed};
 use crate::base::image::{ImageView, Plane};
 use crate::base::par::both;
 use crate::base::params::{ConfigError, Cost, MatchParams, Prefilter};
@@ -28,6 +28,29 @@ pub(crate) struct Prepared {
 }
 
 impl Prepared {
+    /// What [`Prepared::new`] allocates, as parts of a memory estimate.
+    pub(crate) fn bytes(p: &MatchParams, (w, h): (u64, u64), parts: &mut Vec<(&'static str, u64)>) {
+        let pixels = w.saturating_mul(h);
+        let images = match PxKind::of(p) {
+            _ if p.prefilter == Prefilter::XSobel => pixels.saturating_mul(2),
+            PxKind::Codes32 => bytes_of::<u32>(pixels.saturating_mul(2)),
+            PxKind::Codes => bytes_of::<u64>(pixels.saturating_mul(2)),
+            PxKind::Bytes => 0,
+        };
+        if images > 0 {
+            parts.push(("transformed images (prefilter or census codes)", images));
+        }
+        let zncc = if p.cost == Cost::Zncc { 4 } else { 0 };
+        let integrals = zncc + u64::from(p.post.texture_threshold > 0.0);
+        if integrals > 0 {
+            let one = bytes_of::<u64>(w.saturating_add(1).saturating_mul(h.saturating_add(1)));
+            parts.push((
+                "integral images (ZNCC, texture threshold)",
+                one.saturating_mul(integrals),
+            ));
+        }
+    }
+
     /// The buffers `p` needs for `width x height` images.
     pub(crate) fn new(p: &MatchParams, width: usize, height: usize) -> Result<Self, ConfigError> {
         let pixels = Some(width * height);

@@ -53,6 +53,20 @@ pub(crate) struct PxBuffers {
 }
 
 impl PxBuffers {
+    /// The bytes [`PxBuffers::new`] allocates: two reversed rows of `width + nd + dmin`
+    /// pixels of `kind`.
+    pub(crate) fn bytes(kind: PxKind, width: u64, nd: u64, dmin: u64) -> u64 {
+        let px = match kind {
+            PxKind::Bytes => 1,
+            PxKind::Codes32 => 4,
+            PxKind::Codes => 8,
+        };
+        width
+            .saturating_add(nd)
+            .saturating_add(dmin)
+            .saturating_mul(2 * px)
+    }
+
     pub(crate) fn new(kind: PxKind, width: usize, nd: usize, dmin: usize) -> Self {
         let w = |k: PxKind| if k == kind { width } else { 0 };
         Self {

@@ -2,6 +2,7 @@
 //! window radius, and the left-right check's scratch. Owned from construction, one per thread
 //! that selects rows.
 
+use crate::base::error::bytes_of;
 use crate::base::params::MatchParams;
 use crate::post::lr::LrScratch;
 
@@ -15,6 +16,14 @@ pub(crate) struct RowScratch {
 }
 
 impl RowScratch {
+    /// The bytes [`RowScratch::new`] allocates.
+    pub(crate) fn bytes(width: u64, params: &MatchParams) -> u64 {
+        bytes_of::<u32>(width)
+            .saturating_add(width)
+            .saturating_add(bytes_of::<usize>(width))
+            .saturating_add(LrScratch::bytes(width, params))
+    }
+
     /// The scratch for rows of `width` selected with `params` (the left-right check's only
     /// where it is on).
     pub(crate) fn new(width: usize, params: &MatchParams) -> Self {

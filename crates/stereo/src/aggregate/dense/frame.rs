@@ -11,7 +11,7 @@ use crate::base::params::{Cost, MatchParams};
 use crate::cost::window::Ctx;
 use crate::cost::{PixelCost, UNSEARCHED};
 use crate::post::lr::lr_check_rows;
-use crate::prepare::rows::{PxKind, StripPx};
+use crate::prepare::rows::{PxBuffers, PxKind, StripPx};
 use crate::select;
 use crate::select::row::RowScratch;
 
@@ -40,6 +40,17 @@ pub(crate) fn strips(
         (s, RowScratch::new(width, p))
     })
     .collect()
+}
+
+/// What [`strips`] allocates for one thread, then again for `threads` (the old strips and
+/// the new coexist for a moment in [`crate::Matcher::with_threads`]).
+pub(crate) fn bytes(p: &MatchParams, (w, h): (u64, u64), threads: usize) -> u64 {
+    let (nd, dmin) = (p.range.count() as u64, p.range.min() as u64);
+    let strips = 1 + (threads.clamp(1, h.max(1) as usize) as u64);
+    DenseScratch::bytes(w, nd, fused_lanes(p).is_some())
+        .saturating_add(PxBuffers::bytes(PxKind::of(p), w, nd, dmin))
+        .saturating_add(RowScratch::bytes(w, p))
+        .saturating_mul(strips)
 }
 
 /// Matches a frame's rows into `map`, the strips on `pool`'s threads.

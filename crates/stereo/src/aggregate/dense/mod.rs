@@ -38,6 +38,7 @@ pub(crate) mod kernels;
 pub(crate) mod neon;
 
 use crate::base::disparity::INVALID;
+use crate::base::error::bytes_of;
 use crate::base::image::Plane;
 use crate::base::params::{Cost, MatchParams, Mode, PostParams};
 use crate::cost::{PixelCost, UNSEARCHED, fits_u16, pixel_max};
@@ -82,6 +83,19 @@ pub(crate) struct DenseScratch {
 }
 
 impl DenseScratch {
+    /// The bytes [`DenseScratch::new`] allocates.
+    pub(crate) fn bytes(width: u64, nd: u64, fused: bool) -> u64 {
+        let small = bytes_of::<u16>(nd).saturating_add(bytes_of::<u32>(nd));
+        let cells = nd.saturating_mul(width);
+        if fused {
+            bytes_of::<u16>(cells).saturating_add(small)
+        } else {
+            bytes_of::<u32>(cells.saturating_mul(2))
+                .saturating_add(bytes_of::<u32>(nd.saturating_mul(width.saturating_add(1))))
+                .saturating_add(small)
+        }
+    }
+
     /// Scratch for the `u32` kernels ([`for_each_row`] with [`horizontal_row`]) or, with
     /// `fused`, for the `u16` column sums of [`select_row`] (no cost row is kept).
     pub(crate) fn new(width: usize, nd: usize, fused: bool) -> Self {

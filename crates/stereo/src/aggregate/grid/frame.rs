@@ -4,13 +4,42 @@
 
 use crate::aggregate::grid::{GridScratch, GridWorker, for_each_block};
 use crate::base::disparity::INVALID;
+use crate::base::error::bytes_of;
 use crate::base::image::Plane;
 use crate::base::par::share;
-use crate::base::params::Cost;
-use crate::cost::PixelCost;
+use crate::base::params::{Cost, MatchParams};
 use crate::cost::window::Ctx;
-use crate::prepare::rows::StripPx;
+use crate::cost::{PixelCost, fits_u16, pixel_max};
+use crate::prepare::rows::{PxBuffers, PxKind, StripPx};
 use crate::select;
+
+/// What a grid matcher allocates, as parts of a memory estimate: a worker (its block row's
+/// sums, a block's curve, its reversed rows) and the block map; with threads, a worker per
+/// thread made beside the first.
+pub(crate) fn bytes(
+    p: &MatchParams,
+    (w, h): (u64, u64),
+    threads: usize,
+    parts: &mut Vec<(&'static str, u64)>,
+) {
+    let (n, nd) = (p.window.size() as u64, p.range.count() as u64);
+    let (bw, bh) = (w.div_ceil(n), h.div_ceil(n));
+    let lane = if fits_u16(pixel_max(p), n * n) { 2 } else { 4 };
+    let worker = nd
+        .saturating_mul(bw)
+        .saturating_mul(lane)
+        .saturating_add(bytes_of::<u32>(nd))
+        .saturating_add(PxBuffers::bytes(PxKind::of(p), w, nd, p.range.min() as u64));
+    let map = bytes_of::<f32>(bw.saturating_mul(bh));
+    parts.push(("grid block costs", worker.saturating_add(map)));
+    if threads > 1 {
+        let workers = threads.clamp(1, bh.max(1) as usize) as u64;
+        parts.push((
+            "grid block costs per thread",
+            worker.saturating_mul(workers),
+        ));
+    }
+}
 
 /// The grid mode: its pieces of block rows shared out on the pool's threads.
 pub(crate) fn run<C: PixelCost>(

@@ -8,7 +8,7 @@ use crate::aggregate::dense::{self, DenseScratch, Strip};
 use crate::aggregate::sgm::SgmParams;
 use crate::aggregate::sgm::rows::{self as sgm_rows, Pass, RowSgm};
 use crate::base::disparity::INVALID;
-use crate::base::error::try_zeroed;
+use crate::base::error::{bytes_of, try_zeroed};
 use crate::base::image::Plane;
 use crate::base::par::{both, each};
 use crate::base::params::{ConfigError, Cost, MatchParams, Subpixel};
@@ -72,6 +72,47 @@ struct SgmStrip {
 }
 
 impl SgmScratch {
+    /// What [`SgmScratch::new`] and [`SgmScratch::set_threads`] allocate, as parts of a
+    /// memory estimate.
+    pub(crate) fn bytes(
+        p: &MatchParams,
+        (w, h): (u64, u64),
+        threads: usize,
+        parts: &mut Vec<(&'static str, u64)>,
+    ) {
+        let (nd, dmin) = (p.range.count() as u64, p.range.min() as u64);
+        let row = w.saturating_mul(sgm_rows::padded(nd as usize) as u64);
+        let volume = row.saturating_mul(h);
+        parts.push((
+            "SGM cost volume and aggregate (width x height x disparities x 3 bytes)",
+            volume.saturating_add(bytes_of::<u16>(volume)),
+        ));
+        let paths = RowSgm::bytes(w, nd);
+        let nibbles = bytes_of::<u64>(w.saturating_add(nd).saturating_add(dmin).saturating_mul(2));
+        let strip = nibbles
+            .saturating_add(DenseScratch::bytes(w, nd, false))
+            .saturating_add(PxBuffers::bytes(PxKind::of(p), w, nd, dmin));
+        parts.push((
+            "SGM path state (width x disparities)",
+            paths
+                .saturating_add(bytes_of::<u16>(row))
+                .saturating_add(strip),
+        ));
+        if threads > 1 {
+            // A strip's scratch per thread for the cost volume; the backward pass's path
+            // state, three rows of sums and its selection rows.
+            let strips = threads.clamp(1, h.max(1) as usize) as u64;
+            parts.push((
+                "SGM scratch per thread",
+                strip
+                    .saturating_mul(strips)
+                    .saturating_add(paths)
+                    .saturating_add(bytes_of::<u16>(row.saturating_mul(3)))
+                    .saturating_add(RowScratch::bytes(w, p)),
+            ));
+        }
+    }
+
     /// The cost volume, its aggregate and the row state for `width x height` images.
     pub(crate) fn new(p: &MatchParams, width: usize, height: usize) -> Result<Self, ConfigError> {
         let (nd, dmin) = (p.range.count(), p.range.min() as usize);

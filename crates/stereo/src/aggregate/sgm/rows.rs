@@ -39,6 +39,7 @@
 pub(crate) use crate::aggregate::sgm::chunks::{LANES, Pen};
 use crate::aggregate::sgm::chunks::{Vert, Vert8};
 use crate::aggregate::sgm::kernels;
+use crate::base::error::bytes_of;
 use crate::base::lanes::Isa;
 #[cfg(target_arch = "x86_64")]
 use crate::base::lanes::avx2::Avx2;
@@ -122,6 +123,16 @@ pub(crate) enum Pass {
 }
 
 impl RowSgm {
+    /// The bytes [`RowSgm::new`] allocates for rows of `w` pixels (what grows with `w`): six
+    /// `u16` path states and their minima, six `u8` ones, the winners.
+    pub(crate) fn bytes(w: u64, nd: u64) -> u64 {
+        let state = (padded(nd as usize) as u64).saturating_add(2);
+        bytes_of::<u16>(w.saturating_mul(state).saturating_mul(6))
+            .saturating_add(bytes_of::<u16>(w.saturating_mul(6)))
+            .saturating_add(w.saturating_mul(state).saturating_mul(6))
+            .saturating_add(bytes_of::<u16>(w))
+    }
+
     pub(crate) fn new(w: usize, nd: usize) -> Self {
         let np = padded(nd);
         Self {
