@@ -7,6 +7,10 @@
 //! largest pixel cost, [`SGM_MAX_COST`] where the disparity is not searched, and 0 in the
 //! padding lanes.
 
+#[cfg(target_arch = "x86_64")]
+use crate::base::lanes::avx2::Avx2;
+#[cfg(target_arch = "aarch64")]
+use crate::base::lanes::neon::Neon;
 use crate::base::sgm_params::SGM_MAX_COST;
 use crate::cost::pixel::{PixelCost, UNSEARCHED};
 use crate::cost::zncc::ZNCC_SCALE;
@@ -57,7 +61,7 @@ pub(crate) fn row<C: PixelCost>(
     neon: bool,
 ) {
     #[cfg(target_arch = "aarch64")]
-    if neon && C::HAS_COST16_NEON {
+    if neon && C::HAS_COST16 {
         // SAFETY: NEON is part of the aarch64 baseline.
         return unsafe { row_neon::<C>(left, rev, dmin, nd, np, unit, out) };
     }
@@ -132,8 +136,7 @@ unsafe fn row_avx2<C: PixelCost>(
         let cut = _mm256_set1_epi16(searched as i16 - 1);
         for o0 in (0..full).step_by(16) {
             let rc: &[C::Px; 16] = r[o0..o0 + 16].try_into().expect("16 pixels");
-            // SAFETY: AVX2, by this function's contract.
-            let c = unsafe { C::cost16_avx2(l, rc) };
+            let c = C::cost16::<Avx2>(l, rc).0;
             let c = _mm256_min_epu16(c, dv);
             let v = _mm256_min_epu16(_mm256_mulhi_epu16(_mm256_sll_epi16(c, pre), mv), top);
             let v = if o0 + 16 > searched {
@@ -160,12 +163,12 @@ unsafe fn row_avx2<C: PixelCost>(
     }
 }
 
-/// [`row`] with the cost's 16-lane NEON kernel ([`PixelCost::cost16_neon`], bytes): whole
+/// [`row`] with the cost's 16-lane NEON kernel ([`PixelCost::cost16`], bytes): whole
 /// chunks of 16 disparities in vectors (the scalar tail of the AVX2 kernel for a last partial
 /// chunk), normalised exactly as [`SgmScale::apply_small`] does, in `u32` lanes:
 /// `min(min(c, d) m >> shift, 63)`.
 ///
-/// For a cost with `C::HAS_COST16_NEON` (asserted).
+/// For a cost with `C::HAS_COST16` (asserted).
 #[cfg(target_arch = "aarch64")]
 #[target_feature(enable = "neon")]
 fn row_neon<C: PixelCost>(
@@ -181,7 +184,7 @@ fn row_neon<C: PixelCost>(
     let w = left.len();
     let full = nd / 16 * 16;
     let (m, shift) = unit.scale.parts();
-    assert!(C::HAS_COST16_NEON && np >= nd && out.len() >= w * np && unit.d <= 256);
+    assert!(C::HAS_COST16 && np >= nd && out.len() >= w * np && unit.d <= 256);
     let dv = vdupq_n_u16(unit.d as u16);
     let mv = vdupq_n_u32(m);
     let sh = vdupq_n_s32(-(shift as i32));
@@ -196,8 +199,7 @@ fn row_neon<C: PixelCost>(
         let (oc, ot) = o.split_at_mut(full);
         for (o0, dst) in (0..full).step_by(16).zip(oc.as_chunks_mut::<16>().0) {
             let rc: &[C::Px; 16] = r[o0..o0 + 16].try_into().expect("16 pixels");
-            // SAFETY: NEON, by this function's contract.
-            let c = unsafe { C::cost16_neon(l, rc) };
+            let c = C::cost16::<Neon>(l, rc).0;
             let lo = scale(vminq_u16(vmovl_u8(vget_low_u8(c)), dv), mv, sh);
             let hi = scale(vminq_u16(vmovl_high_u8(c), dv), mv, sh);
             let v = vmovn_u16(vminq_u16(lo, vdupq_n_u16(SGM_MAX_COST)));

@@ -6,10 +6,15 @@
 //! where it does not (one kernel, [`select_row_in`], for both), and the pixel selects from
 //! them at once. Other shapes run the portable [`super::select_row`] kernel,
 //! which gives the same bits.
+//!
+//! The column sums' update that feeds it ([`slide_u16`]) is here too, over the same lanes,
+//! with the cost's own 16-lane kernel ([`PixelCost::cost16`]).
 
 use crate::base::disparity::INVALID;
 use crate::base::lanes::{Dwords, Isa, Lanes};
 use crate::base::params::{PostParams, Subpixel};
+use crate::cost::PixelCost;
+use crate::prepare::rows::RowPair;
 use crate::select::{Lane, argmin, select_with};
 
 /// Largest whole-chunk count with a register kernel (128 disparities).
@@ -143,6 +148,76 @@ pub(crate) fn select_row<S: Isa>(
     const _: () = assert!(MAX_CHUNKS == 8);
     go!(1 2 3 4 5 6 7 8);
     true
+}
+
+/// `V::N` lanes into `p` (at least that long: a panic otherwise).
+#[inline(always)]
+fn store<V: Lanes>(p: &mut [V::E], v: V) {
+    assert!(p.len() >= V::N);
+    // SAFETY: `p` holds at least `N` lanes.
+    unsafe { v.store(p.as_mut_ptr()) }
+}
+
+/// `colsum[x][k] += cost(la[x], ra[..]) - cost(ls[x], rs[..])` in `u16` lanes (wrapping),
+/// either row optional; with `SET` (and no `sub`), `colsum[x][k] = cost(la[x], ra[..])`.
+/// For `nd` a multiple of 16 and a cost with [`PixelCost::HAS_COST16`] (asserted): where
+/// a row enters and one leaves, pairs of vectors take the cost's `delta32` (on AVX2, SAD's
+/// two rows subtracted by one `vpmaddubsw`).
+#[inline(always)]
+pub(crate) fn slide_u16<S: Isa, C: PixelCost, const SET: bool>(
+    colsum: &mut [u16],
+    nd: usize,
+    dmin: usize,
+    add: RowPair<C::Px>,
+    sub: RowPair<C::Px>,
+) {
+    assert!(C::HAS_COST16 && nd > 0 && nd.is_multiple_of(16));
+    let w = colsum.len() / nd;
+    fn at<'a, T: Copy>(
+        x: usize,
+        base: usize,
+        nd: usize,
+        rows: RowPair<'a, T>,
+    ) -> Option<(T, &'a [[T; 16]])> {
+        rows.map(|(l, r)| (l[x], r[base..base + nd].as_chunks::<16>().0))
+    }
+    for (x, cs) in colsum.chunks_exact_mut(nd).enumerate() {
+        let base = w - 1 - x + dmin;
+        match (at(x, base, nd, add), at(x, base, nd, sub)) {
+            (Some((l, r)), None) if SET => {
+                for (c, r) in cs.chunks_exact_mut(16).zip(r) {
+                    store(c, S::widen_costs(C::cost16::<S>(l, r)));
+                }
+            }
+            (Some((l, r)), Some((l0, r0))) => {
+                let pairs = nd / 32;
+                let (r2, r02) = (r.as_flattened(), r0.as_flattened());
+                let (r2, r02) = (r2.as_chunks::<32>().0, r02.as_chunks::<32>().0);
+                for ((c, r), r0) in cs.chunks_exact_mut(32).zip(r2).zip(r02) {
+                    let [d0, d1] = C::delta32::<S>(l, r, l0, r0);
+                    let (c0, c1) = c.split_at_mut(16);
+                    store(c0, load::<S::U16>(c0).add(d0));
+                    store(c1, load::<S::U16>(c1).add(d1));
+                }
+                let (cs, r, r0) = (&mut cs[32 * pairs..], &r[2 * pairs..], &r0[2 * pairs..]);
+                for ((c, r), r0) in cs.chunks_exact_mut(16).zip(r).zip(r0) {
+                    let v = S::add_costs(load(c), C::cost16::<S>(l, r));
+                    store(c, S::sub_costs(v, C::cost16::<S>(l0, r0)));
+                }
+            }
+            (Some((l, r)), None) => {
+                for (c, r) in cs.chunks_exact_mut(16).zip(r) {
+                    store(c, S::add_costs(load(c), C::cost16::<S>(l, r)));
+                }
+            }
+            (None, Some((l0, r0))) => {
+                for (c, r0) in cs.chunks_exact_mut(16).zip(r0) {
+                    store(c, S::sub_costs(load(c), C::cost16::<S>(l0, r0)));
+                }
+            }
+            (None, None) => {}
+        }
+    }
 }
 
 #[cfg(test)]

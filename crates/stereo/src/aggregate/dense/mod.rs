@@ -10,8 +10,9 @@
 //! * Disparities are the inner, contiguous index, so every update is one straight pass over
 //!   `nd` lanes that the compiler vectorises (the right row is read reversed, so that
 //!   `R[x - d]` runs forward as `d` grows). The kernels are compiled twice on x86-64, for the
-//!   baseline and for AVX2, and chosen at run time; on aarch64 the fused path has NEON
-//!   kernels ([`crate::aggregate::dense::neon`]) and the rest of the baseline vectorises.
+//!   baseline and for AVX2, and chosen at run time; the fused path's `u16` column sums and
+//!   its row pass have register kernels ([`kernels`], written once over the lanes, for AVX2
+//!   and NEON), and the rest of the baseline vectorises.
 //!
 //! The dense and SGM modes both start here; [`frame`] turns each row's costs into
 //! disparities, [`crate::aggregate::sgm`]'s frame into the SGM volume.
@@ -25,8 +26,6 @@
 //!   `d <= x - radius`, so that the right window stays inside the right image. A pixel where
 //!   not even `min` fits (`x < min + radius`) is invalid: the right camera never saw it.
 
-#[cfg(target_arch = "x86_64")]
-pub(crate) mod avx2;
 pub(crate) mod frame;
 // Where no vector instruction set runs them (armv7), only the tests call the register kernels.
 #[cfg_attr(
@@ -34,12 +33,14 @@ pub(crate) mod frame;
     allow(dead_code)
 )]
 pub(crate) mod kernels;
-#[cfg(target_arch = "aarch64")]
-pub(crate) mod neon;
 
 use crate::base::disparity::INVALID;
 use crate::base::error::bytes_of;
 use crate::base::image::Plane;
+#[cfg(target_arch = "x86_64")]
+use crate::base::lanes::avx2::Avx2;
+#[cfg(target_arch = "aarch64")]
+use crate::base::lanes::neon::Neon;
 use crate::base::params::{Cost, MatchParams, Mode, PostParams};
 use crate::cost::{PixelCost, UNSEARCHED, fits_u16, pixel_max};
 use crate::prepare::rows::{PxBuffers, PxKind, RowBuffers, RowPair, reversed};
@@ -244,11 +245,11 @@ unsafe fn slide_rows_avx2<C: PixelCost, A: Lane, const SET: bool>(
     dmin: usize,
     rows: [RowPair<C::Px>; 2],
 ) {
-    if let (false, true, true, [add, sub]) = (SET, C::HAS_COST16, nd.is_multiple_of(16), rows)
+    if let (true, true, [add, sub]) = (C::HAS_COST16, nd.is_multiple_of(16), rows)
         && let Some(cs) = A::as_u16(colsum)
     {
-        // SAFETY: this function runs only on AVX2 CPUs.
-        return unsafe { crate::aggregate::dense::avx2::slide_u16::<C>(cs, nd, dmin, add, sub) };
+        // This function runs only on AVX2 CPUs, compiled for AVX2.
+        return kernels::slide_u16::<Avx2, C, SET>(cs, nd, dmin, add, sub);
     }
     slide_rows::<C, A, SET>(colsum, nd, dmin, rows)
 }
@@ -336,19 +337,16 @@ pub(crate) fn for_each_row<C: PixelCost, A: ColLane>(
         let colsum = A::colsum(s);
         #[cfg(target_arch = "aarch64")]
         if neon
-            && C::HAS_COST16_NEON
+            && C::HAS_COST16
             && nd.is_multiple_of(16)
             && let Some(cs) = A::as_u16(colsum)
         {
             let [add, sub] = rows;
-            // SAFETY: NEON is part of the aarch64 baseline.
-            unsafe {
-                if set {
-                    crate::aggregate::dense::neon::slide_u16::<C, true>(cs, nd, dmin, add, sub)
-                } else {
-                    crate::aggregate::dense::neon::slide_u16::<C, false>(cs, nd, dmin, add, sub)
-                }
-            };
+            if set {
+                kernels::slide_u16::<Neon, C, true>(cs, nd, dmin, add, sub)
+            } else {
+                kernels::slide_u16::<Neon, C, false>(cs, nd, dmin, add, sub)
+            }
             return;
         }
         let _ = neon;
@@ -417,7 +415,6 @@ pub(crate) fn select_row<H: Lane>(
     let (narrow, shape) = (size_of::<H>() == 2, (s.width, s.nd));
     #[cfg(target_arch = "aarch64")]
     if s.neon {
-        use crate::base::lanes::neon::Neon;
         let cs = &s.colsum16;
         if kernels::select_row::<Neon>(cs, shape, (rad, dmin), post, narrow, row) {
             return;
@@ -468,7 +465,7 @@ unsafe fn select_registers_avx2(
     narrow: bool,
     row: &mut [f32],
 ) -> bool {
-    kernels::select_row::<crate::base::lanes::avx2::Avx2>(cs, shape, rd, post, narrow, row)
+    kernels::select_row::<Avx2>(cs, shape, rd, post, narrow, row)
 }
 
 /// [`select_row_kernel`] compiled for AVX2.

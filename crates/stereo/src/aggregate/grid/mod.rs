@@ -8,12 +8,18 @@
 //! `d <= x0` (the right block must stay inside the right image); a block with `x0 < min`
 //! is invalid.
 
-#[cfg(target_arch = "x86_64")]
-mod avx2;
 pub(crate) mod frame;
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+mod kernels;
 
 use crate::base::disparity::DisparityMap;
 use crate::base::image::Plane;
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+use crate::base::lanes::Isa;
+#[cfg(target_arch = "x86_64")]
+use crate::base::lanes::avx2::Avx2;
+#[cfg(target_arch = "aarch64")]
+use crate::base::lanes::neon::Neon;
 use crate::cost::PixelCost;
 use crate::cost::UNSEARCHED;
 use crate::prepare::rows::{PxBuffers, PxKind, StripPx, reversed};
@@ -40,6 +46,8 @@ pub(crate) struct GridWorker {
     /// Its reversed-row buffers.
     rev: PxBuffers,
     avx2: bool,
+    /// Whether the NEON kernel runs (aarch64, unless the portable one was asked for).
+    neon: bool,
 }
 
 /// Number of blocks along a side of `len` pixels.
@@ -57,6 +65,7 @@ impl GridWorker {
             curve: vec![0; nd],
             rev: PxBuffers::new(kind, width, nd, dmin),
             avx2: crate::base::cpu::detect_avx2(),
+            neon: cfg!(target_arch = "aarch64"),
         }
     }
 }
@@ -104,6 +113,7 @@ impl GridScratch {
     pub(crate) fn use_portable_kernels(&mut self) {
         for w in &mut self.workers {
             w.avx2 = false;
+            w.neon = false;
         }
     }
 
@@ -157,7 +167,25 @@ fn accumulate<C: PixelCost, H: Lane>(
     }
 }
 
-/// [`accumulate`] compiled for AVX2.
+/// The block row's update by the register kernel on `S`'s vectors ([`kernels`]) where it
+/// fits, else by [`accumulate`].
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+#[inline(always)]
+fn accumulate_on<S: Isa, C: PixelCost, H: Lane>(
+    acc: &mut [H],
+    shape: (usize, usize, usize, usize),
+    l: &[C::Px],
+    rev: &[C::Px],
+) {
+    if let Some(a16) = H::as_u16(acc)
+        && kernels::grid_row::<S, C>(a16, shape, l, rev)
+    {
+        return;
+    }
+    accumulate::<C, H>(acc, shape, l, rev)
+}
+
+/// [`accumulate_on`] AVX2, compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn accumulate_avx2<C: PixelCost, H: Lane>(
@@ -166,13 +194,7 @@ unsafe fn accumulate_avx2<C: PixelCost, H: Lane>(
     l: &[C::Px],
     rev: &[C::Px],
 ) {
-    if let Some(a16) = H::as_u16(acc) {
-        // SAFETY: this function runs only on AVX2 CPUs.
-        if unsafe { avx2::grid_row::<C>(a16, shape, l, rev) } {
-            return;
-        }
-    }
-    accumulate::<C, H>(acc, shape, l, rev)
+    accumulate_on::<Avx2, C, H>(acc, shape, l, rev)
 }
 
 /// One block row's sums, `acc` zeroed first, from the rows `y0..y1`.
@@ -180,7 +202,7 @@ unsafe fn accumulate_avx2<C: PixelCost, H: Lane>(
 #[inline(always)]
 fn block_row<C: PixelCost, H: Lane>(
     acc: &mut [H],
-    avx2: bool,
+    (avx2, neon): (bool, bool),
     shape: (usize, usize, usize, usize),
     (y0, y1): (usize, usize),
     left: &Plane<C::Px>,
@@ -198,6 +220,9 @@ fn block_row<C: PixelCost, H: Lane>(
             unsafe {
                 accumulate_avx2::<C, H>(acc, shape, l, rev)
             };
+        } else if neon {
+            #[cfg(target_arch = "aarch64")]
+            accumulate_on::<Neon, C, H>(acc, shape, l, rev);
         } else {
             accumulate::<C, H>(acc, shape, l, rev);
         }
@@ -231,9 +256,27 @@ pub(crate) fn for_each_block<C: PixelCost>(
     for by in rows {
         let ys = (by * n, ((by + 1) * n).min(h));
         if narrow {
-            block_row::<C, u16>(&mut s.acc16, s.avx2, shape, ys, left, right, pad, rev);
+            block_row::<C, u16>(
+                &mut s.acc16,
+                (s.avx2, s.neon),
+                shape,
+                ys,
+                left,
+                right,
+                pad,
+                rev,
+            );
         } else {
-            block_row::<C, u32>(&mut s.acc32, s.avx2, shape, ys, left, right, pad, rev);
+            block_row::<C, u32>(
+                &mut s.acc32,
+                (s.avx2, s.neon),
+                shape,
+                ys,
+                left,
+                right,
+                pad,
+                rev,
+            );
         }
         for bx in 0..bw {
             // A block whose left column is x0 searches k <= x0 - min.

@@ -81,7 +81,8 @@ impl SgmScratch {
         parts: &mut Vec<(&'static str, u64)>,
     ) {
         let (nd, dmin) = (p.range.count() as u64, p.range.min() as u64);
-        let row = w.saturating_mul(sgm_rows::padded(nd as usize) as u64);
+        let lanes = sgm_rows::LANES as u64;
+        let row = w.saturating_mul(nd.div_ceil(lanes).saturating_mul(lanes));
         let volume = row.saturating_mul(h);
         parts.push((
             "SGM cost volume and aggregate (width x height x disparities x 3 bytes)",

@@ -126,7 +126,11 @@ impl RowSgm {
     /// The bytes [`RowSgm::new`] allocates for rows of `w` pixels (what grows with `w`): six
     /// `u16` path states and their minima, six `u8` ones, the winners.
     pub(crate) fn bytes(w: u64, nd: u64) -> u64 {
-        let state = (padded(nd as usize) as u64).saturating_add(2);
+        // In `u64`: a memory estimate may ask about sizes a 32-bit `usize` cannot hold.
+        let state = nd
+            .div_ceil(LANES as u64)
+            .saturating_mul(LANES as u64)
+            .saturating_add(2);
         bytes_of::<u16>(w.saturating_mul(state).saturating_mul(6))
             .saturating_add(bytes_of::<u16>(w.saturating_mul(6)))
             .saturating_add(w.saturating_mul(state).saturating_mul(6))

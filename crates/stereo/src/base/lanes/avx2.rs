@@ -12,6 +12,84 @@ impl Isa for Avx2 {
     type U8 = U8x32;
     type U16 = U16x16;
     type U32 = U32x8;
+    type Cost16 = U16x16;
+    #[inline(always)]
+    fn add_costs(acc: U16x16, c: U16x16) -> U16x16 {
+        acc.add(c)
+    }
+    #[inline(always)]
+    fn sub_costs(acc: U16x16, c: U16x16) -> U16x16 {
+        acc.sub(c)
+    }
+    #[inline(always)]
+    fn widen_costs(c: U16x16) -> U16x16 {
+        c
+    }
+    #[inline(always)]
+    fn delta_costs(a: U16x16, s: U16x16) -> U16x16 {
+        a.sub(s)
+    }
+    /// In bytes (`vpmaxub`, `vpminub`, `vpsubb`), then widened.
+    #[inline(always)]
+    fn absdiff16(a: u8, b: &[u8; 16]) -> U16x16 {
+        // SAFETY: AVX2 (module docs); `b` is 16 readable bytes, the load unaligned.
+        unsafe {
+            let av = _mm_set1_epi8(a as i8);
+            let bv = _mm_loadu_si128(b.as_ptr().cast());
+            U16x16(_mm256_cvtepu8_epi16(_mm_sub_epi8(
+                _mm_max_epu8(av, bv),
+                _mm_min_epu8(av, bv),
+            )))
+        }
+    }
+    /// A nibble lookup (`vpshufb`) counts each byte, `vpsadbw` adds a code's eight bytes
+    /// into its 64-bit lane, and three `vpackusdw` with one `vpermd` put the 16 counts in
+    /// order.
+    #[inline(always)]
+    fn hamming16(a: u64, b: &[u64; 16]) -> U16x16 {
+        // SAFETY: AVX2 (module docs).
+        unsafe {
+            let av = _mm256_set1_epi64x(a as i64);
+            let (c0, c4) = (count4_u64(av, &b[..4]), count4_u64(av, &b[4..8]));
+            let (c8, c12) = (count4_u64(av, &b[8..12]), count4_u64(av, &b[12..]));
+            // Counts c0..c15: the packs give 32-bit pairs (c0 c1)(c4 c5)(c8 c9)(c12 c13) in
+            // the low half and (c2 c3)(c6 c7)(c10 c11)(c14 c15) in the high one.
+            let p01 = _mm256_packus_epi32(c0, c4);
+            let p23 = _mm256_packus_epi32(c8, c12);
+            let p = _mm256_packus_epi32(p01, p23);
+            U16x16(_mm256_permutevar8x32_epi32(
+                p,
+                _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7),
+            ))
+        }
+    }
+    /// A nibble lookup (`vpshufb`) counts each byte, `vpmaddubsw` and `vpmaddwd` add a
+    /// code's four bytes, `vpackusdw` and `vpermq` put the 16 counts in order.
+    #[inline(always)]
+    fn hamming16_32(a: u32, b: &[u32; 16]) -> U16x16 {
+        // SAFETY: AVX2 (module docs).
+        unsafe {
+            let av = _mm256_set1_epi32(a as i32);
+            let (x0, x1) = (count8_u32(av, &b[..8]), count8_u32(av, &b[8..]));
+            U16x16(_mm256_permute4x64_epi64::<0b11_01_10_00>(
+                _mm256_packus_epi32(x0, x1),
+            ))
+        }
+    }
+    /// Both rows' 32 absolute differences as bytes, interleaved pairwise and subtracted by
+    /// `vpmaddubsw` with weights `(1, -1)`: two `u16` vectors of deltas in two instructions.
+    #[inline(always)]
+    fn absdiff_delta32(a: u8, b: &[u8; 32], a0: u8, b0: &[u8; 32]) -> [U16x16; 2] {
+        // SAFETY: AVX2 (module docs).
+        unsafe {
+            let (d, d0) = (absdiff32(a, b), absdiff32(a0, b0));
+            let w = _mm256_set1_epi16(0xff01u16 as i16); // bytes 1, -1
+            [
+                U16x16(_mm256_maddubs_epi16(_mm256_unpacklo_epi8(d, d0), w)),
+                U16x16(_mm256_maddubs_epi16(_mm256_unpackhi_epi8(d, d0), w)),
+            ]
+        }
+    }
     #[inline(always)]
     fn enter<R>(f: impl FnOnce() -> R) -> R {
         /// # Safety
@@ -31,7 +109,7 @@ impl Isa for Avx2 {
 #[derive(Clone, Copy)]
 pub(crate) struct U8x32(__m256i);
 #[derive(Clone, Copy)]
-pub(crate) struct U16x16(__m256i);
+pub(crate) struct U16x16(pub(crate) __m256i);
 #[derive(Clone, Copy)]
 pub(crate) struct U32x8(__m256i);
 
@@ -281,5 +359,60 @@ impl Words for U16x16 {
     #[inline(always)]
     fn or(self, o: Self) -> Self {
         U16x16(unsafe { _mm256_or_si256(self.0, o.0) })
+    }
+}
+
+/// Each byte's popcount: a nibble lookup (`vpshufb`) for the low and the high four bits.
+#[inline(always)]
+fn byte_counts(x: __m256i) -> __m256i {
+    // SAFETY: AVX2 (module docs).
+    unsafe {
+        let lut = _mm256_setr_epi8(
+            0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2,
+            3, 3, 4,
+        );
+        let low = _mm256_set1_epi8(0x0f);
+        let lo = _mm256_shuffle_epi8(lut, _mm256_and_si256(x, low));
+        let hi = _mm256_shuffle_epi8(lut, _mm256_and_si256(_mm256_srli_epi16::<4>(x), low));
+        _mm256_add_epi8(lo, hi)
+    }
+}
+
+// The helpers below are functions, not closures: a closure inside an `#[inline(always)]`
+// method is compiled without AVX2, and its intrinsics would then be calls.
+
+/// The popcounts of `a ^ b[i]` for 4 64-bit codes, each in its 64-bit lane (`vpsadbw`).
+#[inline(always)]
+fn count4_u64(av: __m256i, b: &[u64]) -> __m256i {
+    assert!(b.len() >= 4);
+    // SAFETY: AVX2 (module docs); `b` holds 4 codes, 32 readable bytes, the load unaligned.
+    unsafe {
+        let x = _mm256_xor_si256(av, _mm256_loadu_si256(b.as_ptr().cast()));
+        _mm256_sad_epu8(byte_counts(x), _mm256_setzero_si256())
+    }
+}
+
+/// The popcounts of `a ^ b[i]` for 8 codes of 32 bits, each in its 32-bit lane.
+#[inline(always)]
+fn count8_u32(av: __m256i, b: &[u32]) -> __m256i {
+    assert!(b.len() >= 8);
+    // SAFETY: AVX2 (module docs); `b` holds 8 codes, 32 readable bytes, the load unaligned.
+    unsafe {
+        let x = _mm256_xor_si256(av, _mm256_loadu_si256(b.as_ptr().cast()));
+        let pairs = _mm256_maddubs_epi16(byte_counts(x), _mm256_set1_epi8(1));
+        _mm256_madd_epi16(pairs, _mm256_set1_epi16(1))
+    }
+}
+
+/// `|a - b[i]|` for 32 bytes, quadwords reordered 0, 2, 1, 3 (so that the byte unpacks of
+/// [`Isa::absdiff_delta32`] give lanes 0..16 and 16..32).
+#[inline(always)]
+fn absdiff32(a: u8, b: &[u8; 32]) -> __m256i {
+    // SAFETY: AVX2 (module docs); `b` is 32 readable bytes, the load unaligned.
+    unsafe {
+        let av = _mm256_set1_epi8(a as i8);
+        let bv = _mm256_loadu_si256(b.as_ptr().cast());
+        let d = _mm256_sub_epi8(_mm256_max_epu8(av, bv), _mm256_min_epu8(av, bv));
+        _mm256_permute4x64_epi64::<0b11_01_10_00>(d)
     }
 }

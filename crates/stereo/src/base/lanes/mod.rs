@@ -11,8 +11,9 @@
 //! The operations are the handful the kernels need: load, store, broadcast, wrapping and
 //! saturating arithmetic, minimum and maximum, a lane compare and select, the lanes'
 //! indices, the horizontal minimum and the first lane equal to it, and for bytes the
-//! neighbour shifts across vectors and the widening sum. Four have no portable instruction and are written per instruction set
-//! here, and only here:
+//! neighbour shifts across vectors and the widening sum; and the per-pixel costs of 16
+//! disparities (SAD, census popcount) that the column and block sums add. These have no
+//! portable instruction and are written per instruction set here, and only here:
 //!
 //! | operation | AVX2 | NEON |
 //! |---|---|---|
@@ -20,6 +21,12 @@
 //! | first equal lane ([`Lanes::first_eq`]) | `vpmovmskb` / `vmovmskps` + `tzcnt` | `vmovn` / `vshrn` to a 64-bit mask + `ctz` |
 //! | neighbour shifts ([`Bytes::below`], [`Bytes::above`]) | `vpalignr` + `vperm2i128` | `vext` |
 //! | widening sum in lane order ([`Bytes::widening_add`]) | `vpunpck*bw` + `vpmaddubsw` + `vperm2i128` | `vaddl` |
+//! | census popcount ([`Isa::hamming16`], [`Isa::hamming16_32`]) | nibble lookup `vpshufb`, bytes summed by `vpsadbw` / `vpmaddubsw`, packed in order | `vcnt`, pairwise `vpadd` |
+//! | a row's entering minus leaving SAD ([`Isa::absdiff_delta32`]) | bytes interleaved, `vpmaddubsw` by `(1, -1)` | (the portable form: `vabd`, `vsubl`) |
+//!
+//! The per-pixel costs of 16 disparities ([`Isa::Cost16`]) are `u16` lanes on AVX2 and
+//! bytes on NEON, where widening is free in the add (`vaddw`): the one choice of width made
+//! per instruction set.
 //!
 //! # Safety
 //!
@@ -113,11 +120,40 @@ pub(crate) trait Dwords: Lanes<E = u32> {
     unsafe fn load_words(p: *const u16) -> Self;
 }
 
-/// An instruction set: its vectors of each lane type.
+/// An instruction set: its vectors of each lane type, and the per-pixel costs of 16
+/// disparities that the column and block sums add.
 pub(crate) trait Isa: Copy {
     type U8: Bytes<Wide = Self::U16>;
     type U16: Words;
     type U32: Dwords;
+    /// 16 per-pixel costs (each at most 255), in the form this instruction set makes and
+    /// adds them cheapest: `u16` lanes on AVX2 and the portable build (widened as they are
+    /// made), bytes on NEON (widened as they are added, `vaddw`).
+    type Cost16: Copy;
+    /// `acc + c`, lane by lane (wrapping).
+    fn add_costs(acc: Self::U16, c: Self::Cost16) -> Self::U16;
+    /// `acc - c`, lane by lane (wrapping).
+    fn sub_costs(acc: Self::U16, c: Self::Cost16) -> Self::U16;
+    /// `c` in `u16` lanes.
+    fn widen_costs(c: Self::Cost16) -> Self::U16;
+    /// `a - s` in `u16` lanes (wrapping).
+    fn delta_costs(a: Self::Cost16, s: Self::Cost16) -> Self::U16;
+    /// `|a - b[i]|`.
+    fn absdiff16(a: u8, b: &[u8; 16]) -> Self::Cost16;
+    /// `popcount(a ^ b[i])` of 64-bit codes.
+    fn hamming16(a: u64, b: &[u64; 16]) -> Self::Cost16;
+    /// `popcount(a ^ b[i])` of codes of at most 32 bits.
+    fn hamming16_32(a: u32, b: &[u32; 16]) -> Self::Cost16;
+    /// `|a - b[i]| - |a0 - b0[i]|` for 32 lanes, as two vectors of 16 `u16` lanes
+    /// (wrapping): the column sums' update where a row enters and one leaves.
+    #[inline(always)]
+    fn absdiff_delta32(a: u8, b: &[u8; 32], a0: u8, b0: &[u8; 32]) -> [Self::U16; 2] {
+        let (b, b0) = (b.as_chunks::<16>().0, b0.as_chunks::<16>().0);
+        [
+            Self::delta_costs(Self::absdiff16(a, &b[0]), Self::absdiff16(a0, &b0[0])),
+            Self::delta_costs(Self::absdiff16(a, &b[1]), Self::absdiff16(a0, &b0[1])),
+        ]
+    }
     /// Runs `f`, a kernel on this instruction set's vectors, as a function of its own
     /// compiled for the instruction set (never inlined: a kernel stays one function, as it
     /// would be written by hand, and the compiler's inlining inside it is not starved by the

@@ -12,6 +12,81 @@ impl Isa for Neon {
     type U8 = U8x32;
     type U16 = U16x16;
     type U32 = U32x8;
+    type Cost16 = Costs16;
+    #[inline(always)]
+    fn add_costs(acc: U16x16, c: Costs16) -> U16x16 {
+        // SAFETY: NEON is part of the aarch64 baseline, as in every method below.
+        unsafe { U16x16(vaddw_u8(acc.0, vget_low_u8(c.0)), vaddw_high_u8(acc.1, c.0)) }
+    }
+    #[inline(always)]
+    fn sub_costs(acc: U16x16, c: Costs16) -> U16x16 {
+        unsafe { U16x16(vsubw_u8(acc.0, vget_low_u8(c.0)), vsubw_high_u8(acc.1, c.0)) }
+    }
+    #[inline(always)]
+    fn widen_costs(c: Costs16) -> U16x16 {
+        unsafe { U16x16(vmovl_u8(vget_low_u8(c.0)), vmovl_high_u8(c.0)) }
+    }
+    #[inline(always)]
+    fn delta_costs(a: Costs16, s: Costs16) -> U16x16 {
+        unsafe {
+            U16x16(
+                vsubl_u8(vget_low_u8(a.0), vget_low_u8(s.0)),
+                vsubl_high_u8(a.0, s.0),
+            )
+        }
+    }
+    #[inline(always)]
+    fn absdiff16(a: u8, b: &[u8; 16]) -> Costs16 {
+        // SAFETY: `b` is 16 readable bytes; the load is unaligned.
+        unsafe { Costs16(vabdq_u8(vdupq_n_u8(a), vld1q_u8(b.as_ptr()))) }
+    }
+    /// `vcntq_u8` of the XORed codes, 8 vectors of 2 codes, folded.
+    #[inline(always)]
+    fn hamming16(a: u64, b: &[u64; 16]) -> Costs16 {
+        unsafe {
+            let av = vdupq_n_u64(a);
+            let mut c = [vdupq_n_u8(0); 8];
+            for (i, c) in c.iter_mut().enumerate() {
+                // SAFETY: `2 * i + 2 <= 16`: two codes, 16 readable bytes; unaligned.
+                let x = veorq_u64(av, vld1q_u64(b[2 * i..].as_ptr()));
+                *c = vcntq_u8(vreinterpretq_u8_u64(x));
+            }
+            Costs16(fold_counts(c, 8))
+        }
+    }
+    /// `vcntq_u8` of the XORed codes, 4 vectors of 4 codes, folded.
+    #[inline(always)]
+    fn hamming16_32(a: u32, b: &[u32; 16]) -> Costs16 {
+        unsafe {
+            let av = vdupq_n_u32(a);
+            let mut c = [vdupq_n_u8(0); 8];
+            for (i, c) in c.iter_mut().take(4).enumerate() {
+                // SAFETY: `4 * i + 4 <= 16`: four codes, 16 readable bytes; unaligned.
+                let x = veorq_u32(av, vld1q_u32(b[4 * i..].as_ptr()));
+                *c = vcntq_u8(vreinterpretq_u8_u32(x));
+            }
+            Costs16(fold_counts(c, 4))
+        }
+    }
+}
+
+/// 16 per-pixel costs as bytes.
+#[derive(Clone, Copy)]
+pub(crate) struct Costs16(pub(crate) uint8x16_t);
+
+/// 16 census counts from the `vcntq_u8` byte counts in `c[..n]` (the codes in order, `16 /
+/// n` of them per vector, `n` a power of two): pairwise byte additions (`vpaddq_u8`) until
+/// each code's count is one byte, the 16 counts in order. Counts of at most 64 fit.
+#[inline(always)]
+fn fold_counts(mut c: [uint8x16_t; 8], mut n: usize) -> uint8x16_t {
+    while n > 1 {
+        for i in 0..n / 2 {
+            // SAFETY: NEON is part of the aarch64 baseline.
+            c[i] = unsafe { vpaddq_u8(c[2 * i], c[2 * i + 1]) };
+        }
+        n /= 2;
+    }
+    c[0]
 }
 
 #[derive(Clone, Copy)]

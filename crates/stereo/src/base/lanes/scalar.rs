@@ -12,6 +12,35 @@ impl Isa for Scalar {
     type U8 = V<u8, 32>;
     type U16 = V<u16, 16>;
     type U32 = V<u32, 8>;
+    type Cost16 = V<u16, 16>;
+    #[inline(always)]
+    fn add_costs(acc: Self::U16, c: Self::Cost16) -> Self::U16 {
+        acc.add(c)
+    }
+    #[inline(always)]
+    fn sub_costs(acc: Self::U16, c: Self::Cost16) -> Self::U16 {
+        acc.sub(c)
+    }
+    #[inline(always)]
+    fn widen_costs(c: Self::Cost16) -> Self::U16 {
+        c
+    }
+    #[inline(always)]
+    fn delta_costs(a: Self::Cost16, s: Self::Cost16) -> Self::U16 {
+        a.sub(s)
+    }
+    #[inline(always)]
+    fn absdiff16(a: u8, b: &[u8; 16]) -> Self::Cost16 {
+        V(b.map(|b| a.abs_diff(b) as u16))
+    }
+    #[inline(always)]
+    fn hamming16(a: u64, b: &[u64; 16]) -> Self::Cost16 {
+        V(b.map(|b| (a ^ b).count_ones() as u16))
+    }
+    #[inline(always)]
+    fn hamming16_32(a: u32, b: &[u32; 16]) -> Self::Cost16 {
+        V(b.map(|b| (a ^ b).count_ones() as u16))
+    }
 }
 
 /// `N` lanes of `E`.

@@ -50,6 +50,28 @@ where
     ]);
 }
 
+/// The results of every per-pixel cost operation of `S` ([`Isa::Cost16`]), widened.
+fn costs<S: Isa>(a8: &[u8], b8: &[u8], w: &[u16], c64: &[u64], c32: &[u32]) -> Vec<Vec<u64>> {
+    let b: &[u8; 16] = b8[..16].try_into().unwrap();
+    let b2: &[u8; 16] = b8[16..].try_into().unwrap();
+    let (b32, a32): (&[u8; 32], &[u8; 32]) = (b8.try_into().unwrap(), a8.try_into().unwrap());
+    let h: &[u64; 16] = c64[1..].try_into().unwrap();
+    let h32: &[u32; 16] = c32[1..].try_into().unwrap();
+    // SAFETY: 16 words.
+    let w = unsafe { load::<S::U16>(w) };
+    let sad = S::absdiff16(a8[0], b);
+    let [d0, d1] = S::absdiff_delta32(a8[1], b32, a8[2], a32);
+    vec![
+        lanes_of(S::widen_costs(sad)),
+        lanes_of(S::add_costs(w, S::hamming16(c64[0], h))),
+        lanes_of(S::sub_costs(w, S::hamming16_32(c32[0], h32))),
+        lanes_of(S::delta_costs(S::absdiff16(a8[3], b2), sad)),
+        lanes_of(S::sub_costs(S::add_costs(w, sad), S::hamming16(c64[0], h))),
+        lanes_of(d0),
+        lanes_of(d1),
+    ]
+}
+
 /// The results of every operation of `S`'s vectors.
 fn all<S: Isa>(
     a8: &[u8],
@@ -96,16 +118,21 @@ proptest! {
         b16 in prop::collection::vec(lane::<u16>(), 16),
         a32 in prop::collection::vec(lane::<u32>(), 8),
         b32 in prop::collection::vec(lane::<u32>(), 8),
+        c64 in prop::collection::vec(any::<u64>(), 17),
+        c32 in prop::collection::vec(any::<u32>(), 17),
     ) {
-        let portable = all::<Scalar>(&a8, &b8, &a16, &b16, &a32, &b32);
+        let mut portable = all::<Scalar>(&a8, &b8, &a16, &b16, &a32, &b32);
+        portable.extend(costs::<Scalar>(&a8, &b8, &a16, &c64, &c32));
         #[cfg(target_arch = "x86_64")]
         if crate::base::cpu::detect_avx2() {
-            let avx2 = all::<avx2::Avx2>(&a8, &b8, &a16, &b16, &a32, &b32);
+            let mut avx2 = all::<avx2::Avx2>(&a8, &b8, &a16, &b16, &a32, &b32);
+            avx2.extend(costs::<avx2::Avx2>(&a8, &b8, &a16, &c64, &c32));
             prop_assert_eq!(&avx2, &portable);
         }
         #[cfg(target_arch = "aarch64")]
         {
-            let neon = all::<neon::Neon>(&a8, &b8, &a16, &b16, &a32, &b32);
+            let mut neon = all::<neon::Neon>(&a8, &b8, &a16, &b16, &a32, &b32);
+            neon.extend(costs::<neon::Neon>(&a8, &b8, &a16, &c64, &c32));
             prop_assert_eq!(&neon, &portable);
         }
         let _ = portable;
@@ -125,4 +152,7 @@ fn the_portable_byte_operations_mean_what_their_docs_say() {
     assert_eq!((lo.0[0], hi.0[15]), (210, 41 + 231));
     assert_eq!(a.hmin_splat(), V([10; 32]));
     assert_eq!(V::<u16, 16>::iota().shl::<6>().0[3], 192);
+    let codes: [u64; 16] = std::array::from_fn(|i| (1u64 << i) - 1);
+    assert_eq!(Scalar::hamming16(0, &codes).0[5], 5);
+    assert_eq!(Scalar::absdiff16(7, &[9; 16]).0[0], 2);
 }
