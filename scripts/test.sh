@@ -49,6 +49,24 @@ step "Python tools" python_tools
 # Closed loop: every bundled world with every policy, 60 simulated seconds each (release
 # build), checked against the claims in README.md; and the same run under qemu-x86_64.
 step "simulator suite" bash scripts/sim-suite.sh
+# Every AVX/AVX2 intrinsic of that release build inlined into its kernel: one left out of
+# line (a kernel reached from code not compiled for AVX2, e.g. through a closure too large to
+# inline) costs a call per vector operation, ten times the frame's instructions.
+intrinsics_inlined() {
+  if [ "$(uname -m)" != x86_64 ]; then
+    echo "SKIPPED: not an x86-64 build"
+    return
+  fi
+  local out
+  out=$(nm -C target/release/stereopilot | grep 'core_arch::x86::avx' || true)
+  if [ -n "$out" ]; then
+    echo "AVX intrinsics compiled out of line:"
+    echo "$out"
+    return 1
+  fi
+  echo "no AVX/AVX2 intrinsic compiled out of line"
+}
+step "AVX2 intrinsics inlined" intrinsics_inlined
 # The Python package (crates/py: pyo3 + numpy, built by maturin): the abi3 wheel in release,
 # installed into the venv, its tests against the release binary the suite built (every
 # preset bit for bit against `disparity --pfm`, the OpenCV-shaped wrappers, arrays, threads,

@@ -11,6 +11,8 @@
 use crate::base::lanes::avx2::Avx2;
 #[cfg(target_arch = "aarch64")]
 use crate::base::lanes::neon::Neon;
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+use crate::base::lanes::{Isa, Lanes, Words};
 use crate::base::sgm_params::SGM_MAX_COST;
 use crate::cost::pixel::{PixelCost, UNSEARCHED};
 use crate::cost::zncc::ZNCC_SCALE;
@@ -62,8 +64,7 @@ pub(crate) fn row<C: PixelCost>(
 ) {
     #[cfg(target_arch = "aarch64")]
     if neon && C::HAS_COST16 {
-        // SAFETY: NEON is part of the aarch64 baseline.
-        return unsafe { row_neon::<C>(left, rev, dmin, nd, np, unit, out) };
+        return Neon::enter(|| row_lanes::<Neon, C>(left, rev, (dmin, nd, np), unit, out));
     }
     let _ = neon;
     #[cfg(target_arch = "x86_64")]
@@ -77,7 +78,7 @@ pub(crate) fn row<C: PixelCost>(
             return unsafe { row_codes_avx2(l, r, dmin, nd, np, unit, out, nibbles) };
         }
         // SAFETY: `avx2` is only set when the CPU supports AVX2.
-        return unsafe { row_avx2::<C>(left, rev, dmin, nd, np, unit, out) };
+        return unsafe { row_avx2::<C>(left, rev, (dmin, nd, np), unit, out) };
     }
     let _ = (avx2, nibbles);
     let w = left.len();
@@ -100,119 +101,49 @@ fn pixel<C: PixelCost>(l: C::Px, r: &[C::Px], searched: usize, unit: Unit, o: &m
     pad.fill(0);
 }
 
-/// [`row`] with the cost's 16-lane kernel: whole chunks of 16 disparities in vectors
-/// (the scalar [`pixel`] for a last partial chunk), normalised by `vpmulhuw`: `floor(c m /
-/// 2^s)` is `mulhi(c << (16 - s), m)` with `s <= 16` and `m < 2^16` for `d <= 256`.
-///
-/// # Safety
-///
-/// The CPU must support AVX2, and `C::HAS_COST16`.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn row_avx2<C: PixelCost>(
-    left: &[C::Px],
-    rev: &[C::Px],
-    dmin: usize,
-    nd: usize,
-    np: usize,
-    unit: Unit,
-    out: &mut [u8],
-) {
-    use std::arch::x86_64::*;
-    let w = left.len();
-    let full = nd / 16 * 16;
-    let (m, shift) = unit.scale.parts();
-    assert!(shift <= 16 && m <= u16::MAX as u32 && np >= nd && out.len() >= w * np);
-    let pre = _mm_cvtsi32_si128(16 - shift as i32);
-    let mv = _mm256_set1_epi16(m as u16 as i16);
-    let dv = _mm256_set1_epi16(unit.d as i16);
-    let top = _mm256_set1_epi16(SGM_MAX_COST as i16);
-    let iota = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-    for (x, (&l, o)) in left.iter().zip(out.chunks_exact_mut(np)).enumerate() {
-        let base = w - 1 - x + dmin;
-        let r = &rev[base..base + nd];
-        let searched = (x + 1).saturating_sub(dmin).min(nd);
-        // Lanes at or past `searched` are unsearched: cost 63.
-        let cut = _mm256_set1_epi16(searched as i16 - 1);
-        for o0 in (0..full).step_by(16) {
-            let rc: &[C::Px; 16] = r[o0..o0 + 16].try_into().expect("16 pixels");
-            let c = C::cost16::<Avx2>(l, rc).0;
-            let c = _mm256_min_epu16(c, dv);
-            let v = _mm256_min_epu16(_mm256_mulhi_epu16(_mm256_sll_epi16(c, pre), mv), top);
-            let v = if o0 + 16 > searched {
-                let k = _mm256_add_epi16(iota, _mm256_set1_epi16(o0 as i16));
-                _mm256_max_epu16(v, _mm256_and_si256(_mm256_cmpgt_epi16(k, cut), top))
-            } else {
-                v
-            };
-            // Bytes 0..8 and 8..16 of the pack's two halves, brought together.
-            let b = _mm256_permute4x64_epi64::<0b00_00_10_00>(_mm256_packus_epi16(v, v));
-            let dst: &mut [u8; 16] = (&mut o[o0..o0 + 16]).try_into().expect("16 bytes");
-            // SAFETY: `dst` is 16 writable bytes; the store is unaligned.
-            unsafe { _mm_storeu_si128(dst.as_mut_ptr().cast(), _mm256_castsi256_si128(b)) };
-        }
-        if full < np {
-            pixel::<C>(
-                l,
-                &r[full..],
-                searched.saturating_sub(full),
-                unit,
-                &mut o[full..],
-            );
-        }
-    }
-}
-
-/// [`row`] with the cost's 16-lane NEON kernel ([`PixelCost::cost16`], bytes): whole
-/// chunks of 16 disparities in vectors (the scalar tail of the AVX2 kernel for a last partial
-/// chunk), normalised exactly as [`SgmScale::apply_small`] does, in `u32` lanes:
-/// `min(min(c, d) m >> shift, 63)`.
+/// [`row`] with the cost's 16-lane kernel on `S`'s vectors ([`PixelCost::cost16`]): whole
+/// chunks of 16 disparities (the scalar [`pixel`] for a last partial chunk), normalised by a
+/// high multiply: `floor(c m / 2^s)` is `mulhi(c << (16 - s), m)` with `s <= 16` and
+/// `m < 2^16` for `d <= 256`, exactly [`SgmScale::apply_small`]'s value.
 ///
 /// For a cost with `C::HAS_COST16` (asserted).
-#[cfg(target_arch = "aarch64")]
-#[target_feature(enable = "neon")]
-fn row_neon<C: PixelCost>(
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+#[inline(always)]
+fn row_lanes<S: Isa, C: PixelCost>(
     left: &[C::Px],
     rev: &[C::Px],
-    dmin: usize,
-    nd: usize,
-    np: usize,
+    (dmin, nd, np): (usize, usize, usize),
     unit: Unit,
     out: &mut [u8],
 ) {
-    use std::arch::aarch64::*;
     let w = left.len();
     let full = nd / 16 * 16;
     let (m, shift) = unit.scale.parts();
-    assert!(C::HAS_COST16 && np >= nd && out.len() >= w * np && unit.d <= 256);
-    let dv = vdupq_n_u16(unit.d as u16);
-    let mv = vdupq_n_u32(m);
-    let sh = vdupq_n_s32(-(shift as i32));
-    let top = vdupq_n_u8(SGM_MAX_COST as u8);
-    let iota: [u8; 16] = std::array::from_fn(|j| j as u8);
-    // SAFETY: `iota` is 16 readable bytes; the load is unaligned.
-    let iota = unsafe { vld1q_u8(iota.as_ptr()) };
+    assert!(C::HAS_COST16 && shift <= 16 && m <= u16::MAX as u32);
+    assert!(np >= nd && out.len() >= w * np);
+    let pre = 16 - shift;
+    let mv = S::U16::splat(m as u16);
+    let dv = S::U16::splat(unit.d as u16);
+    let top = S::U16::splat(SGM_MAX_COST);
+    let iota = S::U16::iota();
     for (x, (&l, o)) in left.iter().zip(out.chunks_exact_mut(np)).enumerate() {
         let base = w - 1 - x + dmin;
         let r = &rev[base..base + nd];
         let searched = (x + 1).saturating_sub(dmin).min(nd);
         let (oc, ot) = o.split_at_mut(full);
-        for (o0, dst) in (0..full).step_by(16).zip(oc.as_chunks_mut::<16>().0) {
-            let rc: &[C::Px; 16] = r[o0..o0 + 16].try_into().expect("16 pixels");
-            let c = C::cost16::<Neon>(l, rc).0;
-            let lo = scale(vminq_u16(vmovl_u8(vget_low_u8(c)), dv), mv, sh);
-            let hi = scale(vminq_u16(vmovl_high_u8(c), dv), mv, sh);
-            let v = vmovn_u16(vminq_u16(lo, vdupq_n_u16(SGM_MAX_COST)));
-            let v = vcombine_u8(v, vmovn_u16(vminq_u16(hi, vdupq_n_u16(SGM_MAX_COST))));
+        let rc = r[..full].as_chunks::<16>().0;
+        for ((o0, dst), rc) in (0..).step_by(16).zip(oc.as_chunks_mut::<16>().0).zip(rc) {
+            let c = S::widen_costs(C::cost16::<S>(l, rc)).min(dv);
+            let v = c.shl_by(pre).mulhi(mv).min(top);
             // Lanes at or past `searched` are unsearched: cost 63.
             let v = if o0 + 16 > searched {
-                let cut = vdupq_n_u8(searched.saturating_sub(o0) as u8);
-                vbslq_u8(vcgeq_u8(iota, cut), top, v)
+                let k = iota.add(S::U16::splat(o0 as u16));
+                S::U16::select(k.ge(S::U16::splat(searched as u16)), top, v)
             } else {
                 v
             };
-            // SAFETY: `dst` is 16 writable bytes; the store is unaligned.
-            unsafe { vst1q_u8(dst.as_mut_ptr(), v) };
+            // SAFETY: `dst` is 16 writable bytes.
+            unsafe { v.store_bytes(dst.as_mut_ptr()) };
         }
         if full < np {
             pixel::<C>(l, &r[full..], searched.saturating_sub(full), unit, ot);
@@ -220,20 +151,23 @@ fn row_neon<C: PixelCost>(
     }
 }
 
-/// `min(c m >> shift, u16::MAX)` for 8 `u16` lanes `c`, in `u32` lanes (as
-/// [`SgmScale::apply_small`]'s product, which fits).
-#[cfg(target_arch = "aarch64")]
-#[target_feature(enable = "neon")]
-#[inline]
-fn scale(
-    c: std::arch::aarch64::uint16x8_t,
-    m: std::arch::aarch64::uint32x4_t,
-    sh: std::arch::aarch64::int32x4_t,
-) -> std::arch::aarch64::uint16x8_t {
-    use std::arch::aarch64::*;
-    let a = vshlq_u32(vmulq_u32(vmovl_u16(vget_low_u16(c)), m), sh);
-    let b = vshlq_u32(vmulq_u32(vmovl_high_u16(c), m), sh);
-    vcombine_u16(vqmovn_u32(a), vqmovn_u32(b))
+/// [`row_lanes`] on AVX2, a function of its own compiled for AVX2. (Not [`Isa::enter`]:
+/// a closure this large is not inlined into the entry, and its intrinsics would stay calls.)
+///
+/// # Safety
+///
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn row_avx2<C: PixelCost>(
+    left: &[C::Px],
+    rev: &[C::Px],
+    shape: (usize, usize, usize),
+    unit: Unit,
+    out: &mut [u8],
+) {
+    row_lanes::<Avx2, C>(left, rev, shape, unit, out)
 }
 
 /// [`row`] for 64-bit census codes ([`crate::cost::Hamming`]): the right codes' nibbles

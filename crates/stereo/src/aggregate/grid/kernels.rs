@@ -57,16 +57,16 @@ pub(crate) fn grid_row<S: Isa, C: PixelCost>(
         return false;
     }
     let shape = (n, dmin, w);
-    S::enter(|| {
-        macro_rules! go {
-            ($($nc:literal)*) => {
-                match nd / 16 {
-                    $($nc => accumulate::<S, C, $nc>(acc, shape, l, rev),)*
-                    _ => return false,
-                }
-            };
-        }
-        go!(1 2 3 4 5 6 7 8);
-        true
-    })
+    // One kernel per chunk count, each entered on its own: a closure holding all eight
+    // would be too large to inline into the entry, and its intrinsics would stay calls.
+    macro_rules! go {
+        ($($nc:literal)*) => {
+            match nd / 16 {
+                $($nc => S::enter(|| accumulate::<S, C, $nc>(acc, shape, l, rev)),)*
+                _ => return false,
+            }
+        };
+    }
+    go!(1 2 3 4 5 6 7 8);
+    true
 }

@@ -357,8 +357,25 @@ impl Words for U16x16 {
         U16x16(unsafe { _mm256_slli_epi16::<S>(self.0) })
     }
     #[inline(always)]
+    fn shl_by(self, n: u32) -> Self {
+        U16x16(unsafe { _mm256_sll_epi16(self.0, _mm_cvtsi32_si128(n as i32)) })
+    }
+    #[inline(always)]
     fn or(self, o: Self) -> Self {
         U16x16(unsafe { _mm256_or_si256(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn mulhi(self, o: Self) -> Self {
+        U16x16(unsafe { _mm256_mulhi_epu16(self.0, o.0) })
+    }
+    #[inline(always)]
+    unsafe fn store_bytes(self, p: *mut u8) {
+        // Bytes 0..8 and 8..16 of the pack's two halves, brought together.
+        // SAFETY: the caller's contract (AVX2, 16 writable bytes); unaligned.
+        unsafe {
+            let b = _mm256_permute4x64_epi64::<0b00_00_10_00>(_mm256_packus_epi16(self.0, self.0));
+            _mm_storeu_si128(p.cast(), _mm256_castsi256_si128(b))
+        }
     }
 }
 

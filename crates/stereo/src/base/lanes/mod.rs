@@ -103,7 +103,17 @@ pub(crate) trait Words: Lanes<E = u16> {
     /// `p..p + 16` readable.
     unsafe fn load_bytes(p: *const u8) -> Self;
     fn shl<const S: i32>(self) -> Self;
+    /// Each lane shifted left by `n` (below 16) bits.
+    fn shl_by(self, n: u32) -> Self;
     fn or(self, o: Self) -> Self;
+    /// The high half of each lane's product: `(self * o) >> 16`.
+    fn mulhi(self, o: Self) -> Self;
+    /// The lanes (each at most 255) narrowed to 16 bytes at `p`.
+    ///
+    /// # Safety
+    ///
+    /// `p..p + 16` writable.
+    unsafe fn store_bytes(self, p: *mut u8);
 }
 
 /// 8 `u32` lanes.

@@ -307,8 +307,31 @@ impl Words for U16x16 {
         unsafe { U16x16(vshlq_n_u16::<S>(self.0), vshlq_n_u16::<S>(self.1)) }
     }
     #[inline(always)]
+    fn shl_by(self, n: u32) -> Self {
+        unsafe {
+            let s = vdupq_n_s16(n as i16);
+            U16x16(vshlq_u16(self.0, s), vshlq_u16(self.1, s))
+        }
+    }
+    #[inline(always)]
     fn or(self, o: Self) -> Self {
         unsafe { U16x16(vorrq_u16(self.0, o.0), vorrq_u16(self.1, o.1)) }
+    }
+    /// `vmull` of each half, the products' high halves taken by `vuzp2`.
+    #[inline(always)]
+    fn mulhi(self, o: Self) -> Self {
+        unsafe {
+            let hi = |a: uint16x8_t, b: uint16x8_t| {
+                let lo = vreinterpretq_u16_u32(vmull_u16(vget_low_u16(a), vget_low_u16(b)));
+                vuzp2q_u16(lo, vreinterpretq_u16_u32(vmull_high_u16(a, b)))
+            };
+            U16x16(hi(self.0, o.0), hi(self.1, o.1))
+        }
+    }
+    #[inline(always)]
+    unsafe fn store_bytes(self, p: *mut u8) {
+        // SAFETY: the caller's contract (16 writable bytes); unaligned.
+        unsafe { vst1q_u8(p, vcombine_u8(vmovn_u16(self.0), vmovn_u16(self.1))) }
     }
 }
 

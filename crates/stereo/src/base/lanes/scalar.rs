@@ -158,8 +158,24 @@ impl Words for V<u16, 16> {
         V(self.0.map(|v| v << S))
     }
     #[inline(always)]
+    fn shl_by(self, n: u32) -> Self {
+        V(self.0.map(|v| v << n))
+    }
+    #[inline(always)]
     fn or(self, o: Self) -> Self {
         self.map2(o, |a, b| a | b)
+    }
+    #[inline(always)]
+    fn mulhi(self, o: Self) -> Self {
+        self.map2(o, |a, b| ((a as u32 * b as u32) >> 16) as u16)
+    }
+    #[inline(always)]
+    unsafe fn store_bytes(self, p: *mut u8) {
+        // SAFETY: the caller's contract; `write_unaligned` needs no alignment.
+        unsafe {
+            p.cast::<[u8; 16]>()
+                .write_unaligned(self.0.map(|v| v as u8))
+        }
     }
 }
 

@@ -98,6 +98,13 @@ fn all<S: Isa>(
     out.push(lanes_of(b));
     out.push(lanes_of(w.shl::<6>()));
     out.push(lanes_of(w.or(b)));
+    out.push(lanes_of(w.shl_by(a8[0] as u32 % 16)));
+    out.push(lanes_of(w.mulhi(b)));
+    out.push(lanes_of(w.mulhi(w)));
+    let mut bytes = [0u8; 16];
+    // SAFETY: 16 readable bytes of `b8`, 16 writable ones of `bytes`.
+    unsafe { S::U16::load_bytes(b8.as_ptr()).store_bytes(bytes.as_mut_ptr()) };
+    out.push(bytes.iter().map(|&v| v as u64).collect());
     // SAFETY: 16 words.
     out.push(lanes_of(unsafe { S::U32::load_words(a16.as_ptr().add(3)) }));
     out
