@@ -130,22 +130,24 @@ fn row_lanes<S: Isa, C: PixelCost>(
         let base = w - 1 - x + dmin;
         let r = &rev[base..base + nd];
         let searched = (x + 1).saturating_sub(dmin).min(nd);
-        let (oc, ot) = o.split_at_mut(full);
-        let rc = r[..full].as_chunks::<16>().0;
-        for ((o0, dst), rc) in (0..).step_by(16).zip(oc.as_chunks_mut::<16>().0).zip(rc) {
+        // Lanes at or past `searched` are unsearched: cost 63.
+        let cut = S::U16::splat(searched as u16);
+        for o0 in (0..full).step_by(16) {
+            let rc: &[C::Px; 16] = r[o0..o0 + 16].try_into().expect("16 pixels");
             let c = S::widen_costs(C::cost16::<S>(l, rc)).min(dv);
             let v = c.shl_by(pre).mulhi(mv).min(top);
-            // Lanes at or past `searched` are unsearched: cost 63.
             let v = if o0 + 16 > searched {
                 let k = iota.add(S::U16::splat(o0 as u16));
-                S::U16::select(k.ge(S::U16::splat(searched as u16)), top, v)
+                S::U16::select(k.ge(cut), top, v)
             } else {
                 v
             };
+            let dst: &mut [u8; 16] = (&mut o[o0..o0 + 16]).try_into().expect("16 bytes");
             // SAFETY: `dst` is 16 writable bytes.
             unsafe { v.store_bytes(dst.as_mut_ptr()) };
         }
         if full < np {
+            let ot = &mut o[full..];
             pixel::<C>(l, &r[full..], searched.saturating_sub(full), unit, ot);
         }
     }

@@ -1,5 +1,12 @@
 //! The winner of a cost curve: the lanes curves are summed in (`u16` or `u32`) and their
-//! first minimum, portable and with AVX2.
+//! first minimum, portable and on the lanes (AVX2, NEON).
+
+#[cfg(target_arch = "x86_64")]
+use crate::base::lanes::avx2::Avx2;
+#[cfg(target_arch = "aarch64")]
+use crate::base::lanes::neon::Neon;
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+use crate::base::lanes::{Isa, Lanes};
 
 /// An accumulator lane of the window-cost kernels: `u16` where the window's largest cost
 /// fits (16 lanes per AVX2 operation), else `u32`. Sums wrap, so that an exact result is
@@ -122,51 +129,55 @@ pub(crate) fn argmin<T: Lane>(curve: &[T]) -> Option<(T, usize)> {
     Some((m, chunks.len() * L + tail.iter().position(|&v| v == m)?))
 }
 
-/// [`argmin`] of a `u16` curve with AVX2: a vertical minimum over whole vectors, the
-/// horizontal one with `phminposuw`, then the first equal lane by compare and move-mask.
+/// [`argmin`] of a `u16` curve on `V`'s lanes: a vertical minimum over whole vectors, the
+/// horizontal one ([`Lanes::hmin`]: `phminposuw` on AVX2, `vminvq` on NEON), then the first
+/// equal lane ([`Lanes::first_eq`]).
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+#[inline(always)]
+fn argmin_lanes<V: Lanes<E = u16>>(curve: &[u16]) -> Option<(u16, usize)> {
+    const L: usize = 16;
+    assert_eq!(V::N, L);
+    let (chunks, tail) = curve.as_chunks::<L>();
+    if chunks.is_empty() {
+        return argmin(curve);
+    }
+    let mut mv = V::splat(u16::MAX);
+    for c in chunks {
+        // SAFETY: `c` is `N` lanes.
+        mv = mv.min(unsafe { V::load(c.as_ptr()) });
+    }
+    let m = tail.iter().fold(mv.hmin(), |a, &t| a.min(t));
+    let mb = V::splat(m);
+    for (j, c) in chunks.iter().enumerate() {
+        // SAFETY: `c` is `N` lanes.
+        if let Some(i) = unsafe { V::load(c.as_ptr()) }.first_eq(mb) {
+            return Some((m, j * L + i));
+        }
+    }
+    Some((m, chunks.len() * L + tail.iter().position(|&v| v == m)?))
+}
+
+/// [`argmin_lanes`] on AVX2, compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
 pub(crate) fn argmin_u16_avx2(curve: &[u16]) -> Option<(u16, usize)> {
-    use std::arch::x86_64::*;
-    let (chunks, tail) = curve.as_chunks::<16>();
-    if chunks.is_empty() {
-        return argmin(curve);
-    }
-    let load = |c: &[u16; 16]| {
-        // SAFETY: `c` is 16 `u16`s, 32 readable bytes; the load is unaligned.
-        unsafe { _mm256_loadu_si256(c.as_ptr().cast()) }
-    };
-    let mut mv = _mm256_set1_epi16(-1);
-    for c in chunks {
-        mv = _mm256_min_epu16(mv, load(c));
-    }
-    let half = _mm_min_epu16(
-        _mm256_castsi256_si128(mv),
-        _mm256_extracti128_si256::<1>(mv),
-    );
-    let m = tail.iter().fold(
-        _mm_extract_epi16::<0>(_mm_minpos_epu16(half)) as u16,
-        |a, &t| a.min(t),
-    );
-    let mb = _mm256_set1_epi16(m as i16);
-    for (j, c) in chunks.iter().enumerate() {
-        let bits = _mm256_movemask_epi8(_mm256_cmpeq_epi16(load(c), mb)) as u32;
-        if bits != 0 {
-            return Some((m, j * 16 + bits.trailing_zeros() as usize / 2));
-        }
-    }
-    Some((m, chunks.len() * 16 + tail.iter().position(|&v| v == m)?))
+    argmin_lanes::<<Avx2 as Isa>::U16>(curve)
 }
 
-/// The first minimum of a `u16` curve, by the AVX2 kernel with `AVX` (only inside AVX2
-/// code).
+/// The first minimum of a `u16` curve: by the AVX2 kernel with `AVX` (only inside AVX2
+/// code), by the NEON one with `neon` (aarch64 only), else the portable one.
 #[inline(always)]
-pub(crate) fn argmin_u16<const AVX: bool>(curve: &[u16]) -> Option<(u16, usize)> {
+pub(crate) fn argmin_u16<const AVX: bool>(curve: &[u16], neon: bool) -> Option<(u16, usize)> {
     #[cfg(target_arch = "x86_64")]
     if AVX {
         // SAFETY: `AVX` is set only in AVX2 code, run only on AVX2 CPUs.
         return unsafe { argmin_u16_avx2(curve) };
     }
+    #[cfg(target_arch = "aarch64")]
+    if neon {
+        return argmin_lanes::<<Neon as Isa>::U16>(curve);
+    }
+    let _ = neon;
     argmin(curve)
 }

@@ -735,7 +735,7 @@ fn sgm_select<const AVX: bool>(
                 let k = best[x] as usize;
                 Some((curve[k], k))
             }
-            _ => select::argmin_u16::<AVX>(curve),
+            _ => select::argmin_u16::<AVX>(curve, neon),
         };
         if let Some((k, pos)) = select::select_with(curve, &p.post, m) {
             rs.best_k[x] = k as u32;

@@ -104,15 +104,27 @@ pub(crate) trait Words: Lanes<E = u16> {
     unsafe fn load_bytes(p: *const u8) -> Self;
     fn shl<const S: i32>(self) -> Self;
     /// Each lane shifted left by `n` (below 16) bits.
+    #[cfg_attr(
+        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
     fn shl_by(self, n: u32) -> Self;
     fn or(self, o: Self) -> Self;
     /// The high half of each lane's product: `(self * o) >> 16`.
+    #[cfg_attr(
+        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
     fn mulhi(self, o: Self) -> Self;
     /// The lanes (each at most 255) narrowed to 16 bytes at `p`.
     ///
     /// # Safety
     ///
     /// `p..p + 16` writable.
+    #[cfg_attr(
+        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
     unsafe fn store_bytes(self, p: *mut u8);
 }
 
