@@ -1,7 +1,8 @@
 //! The default kernels (NEON on aarch64, AVX2 on x86-64 CPUs that have it) against the
 //! portable ones ([`Matcher::use_portable_kernels`]), bit for bit, on random images: SGM with
 //! 4 and 8 paths (SAD and census, one-pixel and 5x5 windows, 16 to 128 disparities, several
-//! penalties) and dense SAD windows; the smaller cases also against the naive reference.
+//! penalties), dense SAD and census windows and grid blocks (SAD and census); the smaller
+//! cases also against the naive reference.
 //!
 //! Only where a vector kernel exists: elsewhere (32-bit ARM) the default kernels are the
 //! portable ones, and `fast_vs_reference` and `wide_kernels` hold them to the reference.
@@ -181,6 +182,34 @@ fn dense_sad_default_kernels_equal_portable() {
             );
             seed += 1;
             check(params, w, h, seed, nd <= 32 && win <= 5);
+        }
+    }
+}
+
+#[test]
+fn grid_default_kernels_equal_portable() {
+    let mut seed = 300;
+    for (cost, census, win) in [
+        (Cost::Sad, CensusWindow::default(), 5),
+        (Cost::Sad, CensusWindow::default(), 9),
+        (Cost::Census, CensusWindow::new(5, 5).unwrap(), 9),
+        (Cost::Census, CensusWindow::default(), 7),
+    ] {
+        for &(dmin, nd) in DISPARITIES.iter() {
+            let params = MatchParams {
+                cost,
+                census,
+                mode: Mode::Grid,
+                window: Window::new(win).unwrap(),
+                range: DisparityRange::new(dmin, dmin + nd).unwrap(),
+                ..Default::default()
+            };
+            let (w, h) = (
+                dmin as usize + nd as usize + 3 * win as usize + 7,
+                2 * win as usize + 5,
+            );
+            seed += 1;
+            check(params, w, h, seed, nd <= 32);
         }
     }
 }
