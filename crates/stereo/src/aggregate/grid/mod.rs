@@ -252,31 +252,14 @@ pub(crate) fn for_each_block<C: PixelCost>(
     let bw = blocks.len() / rows.len().max(1);
     let shape = (n, nd, dmin, w);
     let narrow = !s.acc16.is_empty();
+    let isa = (s.avx2, s.neon);
     let first = rows.start;
     for by in rows {
         let ys = (by * n, ((by + 1) * n).min(h));
         if narrow {
-            block_row::<C, u16>(
-                &mut s.acc16,
-                (s.avx2, s.neon),
-                shape,
-                ys,
-                left,
-                right,
-                pad,
-                rev,
-            );
+            block_row::<C, u16>(&mut s.acc16, isa, shape, ys, left, right, pad, rev);
         } else {
-            block_row::<C, u32>(
-                &mut s.acc32,
-                (s.avx2, s.neon),
-                shape,
-                ys,
-                left,
-                right,
-                pad,
-                rev,
-            );
+            block_row::<C, u32>(&mut s.acc32, isa, shape, ys, left, right, pad, rev);
         }
         for bx in 0..bw {
             // A block whose left column is x0 searches k <= x0 - min.
