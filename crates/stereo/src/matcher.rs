@@ -247,7 +247,8 @@ impl Matcher {
         let (w, h) = (self.width, self.height);
         let p = self.params;
         let pool = self.pool.as_ref();
-        self.prepared.run(&p, left, right, pool, self.avx2);
+        self.prepared
+            .run(&p, left, right, pool, (self.avx2, self.neon));
         let ctx = Ctx {
             p: &p,
             w,

@@ -1,58 +1,104 @@
 //! The census transform: each pixel's code of comparisons with its window, portable and
-//! with AVX2. Borders replicate the edge pixel.
+//! on the lane vectors (AVX2, NEON). Borders replicate the edge pixel.
 
 use crate::base::image::ImageView;
+#[cfg(target_arch = "x86_64")]
+use crate::base::lanes::avx2::Avx2;
+#[cfg(target_arch = "aarch64")]
+use crate::base::lanes::neon::Neon;
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+use crate::base::lanes::{Isa, Lanes};
 use crate::base::params::CensusWindow;
 
 /// A census code: `u64`, or `u32` for windows of at most 32 neighbours (half the work).
 pub(crate) trait Code: Copy + Default {
-    /// The code's bytes (4 or 8), for the AVX2 census.
-    #[cfg(target_arch = "x86_64")]
+    /// The code's bytes (4 or 8): its byte planes in the vector census.
+    #[cfg_attr(
+        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
     const BYTES: usize;
     /// The code shifted left by one with `bit` appended.
     fn push(self, bit: bool) -> Self;
+    /// 32 codes from their byte planes (plane 0 the lowest byte; `Self::BYTES` of them).
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+    fn from_planes<S: Isa>(planes: [S::U8; 8], out: &mut [Self]);
 }
 
 impl Code for u64 {
-    #[cfg(target_arch = "x86_64")]
     const BYTES: usize = 8;
     #[inline(always)]
     fn push(self, bit: bool) -> Self {
         (self << 1) | bit as u64
     }
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+    #[inline(always)]
+    fn from_planes<S: Isa>(planes: [S::U8; 8], out: &mut [u64]) {
+        assert!(out.len() >= 32);
+        // SAFETY: `out` holds 32 codes.
+        unsafe { S::planes_to_u64(planes, out.as_mut_ptr()) }
+    }
 }
 
 impl Code for u32 {
-    #[cfg(target_arch = "x86_64")]
     const BYTES: usize = 4;
     #[inline(always)]
     fn push(self, bit: bool) -> Self {
         (self << 1) | bit as u32
+    }
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+    #[inline(always)]
+    fn from_planes<S: Isa>(planes: [S::U8; 8], out: &mut [u32]) {
+        assert!(out.len() >= 32);
+        let [p0, p1, p2, p3, ..] = planes;
+        // SAFETY: `out` holds 32 codes.
+        unsafe { S::planes_to_u32([p0, p1, p2, p3], out.as_mut_ptr()) }
     }
 }
 
 /// The census code of every pixel: one bit per neighbour in the window (row-major, the
 /// centre skipped), set when the neighbour is darker than the centre.
 ///
-/// Interior columns take straight shifted slices (vectorisable); only the `rx` columns at
-/// each side clamp their neighbours' coordinates.
-pub(crate) fn census<T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T], avx2: bool) {
+/// On AVX2 (where `avx2`) or NEON (where `neon`) vectors, 32 pixels at once
+/// ([`census_lanes`]); else row by row, where interior columns take straight shifted slices
+/// (vectorisable) and only the `rx` columns at each side clamp their neighbours' coordinates.
+pub(crate) fn census<T: Code>(
+    img: &ImageView,
+    win: CensusWindow,
+    out: &mut [T],
+    (avx2, neon): (bool, bool),
+) {
     #[cfg(target_arch = "x86_64")]
     if avx2 {
         // SAFETY: callers pass `avx2` only when the CPU supports AVX2.
         unsafe { census_avx2(img, win, out) };
         return;
     }
-    let _ = avx2;
+    #[cfg(target_arch = "aarch64")]
+    if neon {
+        return census_lanes::<Neon, T>(img, win, out);
+    }
+    let _ = (avx2, neon);
     census_rows(img, win, out);
 }
 
-/// The census with AVX2, in chunks of 32 pixels by [`census_avx2::chunk`]: the interior
-/// straight from the rows, the first and last 32 columns from copies of their rows with the
-/// edge pixels replicated; [`census_rows`] for images narrower than a chunk.
+/// [`census_lanes`] on AVX2, compiled for AVX2.
+///
+/// # Safety
+///
+/// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn census_avx2<T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T]) {
+    census_lanes::<Avx2, T>(img, win, out)
+}
+
+/// The census on `S`'s vectors, in chunks of 32 pixels by [`chunk`]: the interior straight
+/// from the rows, the first and last 32 columns from copies of their rows with the edge
+/// pixels replicated; [`census_rows`] for images narrower than a chunk.
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+#[inline(always)]
+fn census_lanes<S: Isa, T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T]) {
     const MAXW: usize = 64 + 1;
     let (w, h) = (img.width(), img.height());
     let (ww, wh) = (win.width(), win.height());
@@ -99,32 +145,32 @@ unsafe fn census_avx2<T: Code>(img: &ImageView, win: CensusWindow, out: &mut [T]
         let centre =
             |e: &[u8; 32 + 2 * MAXW]| -> [u8; 32] { e[rx..rx + 32].try_into().expect("32 pixels") };
         let (cl, cr) = (centre(&edges[0][ry]), centre(&edges[1][ry]));
-        // SAFETY (all three): AVX2 is enabled here; every neighbour slice starts at its
-        // column offset `dx` of a row of at least `32 + 2 rx` (edge copies) or `w` pixels,
-        // and is read at `x - rx .. x - rx + 32`: for the edges `x = rx` (`dx + 32 <= 32 +
-        // 2 rx`), for the interior `rx <= x <= w - rx - 32` (`x + dx - rx + 32 <= w`).
+        // SAFETY (all three): every neighbour slice starts at its column offset `dx` of a
+        // row of at least `32 + 2 rx` (edge copies) or `w` pixels, and is read at `x - rx ..
+        // x - rx + 32`: for the edges `x = rx` (`dx + 32 <= 32 + 2 rx`), for the interior
+        // `rx <= x <= w - rx - 32` (`x + dx - rx + 32 <= w`).
         unsafe {
-            census_avx2::chunk(&left[..bits], &cl, 0, &mut o[..32]);
+            chunk::<S, T>(&left[..bits], &cl, 0, &mut o[..32]);
             if w >= 32 + 2 * rx {
                 let crow = img.row(y);
                 let last = w - rx - 32;
                 let mut x = rx;
                 loop {
                     let c: &[u8; 32] = crow[x..x + 32].try_into().expect("32 pixels");
-                    census_avx2::chunk(&inner[..bits], c, x - rx, &mut o[x..x + 32]);
+                    chunk::<S, T>(&inner[..bits], c, x - rx, &mut o[x..x + 32]);
                     if x == last {
                         break;
                     }
                     x = (x + 32).min(last);
                 }
             }
-            census_avx2::chunk(&right[..bits], &cr, 0, &mut o[w - 32..]);
+            chunk::<S, T>(&right[..bits], &cr, 0, &mut o[w - 32..]);
         }
     }
 }
 
 /// `dst[i] = r[clamp(start + i, 0, r.len() - 1)]`, for a non-empty `r`.
-#[cfg(target_arch = "x86_64")]
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
 fn clamped_copy(dst: &mut [u8], r: &[u8], start: isize) {
     let (w, n) = (r.len() as isize, dst.len() as isize);
     // `start + i < 0` for `i < a`, `> w - 1` for `i >= b`.
@@ -136,92 +182,61 @@ fn clamped_copy(dst: &mut [u8], r: &[u8], start: isize) {
     dst[b..].fill(r[r.len() - 1]);
 }
 
-#[cfg(target_arch = "x86_64")]
-mod census_avx2 {
-    //! 32 census codes at once: each neighbour is one byte compare over 32 pixels, its bit
-    //! pushed into a byte per pixel (`acc + acc - mask`) of the code's byte plane; the planes
-    //! are then transposed into codes by byte, word and dword unpacks.
-    use super::Code;
-    use std::arch::x86_64::*;
+/// One neighbour's bit pushed into a plane's bytes: `acc + acc + (n < c)`, as `acc + acc +
+/// 1 + (n >= c ? -1 : 0)`.
+///
+/// # Safety
+///
+/// `n..n + 32` readable.
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+#[inline(always)]
+unsafe fn push<V: Lanes<E = u8>>(acc: V, c: V, one: V, n: *const u8) -> V {
+    // SAFETY: the caller's contract.
+    let n = unsafe { V::load(n) };
+    acc.add(acc).add(one).add(n.ge(c))
+}
 
-    /// The codes of 32 pixels with centre values `c` into `out` (32 codes of `T`): neighbour
-    /// `j` (row-major, the centre skipped) of the pixels is `nbr[j][at..at + 32]`. Bit
-    /// `nbr.len() - 1 - j` is set where that neighbour is darker than the centre.
-    ///
-    /// # Safety
-    ///
-    /// AVX2, and every `nbr[j]` at least `at + 32` long (`nbr.len() <= 8 * T::BYTES` and
-    /// `out.len() == 32` are checked).
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    pub(super) unsafe fn chunk<T: Code>(nbr: &[&[u8]], c: &[u8; 32], at: usize, out: &mut [T]) {
-        let bits = nbr.len();
-        assert!(out.len() == 32 && bits >= 1 && bits <= 8 * T::BYTES);
-        let bias = _mm256_set1_epi8(i8::MIN);
-        // SAFETY: `c` is 32 readable bytes.
-        let c = _mm256_xor_si256(unsafe { _mm256_loadu_si256(c.as_ptr().cast()) }, bias);
-        // One neighbour's bit pushed into a plane's bytes.
-        let push = |acc: __m256i, r: &[u8]| {
-            debug_assert!(r.len() >= at + 32);
-            // SAFETY: the caller's contract: `r[at..at + 32]` is readable.
-            let n = unsafe { _mm256_loadu_si256(r.as_ptr().add(at).cast()) };
-            let lt = _mm256_cmpgt_epi8(c, _mm256_xor_si256(n, bias)); // n < c, unsigned
-            _mm256_sub_epi8(_mm256_add_epi8(acc, acc), lt)
-        };
-        // Neighbour j is bit `bits - 1 - j`, in plane `(bits - 1 - j) / 8`: the top plane
-        // takes the first `bits - 8 top` neighbours, each lower one the next 8.
-        let top = (bits - 1) / 8;
-        let first = bits - 8 * top;
-        let mut planes = [_mm256_setzero_si256(); 8];
-        planes[top] = nbr[..first]
-            .iter()
-            .fold(_mm256_setzero_si256(), |a, r| push(a, r));
-        for (i, group) in nbr[first..].chunks_exact(8).enumerate() {
-            let group: &[&[u8]; 8] = group.try_into().expect("8 neighbours");
-            let mut acc = _mm256_setzero_si256();
-            for r in group {
-                acc = push(acc, r);
-            }
-            planes[top - 1 - i] = acc;
-        }
-        let [p0, p1, p2, p3, p4, p5, p6, p7] = planes;
-        // Within each 128-bit half (pixels 0..16 and 16..32): byte pairs, then quads.
-        let (a_lo, a_hi) = (_mm256_unpacklo_epi8(p0, p1), _mm256_unpackhi_epi8(p0, p1));
-        let (b_lo, b_hi) = (_mm256_unpacklo_epi8(p2, p3), _mm256_unpackhi_epi8(p2, p3));
-        let q = [
-            _mm256_unpacklo_epi16(a_lo, b_lo), // pixels 0..4 | 16..20
-            _mm256_unpackhi_epi16(a_lo, b_lo), // 4..8 | 20..24
-            _mm256_unpacklo_epi16(a_hi, b_hi), // 8..12 | 24..28
-            _mm256_unpackhi_epi16(a_hi, b_hi), // 12..16 | 28..32
-        ];
-        let o = out.as_mut_ptr().cast::<__m256i>();
-        // SAFETY: `out` is 32 codes of `T::BYTES` bytes: `4 * T::BYTES` vectors of 32 bytes.
-        unsafe {
-            if T::BYTES == 4 {
-                for i in 0..2 {
-                    let (lo, hi) = (q[2 * i], q[2 * i + 1]);
-                    _mm256_storeu_si256(o.add(i), _mm256_permute2x128_si256::<0x20>(lo, hi));
-                    _mm256_storeu_si256(o.add(i + 2), _mm256_permute2x128_si256::<0x31>(lo, hi));
-                }
-                return;
-            }
-            let (c_lo, c_hi) = (_mm256_unpacklo_epi8(p4, p5), _mm256_unpackhi_epi8(p4, p5));
-            let (d_lo, d_hi) = (_mm256_unpacklo_epi8(p6, p7), _mm256_unpackhi_epi8(p6, p7));
-            let r = [
-                _mm256_unpacklo_epi16(c_lo, d_lo),
-                _mm256_unpackhi_epi16(c_lo, d_lo),
-                _mm256_unpacklo_epi16(c_hi, d_hi),
-                _mm256_unpackhi_epi16(c_hi, d_hi),
-            ];
-            for i in 0..4 {
-                // Pixels 4i, 4i + 1 | 16 + 4i, 17 + 4i and the next two of each half.
-                let lo = _mm256_unpacklo_epi32(q[i], r[i]);
-                let hi = _mm256_unpackhi_epi32(q[i], r[i]);
-                _mm256_storeu_si256(o.add(i), _mm256_permute2x128_si256::<0x20>(lo, hi));
-                _mm256_storeu_si256(o.add(i + 4), _mm256_permute2x128_si256::<0x31>(lo, hi));
-            }
-        }
+/// The codes of 32 pixels with centre values `c` into `out` (32 codes of `T`): neighbour `j`
+/// (row-major, the centre skipped) of the pixels is `nbr[j][at..at + 32]`. Bit `nbr.len() -
+/// 1 - j` is set where that neighbour is darker than the centre. Each neighbour is one byte
+/// compare over 32 pixels, its bit pushed into a byte per pixel of the code's byte plane; the
+/// planes are then transposed into codes ([`Code::from_planes`]).
+///
+/// # Safety
+///
+/// Every `nbr[j]` at least `at + 32` long (`nbr.len() <= 8 * T::BYTES` and `out.len() ==
+/// 32` are checked).
+#[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+#[inline(always)]
+unsafe fn chunk<S: Isa, T: Code>(nbr: &[&[u8]], c: &[u8; 32], at: usize, out: &mut [T]) {
+    let bits = nbr.len();
+    assert!(out.len() == 32 && bits >= 1 && bits <= 8 * T::BYTES);
+    // SAFETY: `c` is 32 readable bytes.
+    let c = unsafe { S::U8::load(c.as_ptr()) };
+    let (zero, one) = (S::U8::splat(0), S::U8::splat(1));
+    // Neighbour j is bit `bits - 1 - j`, in plane `(bits - 1 - j) / 8`: the top plane takes
+    // the first `bits - 8 top` neighbours, each lower one the next 8.
+    let top = (bits - 1) / 8;
+    let first = bits - 8 * top;
+    let mut planes = [zero; 8];
+    let mut acc = zero;
+    for r in &nbr[..first] {
+        debug_assert!(r.len() >= at + 32);
+        // SAFETY: the caller's contract: `r[at..at + 32]` is readable.
+        acc = unsafe { push(acc, c, one, r.as_ptr().add(at)) };
     }
+    planes[top] = acc;
+    for (i, group) in nbr[first..].chunks_exact(8).enumerate() {
+        let group: &[&[u8]; 8] = group.try_into().expect("8 neighbours");
+        let mut acc = zero;
+        for r in group {
+            debug_assert!(r.len() >= at + 32);
+            // SAFETY: as above.
+            acc = unsafe { push(acc, c, one, r.as_ptr().add(at)) };
+        }
+        planes[top - 1 - i] = acc;
+    }
+    T::from_planes::<S>(planes, out)
 }
 
 #[inline(always)]
@@ -277,13 +292,28 @@ mod tests {
         GrayImage::from_vec(w, h, data).unwrap()
     }
 
-    /// The AVX2 census (vector interior, edge copies, overlapping last chunk) equals the
-    /// portable one for every window shape and widths around the chunk limits.
+    /// The census of every instruction set: the portable rows, the lane kernel on the
+    /// portable vectors, and the default one (AVX2 where the CPU has it, NEON on aarch64).
+    fn every<T: Code + Clone + PartialEq + std::fmt::Debug>(
+        img: &GrayImage,
+        win: CensusWindow,
+    ) -> Vec<Vec<T>> {
+        let n = img.width() * img.height();
+        let mut out = vec![vec![T::default(); n]; 3];
+        census(&img.view(), win, &mut out[0], (false, false));
+        #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+        census_lanes::<crate::base::lanes::scalar::Scalar, T>(&img.view(), win, &mut out[1]);
+        #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
+        census(&img.view(), win, &mut out[1], (false, false));
+        let isa = (detect_avx2(), cfg!(target_arch = "aarch64"));
+        census(&img.view(), win, &mut out[2], isa);
+        out
+    }
+
+    /// The vector census (interior, edge copies, overlapping last chunk) equals the portable
+    /// one for every window shape and widths around the chunk limits.
     #[test]
-    fn census_avx2_equals_portable() {
-        if !detect_avx2() {
-            return;
-        }
+    fn census_lanes_equal_portable() {
         for (cw, ch) in [
             (9, 7),
             (5, 5),
@@ -313,15 +343,11 @@ mod tests {
                         levels,
                     );
                     if win.bits() <= 32 {
-                        let (mut a, mut b) = (vec![0u32; w * h], vec![0u32; w * h]);
-                        census(&img.view(), win, &mut a, true);
-                        census(&img.view(), win, &mut b, false);
-                        assert_eq!(a, b, "{cw}x{ch} {w}x{h}");
+                        let c = every::<u32>(&img, win);
+                        assert!(c[1] == c[0] && c[2] == c[0], "{cw}x{ch} {w}x{h}");
                     }
-                    let (mut a, mut b) = (vec![0u64; w * h], vec![0u64; w * h]);
-                    census(&img.view(), win, &mut a, true);
-                    census(&img.view(), win, &mut b, false);
-                    assert_eq!(a, b, "{cw}x{ch} {w}x{h} u64");
+                    let c = every::<u64>(&img, win);
+                    assert!(c[1] == c[0] && c[2] == c[0], "{cw}x{ch} {w}x{h} u64");
                 }
             }
         }

@@ -81,14 +81,15 @@ impl Prepared {
 
     /// Prepares a pair: each image's prefilter or census codes beside the other's, the
     /// texture measure's integral image beside both, then the four ZNCC integral images side
-    /// by side, on `pool`'s threads where there is one.
+    /// by side, on `pool`'s threads where there is one; the census on AVX2 or NEON vectors
+    /// where `isa` says so (`(avx2, neon)`).
     pub(crate) fn run(
         &mut self,
         p: &MatchParams,
         left: &ImageView,
         right: &ImageView,
         pool: Option<&rayon::ThreadPool>,
-        avx2: bool,
+        isa: (bool, bool),
     ) {
         let (w, h) = (left.width(), left.height());
         let Prepared {
@@ -106,8 +107,8 @@ impl Prepared {
                 xsobel(img, sobel);
             }
             match PxKind::of(p) {
-                PxKind::Codes32 => census(img, p.census, c32, avx2),
-                PxKind::Codes => census(img, p.census, c, avx2),
+                PxKind::Codes32 => census(img, p.census, c32, isa),
+                PxKind::Codes => census(img, p.census, c, isa),
                 PxKind::Bytes => {}
             }
         };

@@ -76,6 +76,38 @@ impl Isa for Avx2 {
             ))
         }
     }
+    /// Within each 128-bit half (pixels 0..16 and 16..32) byte pairs, then quads, by
+    /// unpacks; the halves put in order by `vperm2i128` as they are stored.
+    #[inline(always)]
+    unsafe fn planes_to_u32(p: [U8x32; 4], out: *mut u32) {
+        let o = out.cast::<__m256i>();
+        // SAFETY: the caller's contract (AVX2, 32 writable codes: 4 vectors); unaligned.
+        unsafe {
+            let q = quads(p[0].0, p[1].0, p[2].0, p[3].0);
+            for i in 0..2 {
+                let (lo, hi) = (q[2 * i], q[2 * i + 1]);
+                _mm256_storeu_si256(o.add(i), _mm256_permute2x128_si256::<0x20>(lo, hi));
+                _mm256_storeu_si256(o.add(i + 2), _mm256_permute2x128_si256::<0x31>(lo, hi));
+            }
+        }
+    }
+    /// Quads of the low and the high four planes, then their dwords interleaved.
+    #[inline(always)]
+    unsafe fn planes_to_u64(p: [U8x32; 8], out: *mut u64) {
+        let o = out.cast::<__m256i>();
+        // SAFETY: the caller's contract (AVX2, 32 writable codes: 8 vectors); unaligned.
+        unsafe {
+            let q = quads(p[0].0, p[1].0, p[2].0, p[3].0);
+            let r = quads(p[4].0, p[5].0, p[6].0, p[7].0);
+            for i in 0..4 {
+                // Pixels 4i, 4i + 1 | 16 + 4i, 17 + 4i and the next two of each half.
+                let lo = _mm256_unpacklo_epi32(q[i], r[i]);
+                let hi = _mm256_unpackhi_epi32(q[i], r[i]);
+                _mm256_storeu_si256(o.add(i), _mm256_permute2x128_si256::<0x20>(lo, hi));
+                _mm256_storeu_si256(o.add(i + 4), _mm256_permute2x128_si256::<0x31>(lo, hi));
+            }
+        }
+    }
     /// Both rows' 32 absolute differences as bytes, interleaved pairwise and subtracted by
     /// `vpmaddubsw` with weights `(1, -1)`: two `u16` vectors of deltas in two instructions.
     #[inline(always)]
@@ -431,5 +463,22 @@ fn absdiff32(a: u8, b: &[u8; 32]) -> __m256i {
         let bv = _mm256_loadu_si256(b.as_ptr().cast());
         let d = _mm256_sub_epi8(_mm256_max_epu8(av, bv), _mm256_min_epu8(av, bv));
         _mm256_permute4x64_epi64::<0b11_01_10_00>(d)
+    }
+}
+
+/// Four byte planes as 32-bit quads, within each 128-bit half: pixels 0..4 | 16..20, 4..8 |
+/// 20..24, 8..12 | 24..28, 12..16 | 28..32.
+#[inline(always)]
+fn quads(p0: __m256i, p1: __m256i, p2: __m256i, p3: __m256i) -> [__m256i; 4] {
+    // SAFETY: AVX2 (module docs).
+    unsafe {
+        let (a_lo, a_hi) = (_mm256_unpacklo_epi8(p0, p1), _mm256_unpackhi_epi8(p0, p1));
+        let (b_lo, b_hi) = (_mm256_unpacklo_epi8(p2, p3), _mm256_unpackhi_epi8(p2, p3));
+        [
+            _mm256_unpacklo_epi16(a_lo, b_lo),
+            _mm256_unpackhi_epi16(a_lo, b_lo),
+            _mm256_unpacklo_epi16(a_hi, b_hi),
+            _mm256_unpackhi_epi16(a_hi, b_hi),
+        ]
     }
 }

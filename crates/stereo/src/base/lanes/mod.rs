@@ -22,6 +22,7 @@
 //! | neighbour shifts ([`Bytes::below`], [`Bytes::above`]) | `vpalignr` + `vperm2i128` | `vext` |
 //! | widening sum in lane order ([`Bytes::widening_add`]) | `vpunpck*bw` + `vpmaddubsw` + `vperm2i128` | `vaddl` |
 //! | census popcount ([`Isa::hamming16`], [`Isa::hamming16_32`]) | nibble lookup `vpshufb`, bytes summed by `vpsadbw` / `vpmaddubsw`, packed in order | `vcnt`, pairwise `vpadd` |
+//! | byte planes to codes ([`Isa::planes_to_u32`], [`Isa::planes_to_u64`]: the census transform's transpose) | `vpunpck*` (bytes, words, dwords) + `vperm2i128` | `vst4q_u8`, `vzip` + `vst4q_u16` |
 //! | a row's entering minus leaving SAD ([`Isa::absdiff_delta32`]) | bytes interleaved, `vpmaddubsw` by `(1, -1)` | (the portable form: `vabd`, `vsubl`) |
 //!
 //! The per-pixel costs of 16 disparities ([`Isa::Cost16`]) are `u16` lanes on AVX2 and
@@ -166,6 +167,26 @@ pub(crate) trait Isa: Copy {
     fn hamming16(a: u64, b: &[u64; 16]) -> Self::Cost16;
     /// `popcount(a ^ b[i])` of codes of at most 32 bits.
     fn hamming16_32(a: u32, b: &[u32; 16]) -> Self::Cost16;
+    /// Four byte planes of 32 pixels (plane 0 the lowest byte) stored as 32 `u32` codes.
+    ///
+    /// # Safety
+    ///
+    /// `out..out + 32` writable.
+    #[cfg_attr(
+        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
+    unsafe fn planes_to_u32(p: [Self::U8; 4], out: *mut u32);
+    /// Eight byte planes of 32 pixels (plane 0 the lowest byte) stored as 32 `u64` codes.
+    ///
+    /// # Safety
+    ///
+    /// `out..out + 32` writable.
+    #[cfg_attr(
+        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
+    unsafe fn planes_to_u64(p: [Self::U8; 8], out: *mut u64);
     /// `|a - b[i]| - |a0 - b0[i]|` for 32 lanes, as two vectors of 16 `u16` lanes
     /// (wrapping): the column sums' update where a row enters and one leaves.
     #[inline(always)]

@@ -68,6 +68,48 @@ impl Isa for Neon {
             Costs16(fold_counts(c, 4))
         }
     }
+    /// `vst4q_u8`: each half's four planes interleaved byte by byte.
+    #[inline(always)]
+    unsafe fn planes_to_u32(p: [U8x32; 4], out: *mut u32) {
+        // SAFETY: the caller's contract (32 writable codes, 128 bytes); unaligned.
+        unsafe {
+            vst4q_u8(out.cast(), uint8x16x4_t(p[0].0, p[1].0, p[2].0, p[3].0));
+            vst4q_u8(
+                out.add(16).cast(),
+                uint8x16x4_t(p[0].1, p[1].1, p[2].1, p[3].1),
+            );
+        }
+    }
+    /// Plane pairs zipped into `u16` lanes (`vzip1q_u8`, `vzip2q_u8`), then `vst4q_u16`
+    /// interleaves the four pairs word by word.
+    #[inline(always)]
+    unsafe fn planes_to_u64(p: [U8x32; 8], out: *mut u64) {
+        // SAFETY: the caller's contract (32 writable codes, 256 bytes); unaligned.
+        unsafe {
+            let halves = [
+                [
+                    p[0].0, p[1].0, p[2].0, p[3].0, p[4].0, p[5].0, p[6].0, p[7].0,
+                ],
+                [
+                    p[0].1, p[1].1, p[2].1, p[3].1, p[4].1, p[5].1, p[6].1, p[7].1,
+                ],
+            ];
+            for (h, q) in halves.iter().enumerate() {
+                let pair = |a: uint8x16_t, b: uint8x16_t, hi: bool| {
+                    vreinterpretq_u16_u8(if hi { vzip2q_u8(a, b) } else { vzip1q_u8(a, b) })
+                };
+                for (k, hi) in [false, true].into_iter().enumerate() {
+                    let words = uint16x8x4_t(
+                        pair(q[0], q[1], hi),
+                        pair(q[2], q[3], hi),
+                        pair(q[4], q[5], hi),
+                        pair(q[6], q[7], hi),
+                    );
+                    vst4q_u16(out.add(16 * h + 8 * k).cast(), words);
+                }
+            }
+        }
+    }
 }
 
 /// 16 per-pixel costs as bytes.

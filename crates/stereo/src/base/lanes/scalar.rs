@@ -41,6 +41,18 @@ impl Isa for Scalar {
     fn hamming16_32(a: u32, b: &[u32; 16]) -> Self::Cost16 {
         V(b.map(|b| (a ^ b).count_ones() as u16))
     }
+    #[inline(always)]
+    unsafe fn planes_to_u32(p: [Self::U8; 4], out: *mut u32) {
+        let codes: [u32; 32] = from_fn(|i| u32::from_le_bytes(p.map(|p| p.0[i])));
+        // SAFETY: the caller's contract; `write_unaligned` needs no alignment.
+        unsafe { out.cast::<[u32; 32]>().write_unaligned(codes) }
+    }
+    #[inline(always)]
+    unsafe fn planes_to_u64(p: [Self::U8; 8], out: *mut u64) {
+        let codes: [u64; 32] = from_fn(|i| u64::from_le_bytes(p.map(|p| p.0[i])));
+        // SAFETY: the caller's contract; `write_unaligned` needs no alignment.
+        unsafe { out.cast::<[u64; 32]>().write_unaligned(codes) }
+    }
 }
 
 /// `N` lanes of `E`.
