@@ -5,7 +5,6 @@
 //! [`SgmThreads`].
 
 use crate::aggregate::dense::{self, DenseScratch, Strip};
-use crate::aggregate::sgm::SgmParams;
 use crate::aggregate::sgm::rows::{self as sgm_rows, Pass, RowSgm};
 use crate::base::disparity::INVALID;
 use crate::base::error::{bytes_of, try_zeroed};
@@ -407,7 +406,7 @@ fn sgm_threaded<C: PixelCost>(
                     .zip(vtop.chunks_exact_mut(row_len));
                 for (y, (out, c)) in rows.enumerate() {
                     cost_row(s0, y, c);
-                    agg_row(fwd, sgm, Pass::Forward, y == 0, c, &[], out, avx2);
+                    fwd.row(sgm, Pass::Forward, y == 0, c, &[], out, avx2);
                 }
             },
             || {
@@ -420,7 +419,7 @@ fn sgm_threaded<C: PixelCost>(
                         cost_row(s1, y, c);
                     }
                     let last = y + 1 == h;
-                    agg_row(back, sgm, Pass::Backward, last, c, zeros, out, avx2);
+                    back.row(sgm, Pass::Backward, last, c, zeros, out, avx2);
                 }
             },
         );
@@ -435,7 +434,7 @@ fn sgm_threaded<C: PixelCost>(
             || {
                 for (i, row) in map_bottom.chunks_exact_mut(w).enumerate() {
                     let y = m + i;
-                    agg_row(fwd, sgm, Pass::Forward, y == 0, vol(y), &[], fwd_row, avx2);
+                    fwd.row(sgm, Pass::Forward, y == 0, vol(y), &[], fwd_row, avx2);
                     let b = &bottom[i * row_len..(i + 1) * row_len];
                     for (t, &b) in fwd_row.iter_mut().zip(b) {
                         *t = t.wrapping_add(b);
@@ -446,57 +445,13 @@ fn sgm_threaded<C: PixelCost>(
             || {
                 for (y, row) in map_top.chunks_exact_mut(w).enumerate().rev() {
                     let f = &top[y * row_len..(y + 1) * row_len];
-                    agg_row(
-                        back,
-                        sgm,
-                        Pass::Backward,
-                        y + 1 == h,
-                        vol(y),
-                        f,
-                        back_total,
-                        avx2,
-                    );
+                    back.row(sgm, Pass::Backward, y + 1 == h, vol(y), f, back_total, avx2);
                     let winners = back.winners();
                     select_sgm_row(ctx, y, (avx2, neon), back_rows, winners, back_total, row);
                 }
             },
         );
     }
-}
-
-/// [`RowSgm::row`], compiled for AVX2 where `avx2` (as the one-thread run's fused stages).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn agg_row(
-    agg: &mut RowSgm,
-    sgm: &SgmParams,
-    pass: Pass,
-    first: bool,
-    cost: &[u8],
-    fwd: &[u16],
-    out: &mut [u16],
-    avx2: bool,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: `avx2` is only set when the CPU supports AVX2.
-        return unsafe { agg_row_avx2(agg, sgm, pass, first, cost, fwd, out) };
-    }
-    agg.row(sgm, pass, first, cost, fwd, out, avx2)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn agg_row_avx2(
-    agg: &mut RowSgm,
-    sgm: &SgmParams,
-    pass: Pass,
-    first: bool,
-    cost: &[u8],
-    fwd: &[u16],
-    out: &mut [u16],
-) {
-    agg.row(sgm, pass, first, cost, fwd, out, true)
 }
 
 /// [`sgm_select`], AVX2 where `avx2`.
